@@ -1,0 +1,1 @@
+# Camera drivers and recorded sequences (see the drivers issue).

@@ -1,0 +1,38 @@
+# The runtime library, one folder per layer:
+#   core/  status values, host arena, allocation accounting, logging
+#   vk/    Vulkan context, kernels from embedded SPIR-V, graph planning and recording
+#   plan/  lifetime-based memory planner
+#   ops/   one op family per file: shader dispatch + scalar CPU reference
+add_library(ep_core STATIC
+  core/status.cpp
+  core/host_arena.cpp
+  core/alloc_stats.cpp
+  core/log.cpp
+)
+target_include_directories(ep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ep_core PUBLIC Threads::Threads)
+
+# Interposers for malloc / operator new; linked only into binaries that report allocations.
+add_library(ep_alloc_hooks OBJECT core/alloc_hooks.cpp)
+target_include_directories(ep_alloc_hooks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_library(ep_runtime STATIC
+  vk/vk_status.cpp
+  vk/context.cpp
+  vk/shader_blob.cpp
+  vk/spirv_reflect.cpp
+  vk/kernel_cache.cpp
+  vk/graph.cpp
+  plan/lifetime_planner.cpp
+  ops/elementwise.cpp
+)
+target_include_directories(ep_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ep_runtime PUBLIC ep_core ep_shaders Vulkan::Vulkan)
+
+# Binaries that report allocation counts link this instead of ep_alloc_hooks directly; in
+# sanitizer builds the sanitizer owns malloc, so the hooks are left out.
+add_library(ep_alloc_accounting INTERFACE)
+if(NOT EP_SANITIZE)
+  target_sources(ep_alloc_accounting INTERFACE $<TARGET_OBJECTS:ep_alloc_hooks>)
+endif()
+target_link_libraries(ep_alloc_accounting INTERFACE ep_core)

@@ -1,0 +1,30 @@
+// A small SPIR-V reader for what pipeline creation must check: the descriptor bindings of set
+// 0, the push-constant block size, the workgroup size and the specialization constant ids.
+// It reads untrusted words defensively: malformed input is a Status, never a crash.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "core/status.h"
+
+namespace ep::vk {
+
+enum class DescriptorKind : uint8_t { kNone = 0, kStorageBuffer, kUniformBuffer };
+
+struct ShaderInterface {
+  static constexpr uint32_t kMaxBindings = 16;
+  static constexpr uint32_t kMaxSpecConstants = 16;
+  DescriptorKind bindings[kMaxBindings] = {};
+  uint32_t binding_count = 0;        // highest binding + 1
+  uint32_t push_constant_bytes = 0;  // 0 when the shader has no push-constant block
+  uint32_t local_size[3] = {1, 1, 1};
+  uint32_t spec_constant_ids[kMaxSpecConstants] = {};
+  uint32_t spec_constant_count = 0;
+  bool local_size_from_spec = false;  // local_size_x_id etc. (then local_size holds defaults)
+};
+
+Expected<ShaderInterface> reflect_spirv(std::span<const uint32_t> words);
+
+}  // namespace ep::vk

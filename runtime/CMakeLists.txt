@@ -16,16 +16,13 @@ target_link_libraries(ep_core PUBLIC Threads::Threads)
 add_library(ep_alloc_hooks OBJECT core/alloc_hooks.cpp)
 target_include_directories(ep_alloc_hooks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
-add_library(ep_runtime STATIC
-  vk/vk_status.cpp
-  vk/context.cpp
-  vk/shader_blob.cpp
-  vk/spirv_reflect.cpp
-  vk/kernel_cache.cpp
-  vk/graph.cpp
-  plan/lifetime_planner.cpp
-  ops/elementwise.cpp
-)
+#   io/    small file formats (.npy, JSON helpers)
+#   model/ model file format and loader
+#   nets/, perception/, text/, eval/: networks, pipelines, tokenizer, metrics
+# Each folder's .cpp files join the library; adding a file needs no edit here.
+file(GLOB EP_RUNTIME_SOURCES CONFIGURE_DEPENDS
+  vk/*.cpp plan/*.cpp ops/*.cpp io/*.cpp model/*.cpp nets/*.cpp perception/*.cpp text/*.cpp eval/*.cpp)
+add_library(ep_runtime STATIC ${EP_RUNTIME_SOURCES})
 target_include_directories(ep_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ep_runtime PUBLIC ep_core ep_shaders Vulkan::Vulkan)
 

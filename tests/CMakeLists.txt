@@ -13,6 +13,10 @@ function(ep_test name)
     PROPERTIES ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endfunction()
 
-ep_test(test_core core/test_status.cpp core/test_host_arena.cpp core/test_planner.cpp)
-ep_test(test_vk vk/test_spirv_reflect.cpp vk/test_graph.cpp)
-ep_test(test_ops ops/test_elementwise.cpp)
+# One folder per area, each with its own CMakeLists.txt declaring its test binaries.
+file(GLOB EP_TEST_AREAS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+list(SORT EP_TEST_AREAS)
+foreach(area ${EP_TEST_AREAS})
+  get_filename_component(dir ${area} DIRECTORY)
+  add_subdirectory(${dir})
+endforeach()

@@ -1,0 +1,1 @@
+ep_test(test_io test_npy.cpp)

@@ -1,0 +1,3 @@
+# One parity test file per op family; all in one binary so lavapipe starts once.
+file(GLOB EP_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+ep_test(test_ops ${EP_OP_TESTS})

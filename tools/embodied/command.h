@@ -1,0 +1,12 @@
+// Subcommands of the `embodied` tool. Each lives in its own cmd_<name>.cpp and returns the
+// process exit code (0 on success; non-zero with a one-line reason on stderr otherwise).
+#pragma once
+
+namespace ep::cli {
+
+int cmd_run(int argc, char** argv);
+int cmd_inspect(int argc, char** argv);
+int cmd_devices(int argc, char** argv);
+int cmd_bench(int argc, char** argv);
+
+}  // namespace ep::cli

@@ -1,0 +1,1 @@
+ep_fuzzer(fuzz_spirv_reflect fuzz_spirv_reflect.cpp LIBS ep_runtime)

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets with clang and runs each for a bounded time.
+#   tools/run_fuzzers.sh [seconds-per-target]   (default 60)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+secs=${1:-60}
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEP_BUILD_FUZZ=ON -DEP_BUILD_BENCH=OFF \
+  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DEP_SANITIZE=OFF > /dev/null
+mapfile -t targets < <(ninja -C build-fuzz -t targets all | sed -n 's/^\(fuzz_[a-z0-9_]*\): .*/\1/p' | sort -u)
+ninja -C build-fuzz "${targets[@]}"
+mkdir -p build-fuzz/corpus
+for t in "${targets[@]}"; do
+  exe=$(find build-fuzz -type f -name "$t" -perm -u+x | head -n 1)
+  mkdir -p "build-fuzz/corpus/$t"
+  echo "== $t for ${secs}s"
+  "$exe" -max_total_time="$secs" -print_final_stats=1 "build-fuzz/corpus/$t" 2>&1 | grep -E "stat::number_of_executed_units|ERROR|SUMMARY" || true
+done

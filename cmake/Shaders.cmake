@@ -8,6 +8,7 @@
 
 set(EP_SHADER_INCLUDE_DIR ${CMAKE_SOURCE_DIR}/shaders/include)
 set(EP_SHADER_GEN_DIR ${CMAKE_BINARY_DIR}/generated/shaders)
+set(EP_COMPILE_SHADER_SCRIPT ${CMAKE_CURRENT_LIST_DIR}/CompileShader.cmake)
 file(MAKE_DIRECTORY ${EP_SHADER_GEN_DIR})
 set_property(GLOBAL PROPERTY EP_SHADER_NAMES "")
 set_property(GLOBAL PROPERTY EP_SHADER_SOURCES "")
@@ -27,9 +28,10 @@ function(ep_shader)
   endforeach()
   add_custom_command(
     OUTPUT ${hdr}
-    COMMAND ${GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -g0 -I${EP_SHADER_INCLUDE_DIR}
-            ${defs} --vn kSpirv_${S_NAME} --depfile ${dep} -o ${hdr} ${src} > /dev/null
-    DEPENDS ${src}
+    COMMAND ${CMAKE_COMMAND} -DGLSLANG=${GLSLANG_VALIDATOR} -DSOURCE=${src}
+            "-DARGS=-V;--target-env;vulkan1.1;-g0;-I${EP_SHADER_INCLUDE_DIR};${defs};--vn;kSpirv_${S_NAME};--depfile;${dep};-o;${hdr};${src}"
+            -P ${EP_COMPILE_SHADER_SCRIPT}
+    DEPENDS ${src} ${EP_COMPILE_SHADER_SCRIPT}
     DEPFILE ${dep}
     COMMENT "glslang ${S_NAME} (${S_SOURCE})"
     VERBATIM)

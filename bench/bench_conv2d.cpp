@@ -1,0 +1,74 @@
+// Conv2d GFLOP/s at ResNet50 layer shapes (480x480 input) on the chosen device, beside the
+// measured FMA peak. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv2d
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "bench_support.h"
+#include "ops/conv2d.h"
+
+namespace ep::bench {
+namespace {
+
+struct Layer {
+  const char* name;
+  uint32_t cin, hw, cout, k, stride;
+};
+
+// Full-width ResNet50 shapes at 480x480 (stem and one of each bottleneck conv per stage).
+const Layer kLayers[] = {
+    {"stem7x7_3_64_480", 3, 480, 64, 7, 2},   {"l1_1x1_64_64_120", 64, 120, 64, 1, 1},
+    {"l1_3x3_64_64_120", 64, 120, 64, 3, 1},  {"l1_1x1_64_256_120", 64, 120, 256, 1, 1},
+    {"l2_3x3s2_128_120", 128, 120, 128, 3, 2}, {"l2_1x1_512_128_60", 512, 60, 128, 1, 1},
+    {"l3_3x3_256_30", 256, 30, 256, 3, 1},    {"l3_1x1_256_1024_30", 256, 30, 1024, 1, 1},
+    {"l4_3x3_512_15", 512, 15, 512, 3, 1},    {"l4_1x1_2048_512_15", 2048, 15, 512, 1, 1},
+};
+
+void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile) {
+  ops::Conv2dShape s;
+  s.cin = l.cin; s.height = s.width = l.hw; s.cout = l.cout;
+  s.kernel_h = s.kernel_w = l.k; s.stride = l.stride; s.pad_h = s.pad_w = l.k / 2;
+  ops::Conv2dOptions opt{ops::Activation::kRelu, false, tile};
+  const ops::Conv2dTile t = ops::conv2d_tile(s, opt);
+  std::vector<float> w(size_t(s.cout) * s.cin * l.k * l.k, 0.01f), b(s.cout, 0.f);
+  std::vector<float> pw(ops::conv2d_packed_weight_floats(s, t)), pb(ops::conv2d_packed_bias_floats(s, t));
+  if (!ops::pack_conv2d_weights(s, t, w.data(), b.data(), pw, pb).is_ok()) return state.SkipWithError("pack");
+  vk::GraphBuilder g(device(), kernels());
+  auto x = g.tensor("x", ops::conv2d_input_bytes(s), vk::MemoryCategory::kState);
+  auto wt = g.tensor("w", pw.size() * 4, vk::MemoryCategory::kWeights, pw.data());
+  auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
+  auto y = g.tensor("y", ops::conv2d_output_bytes(s), vk::MemoryCategory::kState);
+  Status st = ops::record_conv2d(g, s, opt, x, wt, bt, {}, y);
+  if (!st.is_ok()) return state.SkipWithError(st.message());
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  (void)(*graph)->run(0);
+  const double cpu0 = process_cpu_seconds();
+  for (auto _ : state) {
+    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
+  }
+  const double flops = 2.0 * s.cout * s.cin * l.k * l.k * s.out_height() * s.out_width();
+  report_flops(state, flops, process_cpu_seconds() - cpu0);
+  state.counters["px"] = t.px;
+  state.counters["ocv"] = t.ocv;
+}
+
+const ops::Conv2dTile kVariants[] = {{0, 0}, {4, 2}, {2, 4}, {4, 1}, {2, 2}, {1, 4}, {8, 1}};
+
+int register_all() {
+  const bool all = std::getenv("EP_BENCH_ALL_TILES") != nullptr;
+  for (const Layer& l : kLayers) {
+    for (const ops::Conv2dTile& t : kVariants) {
+      if (!all && t.px) continue;
+      std::string name = std::string("conv2d/") + l.name + "/tile" + std::to_string(t.px) + "x" + std::to_string(t.ocv);
+      benchmark::RegisterBenchmark(name.c_str(), BM_Conv2d, l, t)->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+    }
+  }
+  return 0;
+}
+const int kRegistered = register_all();
+
+}  // namespace
+}  // namespace ep::bench
+
+BENCHMARK_MAIN();

@@ -1,0 +1,165 @@
+#include "ops/conv2d.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+namespace ep::ops {
+namespace {
+
+struct Push {
+  uint32_t c4in, h, w;
+  uint32_t c4out, ho, wo;
+  uint32_t pad_y, pad_x;
+  uint32_t tiles_x;
+  uint32_t block_offset;
+};
+
+constexpr uint32_t kLocalSize = 64;
+
+uint32_t blocks(const Conv2dShape& s, Conv2dTile t) { return (c4(s.cout) + t.ocv - 1) / t.ocv; }
+
+}  // namespace
+
+uint32_t c4(uint32_t channels) { return (channels + 3) / 4; }
+
+Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt) {
+  if (opt.tile.px && opt.tile.ocv) return opt.tile;
+  // From bench/bench_conv2d on lavapipe: about 16 accumulators per lane is the sweet spot;
+  // 1x1 kernels favour more output channels per lane, 3x3 more pixels (their input row is
+  // shared across the taps), thin-input stems many output channels.
+  if (s.kernel_w == 1) return {2, 4};
+  if (c4(s.cin) == 1) return {1, 4};
+  if (s.out_width() >= 16) return {4, 1};
+  return {2, 2};
+}
+
+uint64_t conv2d_input_bytes(const Conv2dShape& s) { return uint64_t(s.batch) * c4(s.cin) * s.height * s.width * 16; }
+uint64_t conv2d_output_bytes(const Conv2dShape& s) {
+  return uint64_t(s.batch) * c4(s.cout) * s.out_height() * s.out_width() * 16;
+}
+uint64_t conv2d_packed_weight_floats(const Conv2dShape& s, Conv2dTile t) {
+  return uint64_t(blocks(s, t)) * c4(s.cin) * s.kernel_h * s.kernel_w * t.ocv * 16;
+}
+uint64_t conv2d_packed_bias_floats(const Conv2dShape& s, Conv2dTile t) { return uint64_t(blocks(s, t)) * t.ocv * 4; }
+
+Status pack_conv2d_weights(const Conv2dShape& s, Conv2dTile t, const float* wt, const float* bias,
+                           std::span<float> pw, std::span<float> pb) {
+  if (pw.size() != conv2d_packed_weight_floats(s, t) || pb.size() != conv2d_packed_bias_floats(s, t)) {
+    return Status(StatusCode::kInvalidArgument, "conv2d: packed weight buffers have the wrong size");
+  }
+  std::memset(pw.data(), 0, pw.size_bytes());
+  std::memset(pb.data(), 0, pb.size_bytes());
+  const uint32_t cin4 = c4(s.cin), kh = s.kernel_h, kw = s.kernel_w;
+  for (uint32_t o = 0; o < s.cout; ++o) {
+    const uint32_t oc4 = o / 4, lane = o % 4, block = oc4 / t.ocv, j = oc4 % t.ocv;
+    pb[oc4 * 4 + lane] = bias ? bias[o] : 0.f;
+    for (uint32_t i = 0; i < s.cin; ++i) {
+      const uint32_t c = i / 4, ci = i % 4;
+      for (uint32_t y = 0; y < kh; ++y) {
+        for (uint32_t x = 0; x < kw; ++x) {
+          const uint64_t vec = ((((uint64_t(block) * cin4 + c) * kh + y) * kw + x) * t.ocv + j) * 4 + ci;
+          pw[vec * 4 + lane] = wt[((uint64_t(o) * s.cin + i) * kh + y) * kw + x];
+        }
+      }
+    }
+  }
+  return Status::ok();
+}
+
+void fold_batch_norm(uint32_t cout, uint32_t per_output, float* weight, float* bias, const float* gamma,
+                     const float* beta, const float* mean, const float* var, float eps) {
+  for (uint32_t o = 0; o < cout; ++o) {
+    const float scale = gamma[o] / std::sqrt(var[o] + eps);
+    for (uint32_t k = 0; k < per_output; ++k) weight[uint64_t(o) * per_output + k] *= scale;
+    bias[o] = (bias[o] - mean[o]) * scale + beta[o];
+  }
+}
+
+Status record_conv2d(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOptions& opt, vk::View input,
+                     vk::View weights, vk::View bias, vk::View residual, vk::View output) {
+  if (!s.batch || !s.cin || !s.cout || !s.height || !s.width || !s.kernel_h || !s.kernel_w || !s.stride ||
+      s.height + 2 * s.pad_h < s.kernel_h || s.width + 2 * s.pad_w < s.kernel_w) {
+    return Status::error(StatusCode::kInvalidArgument, "conv2d: bad shape %ux%ux%u k%ux%u s%u", s.cin, s.height,
+                         s.width, s.kernel_h, s.kernel_w, s.stride);
+  }
+  if (opt.residual && !residual.valid()) return Status(StatusCode::kInvalidArgument, "conv2d: residual add without a residual");
+  const Conv2dTile t = conv2d_tile(s, opt);
+  char shader[32];
+  std::snprintf(shader, sizeof(shader), "conv2d_px%u_oc%u", t.px, t.ocv);
+  const uint32_t ho = s.out_height(), wo = s.out_width();
+  const uint32_t tiles_x = (wo + t.px - 1) / t.px;
+  const uint64_t block_bytes = uint64_t(c4(s.cin)) * s.kernel_h * s.kernel_w * t.ocv * 64;
+  const uint32_t total_blocks = blocks(s, t);
+  const uint64_t max_range = g.context().limits().max_storage_buffer_range;
+  const uint32_t blocks_per_dispatch = static_cast<uint32_t>(std::min<uint64_t>(total_blocks, max_range / block_bytes));
+  if (blocks_per_dispatch == 0) {
+    return Status::error(StatusCode::kUnsupported, "conv2d: one output block (%llu bytes) exceeds a binding",
+                         static_cast<unsigned long long>(block_bytes));
+  }
+  const vk::SpecConstants spec{s.kernel_h, s.kernel_w, s.stride, static_cast<uint32_t>(opt.act), opt.residual ? 1u : 0u};
+  const uint64_t in_bytes = conv2d_input_bytes(s), out_bytes = conv2d_output_bytes(s);
+  for (uint32_t first = 0; first < total_blocks; first += blocks_per_dispatch) {
+    const uint32_t count = std::min(blocks_per_dispatch, total_blocks - first);
+    Push push{c4(s.cin), s.height, s.width, c4(s.cout), ho, wo, s.pad_h, s.pad_w, tiles_x, first};
+    const vk::Arg args[] = {
+        vk::in(input, in_bytes),
+        vk::in(weights.at(first * block_bytes), count * block_bytes),
+        vk::in(bias, conv2d_packed_bias_floats(s, t) * 4),
+        opt.residual ? vk::in(residual, out_bytes) : vk::in(bias, conv2d_packed_bias_floats(s, t) * 4),
+        vk::out(output, out_bytes),
+    };
+    EP_RETURN_IF_ERROR(g.dispatch(shader, spec, args, &push, sizeof(push),
+                                  {vk::div_up(uint64_t(ho) * tiles_x, kLocalSize), count, s.batch}));
+  }
+  return Status::ok();
+}
+
+void conv2d_reference(const Conv2dShape& s, const Conv2dOptions& opt, const float* in, const float* wt,
+                      const float* bias, const float* res, float* out) {
+  const uint32_t ho = s.out_height(), wo = s.out_width();
+  for (uint32_t n = 0; n < s.batch; ++n) {
+    for (uint32_t o = 0; o < s.cout; ++o) {
+      for (uint32_t oy = 0; oy < ho; ++oy) {
+        for (uint32_t ox = 0; ox < wo; ++ox) {
+          double acc = bias ? bias[o] : 0.0;
+          for (uint32_t i = 0; i < s.cin; ++i) {
+            for (uint32_t ky = 0; ky < s.kernel_h; ++ky) {
+              const int iy = int(oy * s.stride + ky) - int(s.pad_h);
+              if (iy < 0 || iy >= int(s.height)) continue;
+              for (uint32_t kx = 0; kx < s.kernel_w; ++kx) {
+                const int ix = int(ox * s.stride + kx) - int(s.pad_w);
+                if (ix < 0 || ix >= int(s.width)) continue;
+                acc += double(in[((uint64_t(n) * s.cin + i) * s.height + iy) * s.width + ix]) *
+                       wt[((uint64_t(o) * s.cin + i) * s.kernel_h + ky) * s.kernel_w + kx];
+              }
+            }
+          }
+          const uint64_t oi = ((uint64_t(n) * s.cout + o) * ho + oy) * wo + ox;
+          if (opt.residual) acc += res[oi];
+          out[oi] = activate(static_cast<float>(acc), opt.act);
+        }
+      }
+    }
+  }
+}
+
+void nchw_to_c4(uint32_t n, uint32_t c, uint32_t h, uint32_t w, const float* src, float* dst) {
+  const uint32_t cg = c4(c);
+  std::memset(dst, 0, sizeof(float) * uint64_t(n) * cg * h * w * 4);
+  for (uint32_t b = 0; b < n; ++b)
+    for (uint32_t ch = 0; ch < c; ++ch)
+      for (uint64_t p = 0; p < uint64_t(h) * w; ++p)
+        dst[((uint64_t(b) * cg + ch / 4) * h * w + p) * 4 + ch % 4] = src[(uint64_t(b) * c + ch) * h * w + p];
+}
+
+void c4_to_nchw(uint32_t n, uint32_t c, uint32_t h, uint32_t w, const float* src, float* dst) {
+  const uint32_t cg = c4(c);
+  for (uint32_t b = 0; b < n; ++b)
+    for (uint32_t ch = 0; ch < c; ++ch)
+      for (uint64_t p = 0; p < uint64_t(h) * w; ++p)
+        dst[(uint64_t(b) * c + ch) * h * w + p] = src[((uint64_t(b) * cg + ch / 4) * h * w + p) * 4 + ch % 4];
+}
+
+}  // namespace ep::ops

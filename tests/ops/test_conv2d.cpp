@@ -1,0 +1,108 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "ops/conv2d.h"
+#include "support/parity.h"
+#include "support/vk_fixture.h"
+
+namespace ep::ops {
+namespace {
+
+using test::GuardedBuffer;
+
+struct Case {
+  Conv2dShape s;
+  Activation act;
+  bool residual;
+  Conv2dTile tile;
+};
+
+Conv2dShape shape(uint32_t n, uint32_t cin, uint32_t h, uint32_t w, uint32_t cout, uint32_t k, uint32_t stride, uint32_t pad) {
+  Conv2dShape s;
+  s.batch = n; s.cin = cin; s.height = h; s.width = w; s.cout = cout;
+  s.kernel_h = s.kernel_w = k; s.stride = stride; s.pad_h = s.pad_w = pad;
+  return s;
+}
+
+class Conv2dParity : public test::VkTest, public ::testing::WithParamInterface<Case> {};
+
+TEST_P(Conv2dParity, MatchesUnfoldedReference) {
+  const Case c = GetParam();
+  const Conv2dShape& s = c.s;
+  const uint32_t ho = s.out_height(), wo = s.out_width();
+  const size_t n_in = size_t(s.batch) * s.cin * s.height * s.width;
+  const size_t n_out = size_t(s.batch) * s.cout * ho * wo;
+  const size_t per_out = size_t(s.cin) * s.kernel_h * s.kernel_w;
+  auto x = test::random_floats(n_in, 11);
+  auto w = test::random_floats(s.cout * per_out, 12, -0.5f, 0.5f);
+  auto gamma = test::random_floats(s.cout, 13, 0.5f, 1.5f), beta = test::random_floats(s.cout, 14);
+  auto mean = test::random_floats(s.cout, 15), var = test::random_floats(s.cout, 16, 0.2f, 2.f);
+  auto res = test::random_floats(n_out, 17);
+  const float eps = 1e-5f;
+
+  // Reference: conv without bias, then batch norm, residual and activation, in NCHW.
+  std::vector<float> want(n_out);
+  Conv2dOptions plain;
+  conv2d_reference(s, plain, x.data(), w.data(), nullptr, nullptr, want.data());
+  for (uint32_t b = 0; b < s.batch; ++b)
+    for (uint32_t o = 0; o < s.cout; ++o)
+      for (uint32_t p = 0; p < ho * wo; ++p) {
+        float& v = want[(size_t(b) * s.cout + o) * ho * wo + p];
+        v = (v - mean[o]) / std::sqrt(var[o] + eps) * gamma[o] + beta[o];
+        if (c.residual) v += res[(size_t(b) * s.cout + o) * ho * wo + p];
+        v = activate(v, c.act);
+      }
+
+  // Device: BN folded into weights and bias, C4 layout.
+  Conv2dOptions opt{c.act, c.residual, c.tile};
+  const Conv2dTile t = conv2d_tile(s, opt);
+  std::vector<float> wf = w, bf(s.cout, 0.f);
+  fold_batch_norm(s.cout, per_out, wf.data(), bf.data(), gamma.data(), beta.data(), mean.data(), var.data(), eps);
+  std::vector<float> pw(conv2d_packed_weight_floats(s, t)), pb(conv2d_packed_bias_floats(s, t));
+  ASSERT_TRUE(pack_conv2d_weights(s, t, wf.data(), bf.data(), pw, pb).is_ok());
+  std::vector<float> x4(conv2d_input_bytes(s) / 4), r4(conv2d_output_bytes(s) / 4);
+  nchw_to_c4(s.batch, s.cin, s.height, s.width, x.data(), x4.data());
+  nchw_to_c4(s.batch, s.cout, ho, wo, res.data(), r4.data());
+
+  vk::GraphBuilder g(test::device(), test::kernels());
+  GuardedBuffer gx(g, "x", x4.size(), x4.data()), gw(g, "w", pw.size(), pw.data()), gb(g, "b", pb.size(), pb.data());
+  GuardedBuffer gr(g, "res", r4.size(), r4.data()), go(g, "out", r4.size());
+  ASSERT_TRUE(record_conv2d(g, s, opt, gx.view(), gw.view(), gb.view(), gr.view(), go.view()).is_ok());
+  auto graph = g.build();
+  ASSERT_TRUE(graph.has_value()) << graph.status().message();
+  ASSERT_TRUE((*graph)->run(0).is_ok());
+  std::vector<float> got4 = go.read(**graph), got(n_out);
+  c4_to_nchw(s.batch, s.cout, ho, wo, got4.data(), got.data());
+  // Padding channels of the C4 output must be exactly zero (bias and weights are zero there).
+  for (uint32_t b = 0; b < s.batch; ++b)
+    for (uint32_t o = s.cout; o < c4(s.cout) * 4; ++o)
+      for (uint32_t p = 0; p < ho * wo; ++p) {
+        const float v = got4[((size_t(b) * c4(s.cout) + o / 4) * ho * wo + p) * 4 + o % 4];
+        ASSERT_EQ(v, c.act == Activation::kSigmoid ? 0.5f : 0.f);
+      }
+  // Tolerance: fp32 accumulation over up to ~600 terms in a different order than the double
+  // reference, and the fold's rounding: 1e-10 NMSE, 1e-4 absolute on O(1..10) outputs.
+  EXPECT_PARITY(got, want, 1e-10, 1e-4);
+  EXPECT_TRUE(go.guards_intact(**graph));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Ops, Conv2dParity,
+    ::testing::Values(
+        Case{shape(1, 3, 17, 19, 16, 7, 2, 3), Activation::kRelu, false, {}},    // stem-like, odd size
+        Case{shape(2, 16, 9, 11, 12, 1, 1, 0), Activation::kNone, false, {}},    // 1x1, batch 2
+        Case{shape(1, 8, 13, 10, 8, 3, 1, 1), Activation::kRelu, true, {}},      // 3x3 + residual
+        Case{shape(1, 8, 13, 10, 20, 3, 2, 1), Activation::kRelu, false, {}},    // 3x3 stride 2
+        Case{shape(1, 12, 7, 7, 24, 1, 2, 0), Activation::kNone, false, {}},     // strided 1x1 downsample
+        Case{shape(1, 5, 6, 9, 7, 3, 1, 1), Activation::kElu, false, {}},        // channels not a multiple of 4
+        Case{shape(1, 4, 5, 3, 2, 3, 1, 0), Activation::kNone, true, {}},        // tiny output, no pad
+        Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, true, {2, 4}},  // forced variants
+        Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, false, {1, 4}},
+        Case{shape(1, 16, 9, 23, 16, 3, 2, 1), Activation::kRelu, false, {8, 1}},
+        Case{shape(1, 16, 9, 9, 12, 1, 1, 0), Activation::kSigmoid, false, {4, 1}}));
+
+
+}  // namespace
+}  // namespace ep::ops

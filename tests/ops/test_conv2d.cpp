@@ -26,6 +26,12 @@ Conv2dShape shape(uint32_t n, uint32_t cin, uint32_t h, uint32_t w, uint32_t cou
   return s;
 }
 
+Conv2dShape rect(uint32_t cin, uint32_t h, uint32_t w, uint32_t cout, uint32_t kh, uint32_t kw, uint32_t ph, uint32_t pw) {
+  Conv2dShape s = shape(1, cin, h, w, cout, 1, 1, 0);
+  s.kernel_h = kh; s.kernel_w = kw; s.pad_h = ph; s.pad_w = pw;
+  return s;
+}
+
 class Conv2dParity : public test::VkTest, public ::testing::WithParamInterface<Case> {};
 
 TEST_P(Conv2dParity, MatchesUnfoldedReference) {
@@ -101,7 +107,9 @@ INSTANTIATE_TEST_SUITE_P(
         Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, true, {2, 4}},  // forced variants
         Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, false, {1, 4}},
         Case{shape(1, 16, 9, 23, 16, 3, 2, 1), Activation::kRelu, false, {8, 1}},
-        Case{shape(1, 16, 9, 9, 12, 1, 1, 0), Activation::kSigmoid, false, {4, 1}}));
+        Case{shape(1, 16, 9, 9, 12, 1, 1, 0), Activation::kSigmoid, false, {4, 1}},
+        Case{rect(8, 7, 12, 8, 3, 1, 1, 0), Activation::kNone, false, {}},       // non-square kernel and padding
+        Case{rect(8, 7, 12, 8, 1, 5, 0, 2), Activation::kNone, false, {4, 1}}));
 
 
 }  // namespace

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Proves the op parity tests can fail: applies one deliberate bug at a time to a shader,
+# rebuilds, runs that op's tests, and expects them to fail; the shader is restored afterwards.
+#   tools/check_tests_catch_broken_shaders.sh [build-dir]
+set -uo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build}
+# shader | sed expression (the bug) | gtest filter
+mutations=(
+  "shaders/elementwise.comp|s/if (OP == 1) x += b\[i\];/if (OP == 1) x -= b[i];/|*Elementwise*"
+  "shaders/elementwise.comp|s/o\[i\] = ep_activate4(x, ACT);/o[i + 1] = ep_activate4(x, ACT);/|*Elementwise*"
+  "shaders/conv2d.comp|s/vec4 v = acc\[i\]\[j\] + b;/vec4 v = acc[i][j];/|*Conv2d*"
+  "shaders/conv2d.comp|s/const int iy = int(oy \* STRIDE + ky) - int(p.pad_y);/const int iy = int(oy * STRIDE + ky) - int(p.pad_x);/|*Conv2d*"
+  "shaders/conv2d.comp|s/if (ox >= p.wo) break;/if (ox > p.wo) break;/|*Conv2d*"
+)
+status=0
+for m in "${mutations[@]}"; do
+  IFS='|' read -r file expr filter <<< "$m"
+  cp "$file" "$file.orig"
+  sed -i "$expr" "$file"
+  if cmp -s "$file" "$file.orig"; then
+    echo "MUTATION DID NOT APPLY: $file: $expr"; status=1
+  elif ! cmake --build "$build" > /dev/null 2>&1; then
+    echo "build failed for mutation (counts as caught): $file: $expr"
+  else
+    test_bin=$(find "$build/tests" -name test_ops -type f | head -n 1)
+    if EP_VK_DEVICE=llvmpipe "$test_bin" --gtest_filter="$filter" > /dev/null 2>&1; then
+      echo "NOT CAUGHT: $file: $expr"; status=1
+    else
+      echo "caught: $file: $expr"
+    fi
+  fi
+  mv "$file.orig" "$file"
+  touch "$file"  # newer than the outputs built from the mutated copy
+done
+cmake --build "$build" > /dev/null 2>&1
+exit $status

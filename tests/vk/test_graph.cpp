@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <vector>
 
 #include "ops/elementwise.h"
@@ -121,6 +122,84 @@ TEST_F(GraphTest, UnknownShaderIsNotFound) {
   TensorId a = g.tensor("a", 64, MemoryCategory::kState);
   Arg args[] = {in(a, 64)};
   EXPECT_EQ(g.dispatch("no_such_shader", {}, args, nullptr, 0, {}).code(), StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace ep::vk
+
+namespace ep::vk {
+namespace {
+
+TEST_F(GraphTest, TensorsLargerThanOneAllocationAreReportedNotCrashed) {
+  ContextOptions o = options_from_environment();
+  o.max_allocation_bytes_override = 1 << 20;  // pretend the device allows 1 MiB per allocation
+  auto small = Context::create(o);
+  ASSERT_TRUE(small.has_value());
+  auto kc = KernelCache::create(**small);
+  ASSERT_TRUE(kc.has_value());
+  GraphBuilder g(**small, **kc);
+  g.tensor("huge weights", 2 << 20, MemoryCategory::kWeights);
+  auto graph = g.build();
+  ASSERT_FALSE(graph.has_value());
+  EXPECT_EQ(graph.status().code(), StatusCode::kOutOfMemory);
+  EXPECT_NE(std::string(graph.status().message()).find("huge weights"), std::string::npos);
+}
+
+TEST_F(GraphTest, WeightsSpreadOverSeveralAllocationsWhenNeeded) {
+  ContextOptions o = options_from_environment();
+  o.max_allocation_bytes_override = 1 << 20;
+  auto small = Context::create(o);
+  ASSERT_TRUE(small.has_value());
+  auto kc = KernelCache::create(**small);
+  ASSERT_TRUE(kc.has_value());
+  GraphBuilder g(**small, **kc);
+  std::vector<float> data(192 * 1024, 2.f);  // 768 KiB each: two cannot share a 1 MiB block
+  TensorId a = g.tensor("a", data.size() * 4, MemoryCategory::kWeights, data.data());
+  TensorId b = g.tensor("b", data.size() * 4, MemoryCategory::kWeights, data.data());
+  TensorId c = g.tensor("c", data.size() * 4, MemoryCategory::kState);
+  ops::ElementwiseParams p{ops::ElementwiseOp::kAdd, ops::Activation::kNone, uint32_t(data.size()), 0};
+  ASSERT_TRUE(ops::record_elementwise(g, p, a, b, c).is_ok());
+  auto graph = g.build();
+  ASSERT_TRUE(graph.has_value()) << graph.status().message();
+  EXPECT_EQ((*graph)->footprint().blocks[int(MemoryCategory::kWeights)], 2u);
+  ASSERT_TRUE((*graph)->run(0).is_ok());
+  std::vector<float> out(data.size());
+  ASSERT_TRUE((*graph)->download(c, out.data(), out.size() * 4).is_ok());
+  EXPECT_EQ(out.front(), 4.f);
+  EXPECT_EQ(out.back(), 4.f);
+}
+
+TEST_F(GraphTest, PipelineCacheRoundTripsThroughAFile) {
+  const std::string path = ::testing::TempDir() + "ep_pipeline_cache.bin";
+  std::remove(path.c_str());
+  {
+    auto kc = KernelCache::create(device(), path);
+    ASSERT_TRUE(kc.has_value());
+    ASSERT_TRUE((*kc)->get("elementwise", {1, 0}).has_value());
+    ASSERT_TRUE((*kc)->save().is_ok());
+  }
+  FILE* f = std::fopen(path.c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  std::fseek(f, 0, SEEK_END);
+  EXPECT_GT(std::ftell(f), 0);
+  std::fclose(f);
+  auto again = KernelCache::create(device(), path);  // seeded from the file
+  ASSERT_TRUE(again.has_value());
+  EXPECT_TRUE((*again)->get("elementwise", {1, 0}).has_value());
+  std::remove(path.c_str());
+}
+
+TEST_F(GraphTest, KernelInterfaceMismatchIsRefused) {
+  GraphBuilder g(device(), kernels());
+  TensorId a = g.tensor("a", 64, MemoryCategory::kState);
+  const Arg two[] = {in(a, 64), out(a, 64)};
+  const uint32_t push[2] = {16, 0};
+  Status s = g.dispatch("elementwise", {}, two, push, sizeof(push), {});
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("bindings"), std::string::npos);
+  const Arg three[] = {in(a, 64), in(a, 64), out(a, 64)};
+  s = g.dispatch("elementwise", {}, three, push, 4, {});
+  EXPECT_NE(std::string(s.message()).find("push-constant"), std::string::npos);
 }
 
 }  // namespace

@@ -25,6 +25,8 @@ file(GLOB EP_RUNTIME_SOURCES CONFIGURE_DEPENDS
 add_library(ep_runtime STATIC ${EP_RUNTIME_SOURCES})
 target_include_directories(ep_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ep_runtime PUBLIC ep_core ep_shaders Vulkan::Vulkan)
+# ops/image_resize.cpp: the host resize of camera images (bit-exact with the official cv2 path).
+target_link_libraries(ep_runtime PRIVATE OpenCV::core OpenCV::imgproc)
 
 # Binaries that report allocation counts link this instead of ep_alloc_hooks directly; in
 # sanitizer builds the sanitizer owns malloc, so the hooks are left out.

@@ -9,8 +9,14 @@ target_link_libraries(ep_test_support PUBLIC ep_runtime GTest::gtest)
 function(ep_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  # The environment is set from a script run after discovery: gtest_discover_tests(PROPERTIES)
+  # splits a multi-variable ENVIRONMENT list into separate arguments and keeps only the first.
+  set(env_script ${CMAKE_CURRENT_BINARY_DIR}/${name}_environment.cmake)
+  file(WRITE ${env_script}
+    "set_tests_properties(\${${name}_TESTS} PROPERTIES ENVIRONMENT "
+    "\"EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}\")\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${env_script})
 endfunction()
 
 # One folder per area, each with its own CMakeLists.txt declaring its test binaries.

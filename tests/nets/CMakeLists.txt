@@ -1,0 +1,1 @@
+ep_test(test_nets test_resnet.cpp resnet_cpu.cpp)

@@ -5,16 +5,24 @@
 // Work split (tuned for lavapipe, where each invocation is one SIMD lane and per-lane buffer
 // reads are gathers): an invocation computes PX adjacent output pixels of one row for OCV
 // vec4 blocks of output channels. All invocations of a workgroup share the output channels
-// (gl_WorkGroupID.y), so weight reads are uniform across the workgroup; inputs of a row are
-// loaded once per (cin4, ky) and reused across the kx taps.
+// (gl_WorkGroupID.y). Lavapipe gathers uniform reads per lane like any other, so with
+// SHARED_WEIGHTS each lane of a subgroup loads a share of the weights and subgroup shuffles
+// hand them to all lanes (measured: about 2x faster); SHARED_WEIGHTS=0 is the fallback for
+// devices without subgroup shuffles. Inputs of a row are loaded once per (cin4, ky) and reused
+// across the kx taps.
 //
 //   input   [N][C4in][H][W] vec4          weights [OCB][C4in][KH][KW][OCV][4] vec4
 //   bias    [OCB * OCV] vec4              output  [N][C4out][Ho][Wo] vec4 (residual alike)
 // where OCB = ceil(C4out / OCV) output blocks; padded weight blocks are zero.
 #extension GL_GOOGLE_include_directive : require
 #include "activation.glsl"
+#ifndef SHARED_WEIGHTS
+#define SHARED_WEIGHTS 1
+#endif
+#if SHARED_WEIGHTS
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
+#endif
 
 #ifndef PX
 #define PX 4
@@ -29,7 +37,7 @@ layout(constant_id = 1) const uint KW = 3;
 layout(constant_id = 2) const uint STRIDE = 1;
 layout(constant_id = 3) const uint ACT = 0;
 layout(constant_id = 4) const uint RESIDUAL = 0;
-layout(constant_id = 5) const uint SG = 8;
+layout(constant_id = 5) const uint SG = 8;  // subgroup size (SHARED_WEIGHTS variants)
 
 layout(std430, binding = 0) readonly buffer Input { vec4 x[]; };
 layout(std430, binding = 1) readonly buffer Weights { vec4 w[]; };
@@ -51,7 +59,9 @@ void main() {
   const uint tile_raw = gl_GlobalInvocationID.x;
   const bool in_range = tile_raw < p.ho * p.tiles_x;
   const uint tile = in_range ? tile_raw : 0;
+#if SHARED_WEIGHTS
   const uint lane = gl_SubgroupInvocationID;
+#endif
   const uint block = gl_WorkGroupID.y;            // uniform: index into this dispatch's weights
   const uint n = gl_WorkGroupID.z;
   const uint oy = tile / p.tiles_x;
@@ -75,6 +85,7 @@ void main() {
         row[s] = (row_ok && ix >= 0 && ix < int(p.w)) ? x[in_base + uint(iy) * p.w + uint(ix)] : vec4(0.0);
       }
       const uint w_base = w_base_c + ky * KW * OCV * 4;
+#if SHARED_WEIGHTS
       // Each lane loads a share of this row's weights; shuffles hand them to every lane.
       const uint WCOUNT = KW * OCV * 4;
       vec4 mine[(KW * OCV * 4 + SG - 1) / SG];
@@ -82,13 +93,18 @@ void main() {
         const uint idx = r * SG + lane;
         mine[r] = idx < WCOUNT ? w[w_base + idx] : vec4(0.0);
       }
+#endif
       for (uint kx = 0; kx < KW; ++kx) {
         for (uint j = 0; j < OCV; ++j) {
           const uint k = (kx * OCV + j) * 4;
+#if SHARED_WEIGHTS
           const vec4 w0 = subgroupShuffle(mine[k / SG], k % SG);
           const vec4 w1 = subgroupShuffle(mine[(k + 1) / SG], (k + 1) % SG);
           const vec4 w2 = subgroupShuffle(mine[(k + 2) / SG], (k + 2) % SG);
           const vec4 w3 = subgroupShuffle(mine[(k + 3) / SG], (k + 3) % SG);
+#else
+          const vec4 w0 = w[w_base + k], w1 = w[w_base + k + 1], w2 = w[w_base + k + 2], w3 = w[w_base + k + 3];
+#endif
           for (uint i = 0; i < PX; ++i) {
             const vec4 v = row[i * STRIDE + kx];
             acc[i][j] += w0 * v.x + w1 * v.y + w2 * v.z + w3 * v.w;

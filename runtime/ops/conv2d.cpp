@@ -86,8 +86,10 @@ Status record_conv2d(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOpti
   }
   if (opt.residual && !residual.valid()) return Status(StatusCode::kInvalidArgument, "conv2d: residual add without a residual");
   const Conv2dTile t = conv2d_tile(s, opt);
-  char shader[32];
-  std::snprintf(shader, sizeof(shader), "conv2d_px%u_oc%u", t.px, t.ocv);
+  const vk::DeviceFeatures& f = g.context().features();
+  const bool shared = opt.shared_weights && f.subgroup_shuffle && f.subgroup_size >= 4 && kLocalSize % f.subgroup_size == 0;
+  char shader[40];
+  std::snprintf(shader, sizeof(shader), "conv2d_px%u_oc%u%s", t.px, t.ocv, shared ? "" : "_plain");
   const uint32_t ho = s.out_height(), wo = s.out_width();
   const uint32_t tiles_x = (wo + t.px - 1) / t.px;
   const uint64_t block_bytes = uint64_t(c4(s.cin)) * s.kernel_h * s.kernel_w * t.ocv * 64;
@@ -98,7 +100,8 @@ Status record_conv2d(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOpti
     return Status::error(StatusCode::kUnsupported, "conv2d: one output block (%llu bytes) exceeds a binding",
                          static_cast<unsigned long long>(block_bytes));
   }
-  const vk::SpecConstants spec{s.kernel_h, s.kernel_w, s.stride, static_cast<uint32_t>(opt.act), opt.residual ? 1u : 0u};
+  const vk::SpecConstants spec{s.kernel_h, s.kernel_w, s.stride, static_cast<uint32_t>(opt.act), opt.residual ? 1u : 0u,
+                               shared ? f.subgroup_size : 1u};
   const uint64_t in_bytes = conv2d_input_bytes(s), out_bytes = conv2d_output_bytes(s);
   for (uint32_t first = 0; first < total_blocks; first += blocks_per_dispatch) {
     const uint32_t count = std::min(blocks_per_dispatch, total_blocks - first);

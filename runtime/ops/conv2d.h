@@ -35,6 +35,7 @@ struct Conv2dOptions {
   Activation act = Activation::kNone;
   bool residual = false;  // out = act(conv(x) + bias + residual)
   Conv2dTile tile;        // benchmarks force variants; packing must use the same tile
+  bool shared_weights = true;  // false forces the variant without subgroup shuffles
 };
 
 // The tile record_conv2d uses for this shape and these options.

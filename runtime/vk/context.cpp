@@ -253,9 +253,34 @@ Status Context::init_device() {
   qi.queueFamilyIndex = queue_family_;
   qi.queueCount = 1;
   qi.pQueuePriorities = &priority;
+  // Optional features the sparse ops need: 64-bit integers and 64-bit buffer atomics (the
+  // voxel hash keys), and subgroup shuffles (shared weight loads).
+  VkPhysicalDeviceShaderAtomicInt64Features atomics64{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
+  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  f2.pNext = &atomics64;
+  vkGetPhysicalDeviceFeatures2(physical_, &f2);
+  features_.int64 = f2.features.shaderInt64;
+  features_.int64_atomics = features_.int64 && atomics64.shaderBufferInt64Atomics;
+  VkPhysicalDeviceSubgroupProperties sub{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &sub;
+  vkGetPhysicalDeviceProperties2(physical_, &p2);
+  features_.subgroup_size = sub.subgroupSize;
+  features_.subgroup_shuffle = (sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) &&
+                               (sub.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT);
+
+  VkPhysicalDeviceFeatures enabled{};
+  enabled.shaderInt64 = features_.int64;
+  VkPhysicalDeviceShaderAtomicInt64Features enable64{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
+  enable64.shaderBufferInt64Atomics = features_.int64_atomics;
+  const char* ext_atomic64 = VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME;
   VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  di.pNext = features_.int64_atomics ? &enable64 : nullptr;
   di.queueCreateInfoCount = 1;
   di.pQueueCreateInfos = &qi;
+  di.pEnabledFeatures = &enabled;
+  di.enabledExtensionCount = features_.int64_atomics ? 1 : 0;
+  di.ppEnabledExtensionNames = &ext_atomic64;
   EP_VK_RETURN_IF_ERROR(vkCreateDevice(physical_, &di, nullptr, &device_), "vkCreateDevice");
   ++counts_.objects;
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);

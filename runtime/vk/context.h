@@ -49,6 +49,13 @@ struct DeviceLimits {
   uint64_t device_local_bytes = 0;  // size of the largest device-local heap
 };
 
+struct DeviceFeatures {
+  bool int64 = false;
+  bool int64_atomics = false;     // required by the voxel hash
+  bool subgroup_shuffle = false;  // required by the shared-weight conv shaders
+  uint32_t subgroup_size = 0;
+};
+
 struct CreationCounts {
   uint64_t objects = 0;      // vkCreate* and vkAllocate{CommandBuffers,DescriptorSets}
   uint64_t allocations = 0;  // vkAllocateMemory
@@ -68,6 +75,7 @@ class Context {
   VkQueue queue() const { return queue_; }
   uint32_t queue_family() const { return queue_family_; }
   const DeviceLimits& limits() const { return limits_; }
+  const DeviceFeatures& features() const { return features_; }
   const std::string& device_name() const { return device_name_; }
   bool is_cpu_device() const { return device_type_ == VK_PHYSICAL_DEVICE_TYPE_CPU; }
   const ContextOptions& options() const { return options_; }
@@ -125,6 +133,7 @@ class Context {
   VkPhysicalDeviceType device_type_ = VK_PHYSICAL_DEVICE_TYPE_OTHER;
   VkPhysicalDeviceMemoryProperties memory_props_{};
   DeviceLimits limits_;
+  DeviceFeatures features_;
   std::string device_name_;
   bool validation_ = false;
   bool sealed_ = false;

@@ -17,6 +17,7 @@ struct Case {
   Activation act;
   bool residual;
   Conv2dTile tile;
+  bool shared_weights = true;
 };
 
 Conv2dShape shape(uint32_t n, uint32_t cin, uint32_t h, uint32_t w, uint32_t cout, uint32_t k, uint32_t stride, uint32_t pad) {
@@ -62,7 +63,7 @@ TEST_P(Conv2dParity, MatchesUnfoldedReference) {
       }
 
   // Device: BN folded into weights and bias, C4 layout.
-  Conv2dOptions opt{c.act, c.residual, c.tile};
+  Conv2dOptions opt{c.act, c.residual, c.tile, c.shared_weights};
   const Conv2dTile t = conv2d_tile(s, opt);
   std::vector<float> wf = w, bf(s.cout, 0.f);
   fold_batch_norm(s.cout, per_out, wf.data(), bf.data(), gamma.data(), beta.data(), mean.data(), var.data(), eps);
@@ -109,7 +110,9 @@ INSTANTIATE_TEST_SUITE_P(
         Case{shape(1, 16, 9, 23, 16, 3, 2, 1), Activation::kRelu, false, {8, 1}},
         Case{shape(1, 16, 9, 9, 12, 1, 1, 0), Activation::kSigmoid, false, {4, 1}},
         Case{rect(8, 7, 12, 8, 3, 1, 1, 0), Activation::kNone, false, {}},       // non-square kernel and padding
-        Case{rect(8, 7, 12, 8, 1, 5, 0, 2), Activation::kNone, false, {4, 1}}));
+        Case{rect(8, 7, 12, 8, 1, 5, 0, 2), Activation::kNone, false, {4, 1}},
+        Case{shape(1, 8, 13, 10, 8, 3, 1, 1), Activation::kRelu, true, {}, false},  // without subgroup shuffles
+        Case{shape(1, 12, 7, 7, 24, 1, 2, 0), Activation::kNone, false, {2, 4}, false}));
 
 
 }  // namespace

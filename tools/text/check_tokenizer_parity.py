@@ -22,26 +22,26 @@ import prompt_corpus  # noqa: E402
 PATTERN = r"""'s|'t|'re|'ve|'m|'ll|'d| ?\p{L}+| ?\p{N}+| ?[^\s\p{L}\p{N}]+|\s+(?!\S)|\s+"""
 
 
-def code_point_sweep():
-    """Strings that put every assigned code point next to letters, digits, spaces and itself."""
+def code_point_sweep(group=24):
+    """Strings that put every assigned code point next to letters, digits, spaces and
+    punctuation; short enough that none is truncated, so every code point is compared."""
     cps = [cp for cp in range(0x110000)
            if unicodedata.category(chr(cp)) not in ("Cn", "Co", "Cs")]
     seps = ["", " ", "a", "1", "  ", "'", "\n"]
     out = []
-    for start in range(0, len(cps), 64):
-        group = cps[start:start + 64]
-        out.append("".join(chr(cp) + seps[k % len(seps)] for k, cp in enumerate(group)))
+    for start in range(0, len(cps), group):
+        chunk = cps[start:start + group]
+        out.append("".join(chr(cp) + seps[k % len(seps)] for k, cp in enumerate(chunk)))
     return out
 
 
-def check_pretokenizer(texts):
+def check_pretokenizer(texts, sweep):
     try:
         import regex
     except ImportError:
         print("pre-tokeniser vs regex: skipped (python3-regex not installed)")
         return 0
     pat = regex.compile(PATTERN)
-    sweep = code_point_sweep()
     bad = 0
     for t in texts + sweep:
         want = pat.findall(t)
@@ -65,7 +65,9 @@ def main():
         print(f"no vocab.json and merges.txt in {args.vocab}: skipped")
         return 77
 
-    cases = prompt_corpus.corpus()
+    corpus = prompt_corpus.corpus()
+    sweep = code_point_sweep()
+    cases = corpus + [(t.encode("utf-8"), t) for t in sweep]
     t0 = time.time()
     ref = bpe_tokenizer.load(args.vocab)
     expected = [None if text is None else ref.encode(text) for _, text in cases]
@@ -96,10 +98,10 @@ def main():
             mismatches += 1
             if mismatches <= 5:
                 print(f"differs on {text[:80]!r} ({len(raw)} bytes):\n  python {line[:300]}\n  c++    {got[:300]}")
-    print(f"tokenizer parity: {len(cases)} prompts ({truncated} truncated, "
-          f"{sum(1 for w in expected if w is None)} invalid UTF-8), {mismatches} differ; "
-          f"python {t1 - t0:.1f}s, c++ {t2 - t1:.2f}s")
-    bad = check_pretokenizer([t for _, t in cases if t is not None])
+    print(f"tokenizer parity: {len(corpus)} prompts ({truncated} truncated, "
+          f"{sum(1 for w in expected if w is None)} invalid UTF-8) and {len(sweep)} strings covering every "
+          f"assigned code point, {mismatches} differ; python {t1 - t0:.1f}s, c++ {t2 - t1:.2f}s")
+    bad = check_pretokenizer([t for _, t in corpus if t is not None], sweep)
     return 1 if mismatches or bad else 0
 
 

@@ -10,6 +10,7 @@ layout(push_constant) uniform Push {
   uint items_per_group;
   uint capacity;
   uint max_groups_x;  // fold into y beyond this (shaders index gid.x + gid.y * num_groups.x * local)
+  uint groups_z;      // fixed third dimension (e.g. output-channel blocks)
 } p;
 void main() {
   const uint n = min(counts[p.count_index], p.capacity);
@@ -21,5 +22,5 @@ void main() {
   }
   args[0] = groups;
   args[1] = groups == 0 ? 0 : y;
-  args[2] = 1;
+  args[2] = p.groups_z;
 }

@@ -1,0 +1,118 @@
+#include "ops/sparse_conv.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+
+#include "ops/kernel_map.h"
+#include "ops/prefix_scan.h"
+
+namespace ep::ops {
+namespace {
+
+struct Push {
+  uint32_t c4in, c4out, out_count, out_capacity, block_offset;
+};
+constexpr uint32_t kLocal = 64;
+uint32_t c4of(uint32_t c) { return (c + 3) / 4; }
+uint32_t blocks(const SparseConvParams& p, SparseConvTile t) { return (c4of(p.cout) + t.ocv - 1) / t.ocv; }
+
+}  // namespace
+
+SparseConvTile sparse_conv_tile(const SparseConvParams& p) {
+  if (p.tile.rows && p.tile.ocv) return p.tile;
+  if (c4of(p.cout) == 1) return {4, 1};
+  return {2, 2};
+}
+
+uint64_t sparse_feature_bytes(uint32_t rows, uint32_t channels) { return uint64_t(rows) * c4of(channels) * 16; }
+
+uint64_t sparse_conv_packed_weight_floats(const SparseConvParams& p) {
+  const SparseConvTile t = sparse_conv_tile(p);
+  return uint64_t(blocks(p, t)) * p.volume * c4of(p.cin) * t.ocv * 16;
+}
+
+uint64_t sparse_conv_packed_bias_floats(const SparseConvParams& p) {
+  const SparseConvTile t = sparse_conv_tile(p);
+  return uint64_t(blocks(p, t)) * t.ocv * 4;
+}
+
+Status pack_sparse_conv_weights(const SparseConvParams& p, const float* w, const float* bias, std::span<float> pw,
+                                std::span<float> pb) {
+  if (pw.size() != sparse_conv_packed_weight_floats(p) || pb.size() != sparse_conv_packed_bias_floats(p)) {
+    return Status(StatusCode::kInvalidArgument, "sparse conv: packed weight buffers have the wrong size");
+  }
+  const SparseConvTile t = sparse_conv_tile(p);
+  std::memset(pw.data(), 0, pw.size_bytes());
+  std::memset(pb.data(), 0, pb.size_bytes());
+  const uint32_t cin4 = c4of(p.cin);
+  for (uint32_t o = 0; o < p.cout; ++o) {
+    const uint32_t oc4 = o / 4, lane = o % 4, block = oc4 / t.ocv, j = oc4 % t.ocv;
+    pb[oc4 * 4 + lane] = bias ? bias[o] : 0.f;
+    for (uint32_t k = 0; k < p.volume; ++k) {
+      for (uint32_t i = 0; i < p.cin; ++i) {
+        const uint64_t vec = (((uint64_t(block) * p.volume + k) * cin4 + i / 4) * t.ocv + j) * 4 + i % 4;
+        pw[vec * 4 + lane] = w[(uint64_t(k) * p.cin + i) * p.cout + o];
+      }
+    }
+  }
+  return Status::ok();
+}
+
+Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::View input, vk::View nbr,
+                          vk::View weights, vk::View bias, vk::View residual, vk::View output, vk::View counts) {
+  if (!p.volume || !p.cin || !p.cout || !p.out_capacity) {
+    return Status(StatusCode::kInvalidArgument, "sparse conv: volume, channels and capacity must be positive");
+  }
+  if (p.residual && !residual.valid()) return Status(StatusCode::kInvalidArgument, "sparse conv: residual missing");
+  const SparseConvTile t = sparse_conv_tile(p);
+  const vk::DeviceFeatures& f = g.context().features();
+  const bool shared = p.shared_weights && f.subgroup_shuffle && f.subgroup_size >= 4 && kLocal % f.subgroup_size == 0;
+  char shader[40];
+  std::snprintf(shader, sizeof(shader), "sparse_conv_r%u_oc%u%s", t.rows, t.ocv, shared ? "" : "_plain");
+  const uint32_t total_blocks = blocks(p, t);
+  const uint64_t block_bytes = uint64_t(p.volume) * c4of(p.cin) * t.ocv * 64;
+  const uint64_t max_range = g.context().limits().max_storage_buffer_range;
+  const uint32_t per_dispatch = static_cast<uint32_t>(std::min<uint64_t>(total_blocks, max_range / block_bytes));
+  if (!per_dispatch) return Status(StatusCode::kUnsupported, "sparse conv: one output block exceeds a binding");
+  const uint64_t in_bytes = g.tensor_bytes(input.tensor) - input.offset;
+  const uint64_t out_bytes = sparse_feature_bytes(p.out_capacity, p.cout);
+  const uint64_t bias_bytes = sparse_conv_packed_bias_floats(p) * 4;
+  const vk::SpecConstants spec{p.volume, static_cast<uint32_t>(p.act), p.residual ? 1u : 0u, shared ? f.subgroup_size : 1u};
+  for (uint32_t first = 0; first < total_blocks; first += per_dispatch) {
+    const uint32_t count = std::min(per_dispatch, total_blocks - first);
+    vk::View args = g.tensor("sparse conv args", 12, vk::MemoryCategory::kActivations);
+    EP_RETURN_IF_ERROR(record_indirect_args(g, counts, p.out_count_index, kLocal * t.rows, p.out_capacity, args, count));
+    const Push push{c4of(p.cin), c4of(p.cout), p.out_count_index, p.out_capacity, first};
+    const vk::Arg a[] = {
+        vk::in(input, in_bytes),
+        vk::in(nbr, uint64_t(p.out_capacity) * p.volume * 4),
+        vk::in(weights.at(first * block_bytes), count * block_bytes),
+        vk::in(bias, bias_bytes),
+        p.residual ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes),
+        vk::out(output, out_bytes),
+        vk::in(counts, uint64_t(p.out_count_index + 1) * 4),
+    };
+    EP_RETURN_IF_ERROR(g.dispatch_indirect(shader, spec, a, &push, sizeof(push), args.tensor, args.offset));
+  }
+  return Status::ok();
+}
+
+void sparse_conv_reference(const SparseConvParams& p, std::span<const uint32_t> nbr, const float* in, const float* w,
+                           const float* bias, const float* res, float* out) {
+  const size_t rows = nbr.size() / p.volume;
+  for (size_t o = 0; o < rows; ++o) {
+    for (uint32_t c = 0; c < p.cout; ++c) {
+      double acc = bias ? bias[c] : 0.0;
+      for (uint32_t k = 0; k < p.volume; ++k) {
+        const uint32_t src = nbr[o * p.volume + k];
+        if (src == kNoRow) continue;
+        for (uint32_t i = 0; i < p.cin; ++i) acc += double(in[size_t(src) * p.cin + i]) * w[(size_t(k) * p.cin + i) * p.cout + c];
+      }
+      if (p.residual) acc += res[o * p.cout + c];
+      out[o * p.cout + c] = activate(static_cast<float>(acc), p.act);
+    }
+  }
+}
+
+}  // namespace ep::ops

@@ -1,0 +1,48 @@
+// Sparse 3D convolution over a kernel map (ops/kernel_map.h), MinkowskiEngine semantics:
+// out[o] = act(bias + sum_k W[k]^T in[nbr[o][k]] (+ residual[o])). Weights come in ME's layout
+// [K][Cin][Cout] with batch norm folded (models/FORMAT.md) and are packed once at start-up.
+// Feature rows are [rows][C] floats with C padded to a multiple of 4. Output rows are counted
+// on the device; every counted row gets the bias (rows without neighbours included).
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+#include "core/status.h"
+#include "ops/activation.h"
+#include "vk/graph.h"
+
+namespace ep::ops {
+
+struct SparseConvTile {
+  uint32_t rows = 0, ocv = 0;  // {0, 0} = automatic
+};
+
+struct SparseConvParams {
+  uint32_t volume = 27;  // kernel map entries per row (27, 8 or 1)
+  uint32_t cin = 0, cout = 0;
+  Activation act = Activation::kNone;
+  bool residual = false;
+  uint32_t out_capacity = 0;
+  uint32_t out_count_index = 0;  // counts[] slot with the output rows
+  SparseConvTile tile;
+  bool shared_weights = true;
+};
+
+SparseConvTile sparse_conv_tile(const SparseConvParams& p);
+uint64_t sparse_conv_packed_weight_floats(const SparseConvParams& p);
+uint64_t sparse_conv_packed_bias_floats(const SparseConvParams& p);
+uint64_t sparse_feature_bytes(uint32_t rows, uint32_t channels);  // rows x C4 x 16
+
+// weight_kio: [volume][cin][cout]; bias: [cout] or null.
+Status pack_sparse_conv_weights(const SparseConvParams& p, const float* weight_kio, const float* bias,
+                                std::span<float> packed_weights, std::span<float> packed_bias);
+
+Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::View input, vk::View nbr,
+                          vk::View weights, vk::View bias, vk::View residual, vk::View output, vk::View counts);
+
+// Reference on unpadded [rows][C] features; rows = nbr.size() / volume.
+void sparse_conv_reference(const SparseConvParams& p, std::span<const uint32_t> nbr, const float* input,
+                           const float* weight_kio, const float* bias, const float* residual, float* output);
+
+}  // namespace ep::ops

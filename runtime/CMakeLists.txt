@@ -24,7 +24,9 @@ file(GLOB EP_RUNTIME_SOURCES CONFIGURE_DEPENDS
   vk/*.cpp plan/*.cpp ops/*.cpp io/*.cpp model/*.cpp nets/*.cpp perception/*.cpp text/*.cpp eval/*.cpp)
 add_library(ep_runtime STATIC ${EP_RUNTIME_SOURCES})
 target_include_directories(ep_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ep_runtime PUBLIC ep_core ep_shaders Vulkan::Vulkan)
+# zlib's crc32 checks model files (runtime/model).
+find_package(ZLIB REQUIRED)
+target_link_libraries(ep_runtime PUBLIC ep_core ep_shaders Vulkan::Vulkan PRIVATE ZLIB::ZLIB)
 
 # Binaries that report allocation counts link this instead of ep_alloc_hooks directly; in
 # sanitizer builds the sanitizer owns malloc, so the hooks are left out.

@@ -134,7 +134,7 @@ Expected<const HyperValue*> HyperTable::typed(std::string_view key, HyperType a,
     return Status::error(StatusCode::kNotFound, "hyper-parameter '%.*s' is missing", int(key.size()), key.data());
   }
   if (v->type != a && v->type != b) {
-    return Status::error(StatusCode::kInvalidArgument, "hyper-parameter '%.*s' is a %s, expected a %s",
+    return Status::error(StatusCode::kInvalidArgument, "hyper-parameter '%.*s' has type %s, expected %s",
                          int(key.size()), key.data(), hyper_type_name(v->type), hyper_type_name(a));
   }
   return v;

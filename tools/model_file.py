@@ -83,7 +83,7 @@ def encode_blobs(blobs: Dict[str, bytes]) -> bytes:
 
 def write_model_file(path: str, kind: str, variant: str, hyper: Dict[str, object], class_names: List[str],
                      blobs: Dict[str, bytes], tensors: List[Tuple[str, np.ndarray]], dtype: str = "fp32",
-                     log=None) -> Dict[str, object]:
+                     log=None, alignment: int = ALIGNMENT) -> Dict[str, object]:
     """Writes the file; tensors are float arrays, stored as `dtype`. Returns a summary."""
     dt = DTYPE_IDS[dtype]
     npdt = DTYPE_NUMPY[dt]
@@ -101,12 +101,12 @@ def write_model_file(path: str, kind: str, variant: str, hyper: Dict[str, object
         pos += len(blob)
     tensors_offset = pos
     pos += tbytes
-    data_offset = _align(pos, ALIGNMENT)
+    data_offset = _align(pos, alignment)
     offsets = []
     cur = data_offset
     for _, a in tensors:
         offsets.append(cur)
-        cur = _align(cur + a.size * npdt.itemsize, ALIGNMENT)
+        cur = _align(cur + a.size * npdt.itemsize, alignment)
     data_end = offsets[-1] + tensors[-1][1].size * npdt.itemsize if tensors else data_offset
     data_bytes = data_end - data_offset
     file_bytes = data_end + FOOTER_BYTES
@@ -118,7 +118,7 @@ def write_model_file(path: str, kind: str, variant: str, hyper: Dict[str, object
         table += TENSOR_ENTRY.pack(len(nb), dt, a.ndim, 0, off, a.size * npdt.itemsize)
         table += struct.pack(f"<{a.ndim}Q", *a.shape) + nb
     assert len(table) == tbytes
-    header = HEADER.pack(MAGIC, VERSION, KIND_IDS[kind], HEADER_BYTES, ALIGNMENT, file_bytes,
+    header = HEADER.pack(MAGIC, VERSION, KIND_IDS[kind], HEADER_BYTES, alignment, file_bytes,
                          sections[0][0], sections[0][1], 0,
                          sections[1][0], len(hb), len(hyper),
                          sections[2][0], len(cb), len(class_names),

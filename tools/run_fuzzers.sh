@@ -12,6 +12,13 @@ mkdir -p build-fuzz/corpus
 for t in "${targets[@]}"; do
   exe=$(find build-fuzz -type f -name "$t" -perm -u+x | head -n 1)
   mkdir -p "build-fuzz/corpus/$t"
+  # A target may ship a seed generator, tests/fuzz/<target>.seeds.py OUT_DIR (read-only seeds).
+  seeds=()
+  if [ -f "tests/fuzz/$t.seeds.py" ]; then
+    /usr/bin/python3 "tests/fuzz/$t.seeds.py" "build-fuzz/seeds/$t"
+    seeds=("build-fuzz/seeds/$t")
+  fi
   echo "== $t for ${secs}s"
-  "$exe" -max_total_time="$secs" -print_final_stats=1 "build-fuzz/corpus/$t" 2>&1 | grep -E "stat::number_of_executed_units|ERROR|SUMMARY" || true
+  "$exe" -max_total_time="$secs" -print_final_stats=1 "build-fuzz/corpus/$t" "${seeds[@]}" 2>&1 |
+    grep -E "stat::number_of_executed_units|ERROR|SUMMARY" || true
 done

@@ -1,0 +1,1 @@
+ep_fuzzer(fuzz_model_file fuzz_model_file.cpp LIBS ep_runtime)

@@ -313,37 +313,63 @@ def check_keys(kind: str, sd: dict, entries: list, variant_hint: str) -> None:
 
 def fold_conv(e: md.Conv, sd: dict, eps: float):
     """Returns (weight, bias or None) as float32 arrays, the batch norm folded in (in float64)."""
-    w = sd[e.key].detach().to(torch.float64).numpy()
+    w = sd[e.key].detach().to(torch.float64)
     b = None
     if e.bias:
-        b = sd[e.bias_key].detach().to(torch.float64).numpy().reshape(-1)
+        b = sd[e.bias_key].detach().to(torch.float64).reshape(-1)
     if e.bn:
-        g = sd[e.bn + ".weight"].detach().to(torch.float64).numpy()
-        beta = sd[e.bn + ".bias"].detach().to(torch.float64).numpy()
-        mean = sd[e.bn + ".running_mean"].detach().to(torch.float64).numpy()
-        var = sd[e.bn + ".running_var"].detach().to(torch.float64).numpy()
-        s = g / np.sqrt(var + eps)
-        shape = [1] * w.ndim
-        axis = md.OUT_AXIS[e.layout] % w.ndim
-        shape[axis] = -1
-        w = w * s.reshape(shape)
+        g, beta, mean, var = (sd[e.bn + n].detach().to(torch.float64)
+                              for n in (".weight", ".bias", ".running_mean", ".running_var"))
+        s = g / torch.sqrt(var + eps)
+        shape = [1] * w.dim()
+        shape[md.OUT_AXIS[e.layout] % w.dim()] = -1
+        copied = w.data_ptr() != sd[e.key].data_ptr()  # .to() made a copy: scale it in place
+        w = w.mul_(s.reshape(shape)) if copied else w * s.reshape(shape)
         b = beta + ((b if b is not None else 0.0) - mean) * s
-    return w.astype(np.float32), (None if b is None else b.astype(np.float32))
+    return w.to(torch.float32).numpy(), (None if b is None else b.to(torch.float32).numpy())
 
 
-def file_tensor_values(entries: list, sd: dict, eps: float):
-    """(name, float32 array) in file order; mirrors md.file_tensors()."""
+def file_tensor_producers(entries: list, sd: dict, eps: float):
+    """(name, shape, produce) in file order, mirroring md.file_tensors(); produce() computes the
+    float32 values when the writer reaches the tensor, so a 3 GB model is folded one layer at a
+    time."""
     out = []
     for e in entries:
         if isinstance(e, md.Conv) and e.used:
-            w, b = fold_conv(e, sd, eps)
-            out.append((e.key, w))
-            if b is not None:
-                out.append((e.bias_key, b))
+            cache = {}
+
+            def weight(e=e, cache=cache):
+                cache["wb"] = fold_conv(e, sd, eps)
+                return cache["wb"][0]
+
+            def bias(cache=cache):
+                return cache.pop("wb")[1]  # the weight, written just before, computed it
+
+            out.append((e.key, tuple(e.shape), weight))
+            if e.bias or e.bn:
+                out.append((e.bias_key, (e.out_channels,), bias))
         elif isinstance(e, md.Param) and e.used and e.alias_of is None:
-            a = sd[e.key].detach().to(torch.float32).numpy()
-            out.append((e.key, a.reshape(e.file_shape) if e.file_shape is not None else a))
+            shape = tuple(e.file_shape if e.file_shape is not None else e.shape)
+
+            def param(e=e, shape=shape):
+                return sd[e.key].detach().to(torch.float32).numpy().reshape(shape)
+
+            out.append((e.key, shape, param))
     return out
+
+
+def checked(name, produce, dtype, dump_dir):
+    """Wraps a producer with the value checks (and the test dump)."""
+    def run():
+        a = produce()
+        if not np.all(np.isfinite(a)):
+            raise ConversionError(f"tensor {name} has NaN or Inf values after folding")
+        if dtype == "fp16" and a.size and np.abs(a).max() > 65504.0:
+            raise ConversionError(f"tensor {name} has values beyond the fp16 range; convert with --dtype fp32")
+        if dump_dir:
+            np.save(os.path.join(dump_dir, name + ".npy"), a)
+        return a
+    return run
 
 
 # --------------------------------------------------------------------------------------------
@@ -373,25 +399,23 @@ def convert(kind: str, sd: dict, out: str, dtype: str = "fp32", overrides_path: 
         raise ConversionError("inconsistent widths:\n  " + "\n  ".join(errs))
     variant = match_variant(kind, defn, h)
     log(f"convert: {kind}, variant '{variant}', {len(sd)} checkpoint keys")
-    tensors = file_tensor_values(entries, sd, float(h["bn.eps"]))
-    expect = md.file_tensors(entries)
-    assert [(n, tuple(a.shape)) for n, a in tensors] == expect
-    for n, a in tensors:
-        if not np.all(np.isfinite(a)):
-            raise ConversionError(f"tensor {n} has NaN or Inf values after folding")
-        if dtype == "fp16" and np.any(np.abs(a) > 65504.0):
-            raise ConversionError(f"tensor {n} has values beyond the fp16 range; convert with --dtype fp32")
+    tensors = file_tensor_producers(entries, sd, float(h["bn.eps"]))
+    assert [(n, s) for n, s, _ in tensors] == md.file_tensors(entries)
     classes = list(defn["class_names"])
     if kind != "grounding" and len(classes) != h["num_classes"]:
         raise ConversionError(f"the checkpoint has {h['num_classes']} classes, models/{kind}.json names "
                               f"{len(classes)}; a different class set needs its own definition")
     if dump_dir:
         os.makedirs(dump_dir, exist_ok=True)
-        for n, a in tensors:
-            np.save(os.path.join(dump_dir, n + ".npy"), a)
-    total = sum(a.size for _, a in tensors)
+    tensors = [(n, s, checked(n, p, dtype, dump_dir)) for n, s, p in tensors]
+    total = sum(math.prod(s) for _, s, _ in tensors)
     log(f"convert: writing {out}: {len(tensors)} tensors, {total / 1e6:.2f} M values as {dtype}")
-    summary = mf.write_model_file(out, kind, variant, h, classes, blobs, tensors, dtype, log=log)
+    try:
+        summary = mf.write_model_file(out, kind, variant, h, classes, blobs, tensors, dtype, log=log)
+    except ConversionError:
+        if os.path.exists(out):
+            os.remove(out)  # never leave a partial file behind
+        raise
     log(f"convert: done, {summary['file_bytes'] / 1e6:.1f} MB, crc32 {summary['crc32']:08x}")
     summary.update({"variant": variant, "hyper": h})
     return summary

@@ -4,6 +4,7 @@ The C++ loader is runtime/model/model_file.cpp; this module is the converter's w
 reader for tests. Everything is little-endian.
 """
 
+import math
 import struct
 import zlib
 from typing import Dict, Iterable, List, Optional, Tuple
@@ -82,9 +83,13 @@ def encode_blobs(blobs: Dict[str, bytes]) -> bytes:
 
 
 def write_model_file(path: str, kind: str, variant: str, hyper: Dict[str, object], class_names: List[str],
-                     blobs: Dict[str, bytes], tensors: List[Tuple[str, np.ndarray]], dtype: str = "fp32",
+                     blobs: Dict[str, bytes], tensors: list, dtype: str = "fp32",
                      log=None, alignment: int = ALIGNMENT) -> Dict[str, object]:
-    """Writes the file; tensors are float arrays, stored as `dtype`. Returns a summary."""
+    """Writes the file and returns a summary. `tensors` holds (name, array) or (name, shape,
+    produce) entries: produce() returns the float array when the writer reaches it, so large
+    models never need all their tensors in memory at once. Values are stored as `dtype`."""
+    tensors = [(t[0], tuple(t[1].shape), (lambda a=t[1]: a)) if len(t) == 2 else (t[0], tuple(t[1]), t[2])
+               for t in tensors]
     dt = DTYPE_IDS[dtype]
     npdt = DTYPE_NUMPY[dt]
     vb = variant.encode("utf-8")
@@ -92,8 +97,8 @@ def write_model_file(path: str, kind: str, variant: str, hyper: Dict[str, object
     cb = encode_strings(class_names)
     bb = encode_blobs(blobs)
     # Table size first (it does not depend on the offsets), then the offsets.
-    names = [n.encode("utf-8") for n, _ in tensors]
-    tbytes = sum(TENSOR_ENTRY.size + 8 * a.ndim + len(nb) for nb, (_, a) in zip(names, tensors))
+    names = [n.encode("utf-8") for n, _, _ in tensors]
+    tbytes = sum(TENSOR_ENTRY.size + 8 * len(shape) + len(nb) for nb, (_, shape, _) in zip(names, tensors))
     pos = HEADER_BYTES
     sections = []
     for blob in (vb, hb, cb, bb):
@@ -104,19 +109,20 @@ def write_model_file(path: str, kind: str, variant: str, hyper: Dict[str, object
     data_offset = _align(pos, alignment)
     offsets = []
     cur = data_offset
-    for _, a in tensors:
+    sizes = [math.prod(shape) * npdt.itemsize for _, shape, _ in tensors]
+    for n in sizes:
         offsets.append(cur)
-        cur = _align(cur + a.size * npdt.itemsize, alignment)
-    data_end = offsets[-1] + tensors[-1][1].size * npdt.itemsize if tensors else data_offset
+        cur = _align(cur + n, alignment)
+    data_end = offsets[-1] + sizes[-1] if tensors else data_offset
     data_bytes = data_end - data_offset
     file_bytes = data_end + FOOTER_BYTES
 
     table = bytearray()
-    for nb, (_, a), off in zip(names, tensors, offsets):
-        if a.ndim > MAX_NDIM:
+    for nb, (_, shape, _), off, n in zip(names, tensors, offsets, sizes):
+        if len(shape) > MAX_NDIM:
             raise ValueError("too many dimensions")
-        table += TENSOR_ENTRY.pack(len(nb), dt, a.ndim, 0, off, a.size * npdt.itemsize)
-        table += struct.pack(f"<{a.ndim}Q", *a.shape) + nb
+        table += TENSOR_ENTRY.pack(len(nb), dt, len(shape), 0, off, n)
+        table += struct.pack(f"<{len(shape)}Q", *shape) + nb
     assert len(table) == tbytes
     header = HEADER.pack(MAGIC, VERSION, KIND_IDS[kind], HEADER_BYTES, alignment, file_bytes,
                          sections[0][0], sections[0][1], 0,
@@ -137,15 +143,18 @@ def write_model_file(path: str, kind: str, variant: str, hyper: Dict[str, object
         put(header)
         put(vb + hb + cb + bb + bytes(table))
         put(bytes(data_offset - written))
-        total = sum(a.size for _, a in tensors)
+        total = sum(sizes)
         done = 0
         next_report = 0
-        for (name, a), off in zip(tensors, offsets):
+        for (name, shape, produce), off, n in zip(tensors, offsets, sizes):
+            a = produce()
+            if tuple(a.shape) != shape:
+                raise ValueError(f"tensor {name}: produced shape {tuple(a.shape)}, declared {shape}")
             put(bytes(off - written))
             put(np.ascontiguousarray(a, dtype=npdt).tobytes())
-            done += a.size
-            if log and total > 50_000_000 and done >= next_report:
-                log(f"  wrote {done * npdt.itemsize / 1e6:.0f} / {total * npdt.itemsize / 1e6:.0f} MB")
+            done += n
+            if log and total > 200_000_000 and done >= next_report:
+                log(f"  wrote {done / 1e6:.0f} / {total / 1e6:.0f} MB")
                 next_report = done + total // 10
         assert written == data_end
         f.write(FOOTER_MAGIC + struct.pack("<II", crc & 0xFFFFFFFF, 0))

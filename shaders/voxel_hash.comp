@@ -10,6 +10,9 @@
 // Everything that varies per frame is a counter on the device.
 #extension GL_GOOGLE_include_directive : require
 #include "voxel_hash.glsl"
+#ifndef EXACT_F64
+#define EXACT_F64 1
+#endif
 
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint MODE = 0;
@@ -40,17 +43,22 @@ layout(push_constant) uniform Push {
   uint point_base;       // counts[] slot: global index of this frame's first point
   uint overflow;         // counts[] slot: voxels dropped (table or rows full)
   uint reset_rows;       // finalize: 1 when the output set is rebuilt from scratch
+  float inv_voxel;       // RN(1 / voxel), computed on the host (GLSL division may be inexact)
 } p;
 
 uint item() { return gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x; }
 
-// Correctly rounded x / v (Markstein's refinement with fused multiply-adds), as a float32
-// division on the CPU gives it: voxel boundaries then fall exactly where the reference has them.
+// x / v rounded as a float32 division on the CPU rounds it, so voxel boundaries fall exactly
+// where the reference has them: in float64 then rounded to float32, which is exact for float
+// operands (53 >= 2 * 24 + 2 bits, so the double rounding is innocuous). Without float64 the
+// float32 path may differ by one ulp at exact boundaries (GLSL division is not correctly
+// rounded, and fma() may be split into a multiply and an add).
 float divide_exact(float x, float v) {
-  precise float r = 1.0 / v;
-  precise float q = x * r;
-  precise float e = fma(-q, v, x);
-  return fma(e, r, q);
+#if EXACT_F64
+  return float(double(x) / double(v));
+#else
+  return x * p.inv_voxel;
+#endif
 }
 
 uint insert(uint64_t key) {

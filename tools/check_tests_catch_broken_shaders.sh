@@ -14,7 +14,7 @@ mutations=(
   "shaders/conv2d.comp|s/if (ox >= p.wo) break;/if (ox > p.wo) break;/|*Conv2d*"
   "shaders/prefix_scan.comp|s/if (i < p.block_count) blocks\[i\] = carry + partial\[t\];/if (i < p.block_count) blocks[i] = partial[t];/|*PrefixScan*"
   "shaders/voxel_hash.comp|s/atomicMin(vals\[s\], counts\[p.point_base\] + i);/atomicMax(vals[s], counts[p.point_base] + i);/|*VoxelHash*"
-  "shaders/voxel_hash.comp|s/return fma(e, r, q);/return q;/|*VoxelHash*"
+  "shaders/voxel_hash.comp|s/return float(double(x) \/ double(v));/return x * p.inv_voxel;/|*VoxelHash*"
   "shaders/kernel_map.comp|s/const int center = K1 == 3 ? 1 : 0;/const int center = 1;/|*SparseConv*"
   "shaders/sparse_conv.comp|s/vec4 v = acc\[i\]\[j\] + b;/vec4 v = acc[i][j];/|*SparseConv*"
   "shaders/sparse_instance_norm.comp|s/s += d \* d;/s += abs(d);/|*InstanceNorm*"

@@ -19,6 +19,7 @@ struct Push {
   int32_t clamp_hi[4];
   uint32_t table_mask, step, input_capacity, row_capacity;
   uint32_t in_count, rows_count, new_total, point_base, overflow, reset_rows;
+  float inv_voxel;
 };
 
 struct Bindings {
@@ -42,8 +43,12 @@ Status dispatch_mode(vk::GraphBuilder& g, uint32_t mode, const Push& push, const
       vk::out(b.feats_out, rows16),
       vk::inout(counts, uint64_t(counts_words) * 4),
   };
-  if (mode == 6) return g.dispatch("voxel_hash", {mode}, a, &push, sizeof(push), {1, 1, 1});
-  return g.dispatch_indirect("voxel_hash", {mode}, a, &push, sizeof(push), args.tensor, args.offset);
+  const char* shader = g.context().features().float64 ? "voxel_hash" : "voxel_hash_f32";
+  if (!g.context().features().int64_atomics) {
+    return Status(StatusCode::kUnsupported, "the voxel hash needs 64-bit buffer atomics (shaderBufferInt64Atomics)");
+  }
+  if (mode == 6) return g.dispatch(shader, {mode}, a, &push, sizeof(push), {1, 1, 1});
+  return g.dispatch_indirect(shader, {mode}, a, &push, sizeof(push), args.tensor, args.offset);
 }
 
 uint32_t counts_words(const VoxelCounters& c) {
@@ -81,6 +86,7 @@ Status record_voxelize(vk::GraphBuilder& g, const VoxelizeParams& p, vk::View po
   Push push{};
   push.origin_voxel[0] = p.origin[0]; push.origin_voxel[1] = p.origin[1]; push.origin_voxel[2] = p.origin[2];
   push.origin_voxel[3] = p.voxel_size;
+  push.inv_voxel = 1.0f / p.voxel_size;  // correctly rounded on the host
   for (int i = 0; i < 3; ++i) push.clamp_lo[i] = p.clamp_lo[i], push.clamp_hi[i] = p.clamp_hi[i];
   push.clamp_lo[3] = p.clamp ? 1 : 0;
   push.table_mask = table.slots - 1;
@@ -109,6 +115,7 @@ Status record_strided_set(vk::GraphBuilder& g, const StridedSetParams& p, vk::Vi
   }
   Push push{};
   push.origin_voxel[3] = 1.f;
+  push.inv_voxel = 1.f;
   push.table_mask = table.slots - 1;
   push.step = p.step;
   push.input_capacity = p.input_capacity;

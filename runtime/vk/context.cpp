@@ -260,6 +260,7 @@ Status Context::init_device() {
   f2.pNext = &atomics64;
   vkGetPhysicalDeviceFeatures2(physical_, &f2);
   features_.int64 = f2.features.shaderInt64;
+  features_.float64 = f2.features.shaderFloat64;
   features_.int64_atomics = features_.int64 && atomics64.shaderBufferInt64Atomics;
   VkPhysicalDeviceSubgroupProperties sub{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
   VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
@@ -271,6 +272,7 @@ Status Context::init_device() {
 
   VkPhysicalDeviceFeatures enabled{};
   enabled.shaderInt64 = features_.int64;
+  enabled.shaderFloat64 = features_.float64;
   VkPhysicalDeviceShaderAtomicInt64Features enable64{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
   enable64.shaderBufferInt64Atomics = features_.int64_atomics;
   const char* ext_atomic64 = VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME;

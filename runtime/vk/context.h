@@ -52,6 +52,7 @@ struct DeviceLimits {
 struct DeviceFeatures {
   bool int64 = false;
   bool int64_atomics = false;     // required by the voxel hash
+  bool float64 = false;           // exact voxel division
   bool subgroup_shuffle = false;  // required by the shared-weight conv shaders
   uint32_t subgroup_size = 0;
 };

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -23,7 +25,13 @@ std::vector<float> frame_points(uint32_t n, uint32_t seed) {
   for (uint32_t i = 0; i < n; ++i) {
     for (int a = 0; a < 3; ++a) {
       const int k = cell(rng);
-      pts[i * 4 + a] = (i % 3 == 0) ? float(k) * 0.01f : float(k) * 0.01f + jitter(rng);
+      // Three kinds: float products k * 0.01f, decimal literals parsed as floats (k / 100 in
+      // decimal, e.g. -0.8f), and points inside a voxel.
+      if (i % 3 == 0) pts[i * 4 + a] = float(k) * 0.01f;
+      else if (i % 3 == 1) pts[i * 4 + a] = std::strtof((std::to_string(k / 100) + "." + (k < 0 && k / 100 == 0 ? "" : "") +
+                                                         std::to_string(100 + std::abs(k % 100)).substr(1)).c_str(), nullptr) *
+                                             (k < 0 && k / 100 == 0 ? -1.f : 1.f);
+      else pts[i * 4 + a] = float(k) * 0.01f + jitter(rng);
     }
   }
   return pts;

@@ -1,0 +1,150 @@
+#include "nets/mink_resnet.h"
+
+namespace ep::nets {
+namespace {
+
+std::string block_name(const std::string& prefix, int stage, uint32_t block, const char* what) {
+  return prefix + ".layer" + std::to_string(stage + 1) + "." + std::to_string(block) + "." + what;
+}
+
+SparseTensor make_level(vk::GraphBuilder& g, const char* name, uint32_t channels, uint32_t capacity, int32_t stride,
+                        CountSlots& counts) {
+  SparseTensor t;
+  t.channels = channels;
+  t.capacity = capacity;
+  t.stride = stride;
+  t.count_index = counts.take();
+  const std::string n(name);
+  t.coords = g.tensor(n + " coords", uint64_t(capacity) * 16, vk::MemoryCategory::kActivations);
+  t.feats = g.tensor(n + " feats", ops::sparse_feature_bytes(capacity, channels), vk::MemoryCategory::kActivations);
+  t.table = make_voxel_table(g, name, ops::voxel_table_slots(capacity, capacity), vk::MemoryCategory::kActivations);
+  return t;
+}
+
+vk::View scratch_feats(vk::GraphBuilder& g, const SparseTensor& t, const char* name) {
+  return g.tensor(name, ops::sparse_feature_bytes(t.capacity, t.channels), vk::MemoryCategory::kActivations);
+}
+
+vk::View nbr_tensor(vk::GraphBuilder& g, const SparseTensor& out, uint32_t volume) {
+  return g.tensor("kernel map", uint64_t(out.capacity) * volume * 4, vk::MemoryCategory::kActivations);
+}
+
+}  // namespace
+
+Expected<MinkResNetSpec> infer_mink_resnet_spec(const TensorSource& src, const std::string& prefix) {
+  MinkResNetSpec spec;
+  spec.prefix = prefix;
+  EP_ASSIGN_OR_RETURN(auto stem, src.shape(prefix + ".conv1.kernel"));
+  if (stem.size() != 3 || stem[0] != 27) {
+    return Status::error(StatusCode::kInvalidArgument, "%s.conv1.kernel has shape %s, expected [27, Cin, C]",
+                         prefix.c_str(), shape_string(stem).c_str());
+  }
+  spec.in_channels = static_cast<uint32_t>(stem[1]);
+  spec.stem_channels = static_cast<uint32_t>(stem[2]);
+  for (int s = 0; s < 4; ++s) {
+    EP_ASSIGN_OR_RETURN(auto c1, src.shape(block_name(prefix, s, 0, "conv1.kernel")));
+    spec.channels[s] = static_cast<uint32_t>(c1[2]);
+    uint32_t n = 0;
+    while (src.has(block_name(prefix, s, n, "conv1.kernel"))) ++n;
+    spec.blocks[s] = n;
+  }
+  return spec;
+}
+
+Expected<MinkResNet> MinkResNet::load(vk::GraphBuilder& g, WeightStore& store, const TensorSource& src,
+                                      const MinkResNetSpec& spec, CountSlots& counts) {
+  if (!spec.capacity) return Status(StatusCode::kInvalidArgument, "MinkResNet: zero capacity");
+  MinkResNet net;
+  net.spec_ = spec;
+  const uint32_t cap = spec.capacity;
+  EP_ASSIGN_OR_RETURN(net.stem_, load_sparse_conv(g, store, src, spec.prefix + ".conv1", 27, spec.in_channels,
+                                                  spec.stem_channels, ops::Activation::kNone, false, cap));
+  net.norm_ = {spec.stem_channels, cap, 0, 1e-8f, ops::Activation::kRelu};
+  {
+    const uint64_t shape[] = {spec.stem_channels};
+    EP_ASSIGN_OR_RETURN(HostTensor w, src.get_shaped(spec.prefix + ".norm1.weight", shape));
+    EP_ASSIGN_OR_RETURN(HostTensor b, src.get_shaped(spec.prefix + ".norm1.bias", shape));
+    std::vector<float> affine(ops::instance_norm_affine_floats(net.norm_));
+    EP_RETURN_IF_ERROR(ops::pack_instance_norm_affine(net.norm_, w.data.data(), b.data.data(), affine));
+    net.norm_affine_ = store.add(g, spec.prefix + ".norm1", std::move(affine));
+  }
+  net.s2_ = make_level(g, "sparse s2", spec.stem_channels, cap, 2, counts);
+  net.s4_ = make_level(g, "sparse s4", spec.stem_channels, cap, 4, counts);
+  net.norm_.count_index = net.s2_.count_index;
+  uint32_t cin = spec.stem_channels;
+  for (int s = 0; s < 4; ++s) {
+    const uint32_t c = spec.channels[s];
+    net.levels_[s] = make_level(g, "sparse level", c, cap, 8 << s, counts);
+    for (uint32_t b = 0; b < spec.blocks[s]; ++b) {
+      Block blk;
+      EP_ASSIGN_OR_RETURN(blk.conv1, load_sparse_conv(g, store, src, block_name(spec.prefix, s, b, "conv1"), 27, cin, c,
+                                                      ops::Activation::kRelu, false, cap));
+      EP_ASSIGN_OR_RETURN(blk.conv2, load_sparse_conv(g, store, src, block_name(spec.prefix, s, b, "conv2"), 27, c, c,
+                                                      ops::Activation::kRelu, true, cap));
+      blk.has_downsample = src.has(block_name(spec.prefix, s, b, "downsample.0.kernel"));
+      if (blk.has_downsample) {
+        EP_ASSIGN_OR_RETURN(blk.downsample, load_sparse_conv(g, store, src, block_name(spec.prefix, s, b, "downsample.0"),
+                                                             1, cin, c, ops::Activation::kNone, false, cap));
+      } else if (b == 0) {
+        return Status::error(StatusCode::kInvalidArgument, "%s: the first block of a stage needs a downsample",
+                             block_name(spec.prefix, s, b, "").c_str());
+      }
+      net.stages_[s].push_back(blk);
+      cin = c;
+    }
+    if (spec.blocks[s] == 0) return Status::error(StatusCode::kInvalidArgument, "MinkResNet stage %d has no blocks", s + 1);
+  }
+  net.scratch_ = make_set_scratch(g, cap);
+  net.scratch_counts_ = counts.take(2);
+  net.norm_scratch_ = g.tensor("instance norm scratch", ops::instance_norm_scratch_bytes(net.norm_),
+                               vk::MemoryCategory::kActivations);
+  return net;
+}
+
+Status MinkResNet::record(vk::GraphBuilder& g, const SparseTensor& input, vk::View counts) const {
+  if (input.capacity > spec_.capacity) return Status(StatusCode::kInvalidArgument, "MinkResNet: input larger than planned");
+  // Stem: conv1 (stride 2) -> instance norm + ReLU -> max pool (stride 2).
+  EP_RETURN_IF_ERROR(record_downsampled_set(g, input, s2_, scratch_, counts, scratch_counts_));
+  vk::View nbr = nbr_tensor(g, s2_, 27);
+  EP_RETURN_IF_ERROR(record_map(g, s2_, input, 3, nbr, counts));
+  vk::View conv_out = scratch_feats(g, s2_, "stem conv");
+  EP_RETURN_IF_ERROR(record_layer(g, stem_, input.feats, nbr, s2_, conv_out, {}, counts));
+  EP_RETURN_IF_ERROR(ops::record_instance_norm(g, norm_, conv_out, norm_affine_, norm_scratch_, s2_.feats, counts));
+  EP_RETURN_IF_ERROR(record_downsampled_set(g, s2_, s4_, scratch_, counts, scratch_counts_));
+  vk::View pool_nbr = nbr_tensor(g, s4_, 8);
+  EP_RETURN_IF_ERROR(record_map(g, s4_, s2_, 2, pool_nbr, counts));
+  EP_RETURN_IF_ERROR(ops::record_sparse_max_pool(g, {8, s4_.channels, s4_.capacity, s4_.count_index}, s2_.feats, pool_nbr,
+                                                 s4_.feats, counts));
+
+  const SparseTensor* prev = &s4_;
+  for (int s = 0; s < 4; ++s) {
+    const SparseTensor& lvl = levels_[s];
+    EP_RETURN_IF_ERROR(record_downsampled_set(g, *prev, lvl, scratch_, counts, scratch_counts_));
+    vk::View down_nbr = nbr_tensor(g, lvl, 27);
+    EP_RETURN_IF_ERROR(record_map(g, lvl, *prev, 3, down_nbr, counts));
+    vk::View corner_nbr = nbr_tensor(g, lvl, 1);
+    EP_RETURN_IF_ERROR(record_map(g, lvl, *prev, 1, corner_nbr, counts));
+    vk::View same_nbr = nbr_tensor(g, lvl, 27);
+    EP_RETURN_IF_ERROR(record_map(g, lvl, lvl, 3, same_nbr, counts));
+    vk::View x = prev->feats;
+    for (size_t b = 0; b < stages_[s].size(); ++b) {
+      const Block& blk = stages_[s][b];
+      const bool first = b == 0;
+      vk::View t = scratch_feats(g, lvl, "block t");
+      EP_RETURN_IF_ERROR(record_layer(g, blk.conv1, x, first ? down_nbr : same_nbr, lvl, t, {}, counts));
+      vk::View identity = x;
+      if (blk.has_downsample) {
+        identity = scratch_feats(g, lvl, "block downsample");
+        EP_RETURN_IF_ERROR(record_layer(g, blk.downsample, x, first ? corner_nbr : same_nbr, lvl, identity, {}, counts));
+      }
+      const bool last = b + 1 == stages_[s].size();
+      vk::View out = last ? lvl.feats : scratch_feats(g, lvl, "block out");
+      EP_RETURN_IF_ERROR(record_layer(g, blk.conv2, t, same_nbr, lvl, out, identity, counts));
+      x = out;
+    }
+    prev = &lvl;
+  }
+  return Status::ok();
+}
+
+}  // namespace ep::nets

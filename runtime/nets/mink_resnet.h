@@ -1,0 +1,66 @@
+// MinkResNet-34 (EmbodiedScan's mink_resnet.py with MinkowskiEngine's BasicBlock) on the device:
+//   conv1 3^3 stride 2 -> instance norm + ReLU -> max-pool 2 stride 2 -> 4 stages of basic blocks
+//   (3, 4, 6, 3), each stage's first block strided, outputs at strides 8/16/32/64 input voxels.
+// Coordinate sets are built per frame from the input set (first-occurrence order), kernel maps
+// from their hash tables; every buffer is sized from the input capacity at start-up.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "nets/sparse_layers.h"
+#include "nets/sparse_tensor.h"
+#include "nets/tensor_source.h"
+#include "nets/weight_store.h"
+#include "ops/sparse_norm.h"
+#include "ops/sparse_pool.h"
+
+namespace ep::nets {
+
+struct MinkResNetSpec {
+  std::string prefix = "backbone_3d";
+  uint32_t in_channels = 3;
+  uint32_t stem_channels = 64;
+  std::array<uint32_t, 4> channels = {64, 128, 256, 512};
+  std::array<uint32_t, 4> blocks = {3, 4, 6, 3};
+  uint32_t capacity = 0;  // rows of the input set; every coarser level is sized the same
+};
+
+Expected<MinkResNetSpec> infer_mink_resnet_spec(const TensorSource& src, const std::string& prefix = "backbone_3d");
+
+class MinkResNet {
+ public:
+  // `counts` hands out the counts[] slots the network's sets use.
+  static Expected<MinkResNet> load(vk::GraphBuilder& g, WeightStore& store, const TensorSource& src,
+                                   const MinkResNetSpec& spec, CountSlots& counts);
+
+  // The four output sparse tensors (strides 8, 16, 32, 64); their tables stay valid after
+  // record() for the head's lookups.
+  const std::array<SparseTensor, 4>& outputs() const { return levels_; }
+
+  // Records the forward pass from `input` (stride 1; coords, feats, table and count filled
+  // by the voxelizer earlier in the same frame).
+  Status record(vk::GraphBuilder& g, const SparseTensor& input, vk::View counts) const;
+
+  const MinkResNetSpec& spec() const { return spec_; }
+
+ private:
+  struct Block {
+    SparseConvLayer conv1, conv2;
+    bool has_downsample = false;
+    SparseConvLayer downsample;
+  };
+  MinkResNetSpec spec_;
+  SparseConvLayer stem_;
+  ops::InstanceNormParams norm_;
+  vk::TensorId norm_affine_ = vk::kNoTensor;
+  SparseTensor s2_, s4_;
+  std::array<SparseTensor, 4> levels_;
+  std::vector<Block> stages_[4];
+  SetScratch scratch_;
+  uint32_t scratch_counts_ = 0;
+  vk::TensorId norm_scratch_ = vk::kNoTensor;
+};
+
+}  // namespace ep::nets

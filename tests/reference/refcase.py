@@ -1,0 +1,27 @@
+"""Shared helpers of the reference tests: paths, data lookup and clean skipping."""
+import os
+import sys
+import unittest
+
+SOURCE_DIR = os.environ.get("EP_SOURCE_DIR",
+                            os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+sys.path.insert(0, os.path.join(SOURCE_DIR, "tools", "reference"))
+DATA_DIR = os.path.join(SOURCE_DIR, "..", "shared", "data")
+
+
+def data_path(*parts):
+    """Path under the shared data folder, or None when it is absent."""
+    p = os.path.join(DATA_DIR, *parts)
+    return p if os.path.exists(p) else None
+
+
+def main():
+    """unittest.main, but exit 77 (CTest skip) when every test skipped."""
+    import torch  # noqa: F401  (a missing torch is a skip, not a failure)
+    result = unittest.main(exit=False).result
+    ran = result.testsRun
+    if not result.wasSuccessful():
+        sys.exit(1)
+    if ran and len(result.skipped) == ran:
+        sys.exit(77)
+    sys.exit(0)

@@ -1,0 +1,1 @@
+"""PyTorch reference of the EmbodiedScan detection inference path (the parity oracle)."""

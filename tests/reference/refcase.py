@@ -25,3 +25,20 @@ def main():
     if ran and len(result.skipped) == ran:
         sys.exit(77)
     sys.exit(0)
+
+
+def tiny_checkpoint(folder, seed=0):
+    """A tiny-width random detection checkpoint (official layout) saved under folder."""
+    import torch
+    from epref.random_checkpoint import detection_state_dict
+    path = os.path.join(folder, f"tiny_{seed}.pth")
+    torch.save({"meta": {"dataset_meta": {"classes": [f"c{i}" for i in range(284)]}},
+                "state_dict": detection_state_dict(seed, "tiny")}, path)
+    return path
+
+
+def run_tool(name, *args):
+    """Runs tools/reference/<name> with this interpreter; returns the CompletedProcess."""
+    import subprocess
+    script = os.path.join(SOURCE_DIR, "tools", "reference", name)
+    return subprocess.run([sys.executable, script, *args], capture_output=True, text=True)

@@ -11,6 +11,7 @@ import torch.nn.functional as F
 
 from . import sparse_ops as ops
 from .checkpoint import Params
+from .gemm import gemm
 from .sparse import SparseTensor
 
 Hook = Optional[Callable[[str, object], None]]
@@ -42,10 +43,10 @@ def up_block(x: SparseTensor, p: Params, i: int) -> SparseTensor:
 
 
 def predict(y: SparseTensor, p: Params, i: int) -> LevelOutput:
-    center = y.feats @ p["bbox_head.conv_center.kernel"]
-    cls = y.feats @ p["bbox_head.conv_cls.kernel"]
+    center = gemm(y.feats, p["bbox_head.conv_center.kernel"])
+    cls = gemm(y.feats, p["bbox_head.conv_cls.kernel"])
     cls = cls + p["bbox_head.conv_cls.bias"]
-    reg = y.feats @ p["bbox_head.conv_reg.kernel"]
+    reg = gemm(y.feats, p["bbox_head.conv_reg.kernel"])
     scale = p[f"bbox_head.scales.{i}.scale"]
     distance = torch.exp(reg[:, :6] * scale).clamp(min=1e-3)
     bbox_pred = torch.cat([distance, reg[:, 6:]], dim=1)

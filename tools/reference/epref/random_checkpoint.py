@@ -38,7 +38,7 @@ class _Gen:
 
 
 def _bn(sd, g, prefix, c, residual=False):
-    lo, hi = (0.2, 0.5) if residual else (0.6, 1.4)
+    lo, hi = (0.1, 0.3) if residual else (0.6, 1.4)
     sd[prefix + ".weight"] = g.uniform(prefix + ".weight", (c,), lo, hi)
     sd[prefix + ".bias"] = g.normal(prefix + ".bias", (c,), 0.1)
     sd[prefix + ".running_mean"] = g.normal(prefix + ".running_mean", (c,), 0.1)
@@ -46,8 +46,8 @@ def _bn(sd, g, prefix, c, residual=False):
     sd[prefix + ".num_batches_tracked"] = torch.tensor(1000, dtype=torch.int64)
 
 
-def _dense(sd, g, key, cout, cin, k):
-    sd[key] = g.normal(key, (cout, cin, k, k), math.sqrt(2.0 / (cin * k * k)))
+def _dense(sd, g, key, cout, cin, k, gain=2.0):
+    sd[key] = g.normal(key, (cout, cin, k, k), math.sqrt(gain / (cin * k * k)))
 
 
 def _sparse(sd, g, key, vol, cin, cout, gain=2.0):
@@ -70,7 +70,8 @@ def resnet_keys(sd, g, base):
             _dense(sd, g, pre + ".conv3.weight", 4 * planes, planes, 1)
             _bn(sd, g, pre + ".bn3", 4 * planes, residual=True)
             if b == 0:
-                _dense(sd, g, pre + ".downsample.0.weight", 4 * planes, cin, 1)
+                # the shortcut keeps the scale of its (rectified) input
+                _dense(sd, g, pre + ".downsample.0.weight", 4 * planes, cin, 1, gain=1.0)
                 _bn(sd, g, pre + ".downsample.1", 4 * planes)
             cin = 4 * planes
     return [base * 4 * 2 ** s for s in range(4)]
@@ -108,10 +109,10 @@ def head_keys(sd, g, fused, out, num_classes, num_reg=12):
         _sparse(sd, g, pre + ".0.kernel", 27, cin, out, gain=1.0)
         _bn(sd, g, pre + ".1.bn", out)
     std = 1.0 / math.sqrt(out)
-    sd["bbox_head.conv_center.kernel"] = g.normal("bbox_head.conv_center.kernel", (out, 1), 0.1 * std)
-    sd["bbox_head.conv_reg.kernel"] = g.normal("bbox_head.conv_reg.kernel", (out, num_reg), 0.15 * std)
+    sd["bbox_head.conv_center.kernel"] = g.normal("bbox_head.conv_center.kernel", (out, 1), 0.25 * std)
+    sd["bbox_head.conv_reg.kernel"] = g.normal("bbox_head.conv_reg.kernel", (out, num_reg), 0.3 * std)
     sd["bbox_head.conv_cls.kernel"] = g.normal("bbox_head.conv_cls.kernel", (out, num_classes),
-                                               0.05 * std)
+                                               0.15 * std)
     sd["bbox_head.conv_cls.bias"] = torch.full((1, num_classes), PRIOR)
     for i in range(len(fused)):
         key = f"bbox_head.scales.{i}.scale"

@@ -6,6 +6,7 @@ import torch.nn.functional as F
 
 warnings.filterwarnings("ignore", message="scatter_reduce")   # beta API notice, torch 1.13
 
+from .gemm import gemm
 from .sparse import SparseTensor, coord_keys, kernel_map, strided_coords, unique_first
 
 
@@ -15,7 +16,7 @@ def _accumulate(x: SparseTensor, out_coords: torch.Tensor, weight: torch.Tensor,
     out = torch.zeros((len(out_coords), weight.shape[-1]), dtype=x.feats.dtype)
     for k, (rows_in, rows_out) in enumerate(kernel_map(out_coords, x.table, kernel_size, x.stride)):
         if len(rows_in):
-            out.index_add_(0, rows_out, x.feats[rows_in] @ weight[k])
+            out.index_add_(0, rows_out, gemm(x.feats[rows_in], weight[k]))
     return out
 
 
@@ -30,7 +31,7 @@ def conv(x: SparseTensor, weight: torch.Tensor, stride: int = 1,
     if weight.dim() == 2:
         if stride != 1:
             raise ValueError("a [Cin, Cout] kernel is a stride-1 1x1 convolution")
-        return x.with_feats(x.feats @ weight)
+        return x.with_feats(gemm(x.feats, weight))
     kernel_size = round(weight.shape[0] ** (1.0 / 3.0))
     if kernel_size ** 3 != weight.shape[0]:
         raise ValueError(f"kernel volume {weight.shape[0]} is not a cube")
@@ -69,7 +70,7 @@ def generative_transpose(x: SparseTensor, weight: torch.Tensor) -> SparseTensor:
     coords = (x.coords[:, None, :] + offs[None]).reshape(-1, 3)
     feats = torch.empty((n, 8, cout), dtype=x.feats.dtype)
     for k in range(8):
-        feats[:, k] = x.feats @ weight[k]
+        feats[:, k] = gemm(x.feats, weight[k])
     return SparseTensor(coords, feats.reshape(n * 8, cout), child)
 
 

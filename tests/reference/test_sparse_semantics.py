@@ -104,6 +104,40 @@ class Convolution(unittest.TestCase):
         self.assertEqual(y.feats[:, 0].tolist(), [1, 12, 20, 30])
 
 
+class DenseEquivalence(unittest.TestCase):
+    """On a fully occupied grid, ME convolutions are dense cross-correlations (zero padding)."""
+
+    def setUp(self):
+        torch.manual_seed(0)
+        n = 6
+        g = torch.stack(torch.meshgrid(torch.arange(n), torch.arange(n), torch.arange(n),
+                                       indexing="ij"), -1).reshape(-1, 3)
+        self.coords = g[torch.randperm(len(g))]                  # any row order
+        self.dense = torch.randn(1, 4, n, n, n)                   # [1, C, x, y, z]
+        c = self.coords
+        self.feats = self.dense[0, :, c[:, 0], c[:, 1], c[:, 2]].t().contiguous()
+        self.w = torch.randn(27, 4, 5)
+
+    def dense_weight(self):
+        # W[ix + 3 iy + 9 iz] is [Cin, Cout]; conv3d wants [Cout, Cin, kx, ky, kz]
+        return self.w.reshape(3, 3, 3, 4, 5).permute(4, 3, 2, 1, 0).contiguous()
+
+    def test_stride1(self):
+        y = ops.conv(SparseTensor(self.coords, self.feats, 1), self.w)
+        ref = torch.nn.functional.conv3d(self.dense, self.dense_weight(), padding=1)[0]
+        c = y.coords
+        np.testing.assert_allclose(y.feats.numpy(), ref[:, c[:, 0], c[:, 1], c[:, 2]].t().numpy(),
+                                   rtol=1e-5, atol=1e-5)
+
+    def test_stride2(self):
+        y = ops.conv(SparseTensor(self.coords, self.feats, 1), self.w, stride=2)
+        ref = torch.nn.functional.conv3d(self.dense, self.dense_weight(), padding=1, stride=2)[0]
+        c = torch.div(y.coords, 2, rounding_mode="floor")
+        self.assertEqual(len(y), 27)
+        np.testing.assert_allclose(y.feats.numpy(), ref[:, c[:, 0], c[:, 1], c[:, 2]].t().numpy(),
+                                   rtol=1e-5, atol=1e-5)
+
+
 class Pruning(unittest.TestCase):
     def test_interpolation_missing_neighbours_are_zero(self):
         score = st([[0, 0, 0], [8, 0, 0]], [2.0, 4.0], 8)

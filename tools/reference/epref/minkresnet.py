@@ -57,7 +57,7 @@ def minkresnet_forward(x: SparseTensor, p: Params, prefix: str = "backbone_3d",
     for stage, blocks in stage_blocks(p, prefix).items():
         for b in range(blocks):
             x = basic_block(x, p, f"{prefix}.layer{stage}.{b}", 2 if b == 0 else 1)
+            if hook:
+                hook(f"layer{stage}.{b}", x)
         outs.append(x)
-        if hook:
-            hook(f"layer{stage}", x)
     return outs

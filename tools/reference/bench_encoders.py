@@ -1,0 +1,122 @@
+#!/usr/bin/python3
+"""CPU timing of the reference encoders: ResNet50 (base 16 and 64, at 224 and 480) and
+MinkResNet34 on ~100 000 voxels, per layer and total, median of --repeat runs.
+
+  /usr/bin/python3 tools/reference/bench_encoders.py [--threads N] [--repeat R]
+      [--voxels 100000] [--source frames:DIR] [--only resnet|mink] [--json FILE]
+
+Weights are seeded random in the official layout (the timing does not depend on values).
+The voxels are real: the views of SOURCE (default ../shared/data/7scenes-redkitchen) are
+added, every 5th, until their 1 cm voxels number at least --voxels; the first --voxels are used.
+"""
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from epref.checkpoint import Params  # noqa: E402
+from epref.minkresnet import minkresnet_forward  # noqa: E402
+from epref.pipeline import depth_points  # noqa: E402
+from epref.random_checkpoint import detection_state_dict, resnet_keys  # noqa: E402
+from epref.random_checkpoint import _Gen  # noqa: E402
+from epref.sources import open_source  # noqa: E402
+from epref.sparse import SparseTensor, voxelize  # noqa: E402
+
+
+class LayerTimer:
+    """Hook that records the time since the previous hook (or start) per layer name."""
+
+    def __init__(self):
+        self.times = {}
+        self.last = None
+
+    def start(self):
+        self.last = time.perf_counter()
+
+    def __call__(self, name, _value):
+        now = time.perf_counter()
+        self.times.setdefault(name, []).append((now - self.last) * 1e3)
+        self.last = now
+
+
+def timed(fn, repeat):
+    """(per-layer median ms, total median ms) of fn(hook) over repeat runs after one warm-up."""
+    fn(lambda n, v: None)
+    timer, totals = LayerTimer(), []
+    for _ in range(repeat):
+        timer.start()
+        t0 = timer.last
+        fn(timer)
+        totals.append((time.perf_counter() - t0) * 1e3)
+    return {k: statistics.median(v) for k, v in timer.times.items()}, statistics.median(totals)
+
+
+def bench_resnet(base, size, repeat):
+    from epref.resnet2d import resnet_forward
+    sd = {}
+    resnet_keys(sd, _Gen(0), base)
+    p = Params(sd)
+    x = torch.randn(1, 3, size, size, generator=torch.Generator().manual_seed(0))
+    return timed(lambda hook: resnet_forward(x, p, hook=hook), repeat)
+
+
+def real_voxels(source, count):
+    scene = open_source(source)
+    pts = []
+    for v in scene.views[::5]:
+        pts.append(depth_points(scene, v))
+        x = voxelize(torch.from_numpy(np.concatenate(pts)), 0.01)
+        if len(x) >= count:
+            break
+    return SparseTensor(x.coords[:count], x.feats[:count], 1)
+
+
+def bench_mink(x, repeat):
+    p = Params(detection_state_dict(0, "full"))
+    return timed(lambda hook: minkresnet_forward(x, p, hook=hook), repeat)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--voxels", type=int, default=100000)
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    ap.add_argument("--source", default="frames:" + os.path.join(root, "..", "shared", "data",
+                                                                  "7scenes-redkitchen"))
+    ap.add_argument("--only", choices=("resnet", "mink"))
+    ap.add_argument("--json", help="also write the results as JSON")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    results = {"threads": args.threads, "repeat": args.repeat, "runs": []}
+    with torch.no_grad():
+        if args.only != "mink":
+            for base in (16, 64):
+                for size in (224, 480):
+                    layers, total = bench_resnet(base, size, args.repeat)
+                    name = f"resnet50 base {base} at {size}x{size}"
+                    results["runs"].append({"name": name, "total_ms": total, "layers_ms": layers})
+        if args.only != "resnet":
+            x = real_voxels(args.source, args.voxels)
+            layers, total = bench_mink(x, args.repeat)
+            name = f"minkresnet34 (64..512) on {len(x)} voxels"
+            results["runs"].append({"name": name, "total_ms": total, "layers_ms": layers})
+    for run in results["runs"]:
+        print(f"{run['name']}: {run['total_ms']:.1f} ms total ({args.threads} thread(s))")
+        for k, v in run["layers_ms"].items():
+            print(f"  {k:12s} {v:9.2f} ms")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

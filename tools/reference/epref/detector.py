@@ -108,7 +108,8 @@ class Detector:
             if isinstance(value, torch.Tensor):
                 dump.save(f"head_{name}", value)
             else:
-                dump.save(f"head_{name}_coords", value.coords)
+                if not name.endswith("_out"):           # out_block keeps x's coordinates
+                    dump.save(f"head_{name}_coords", value.coords)
                 dump.save(f"head_{name}_feats", value.feats)
 
         outs = head_forward(fused, self.p, cfg.prune_budget, hook if dump else None)

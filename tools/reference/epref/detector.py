@@ -82,7 +82,12 @@ class Detector:
         dump = dump or Dumper(None)
         cfg = self.cfg
         t = {}
-        t0 = time.perf_counter()
+
+        def clock():
+            """Seconds so far, without the time spent writing dumps."""
+            return time.perf_counter() - dump.seconds
+
+        t0 = clock()
         dump.save("points", points)
         if len(points) == 0:
             return _empty({"total": 0.0})
@@ -90,7 +95,7 @@ class Detector:
         dump.save("input_coords", x.coords)
         dump.save("input_feats", x.feats)
         levels = minkresnet_forward(x, self.p)
-        t1 = time.perf_counter()
+        t1 = clock()
         t["backbone3d"] = (t1 - t0) * 1e3
         fused = []
         for l, lv in enumerate(levels):
@@ -101,7 +106,7 @@ class Detector:
             dump.save(f"image_level{l}_feats", img)
             dump.save(f"image_level{l}_count", count)
             dump.save(f"fused_level{l}_feats", fused[-1].feats)
-        t2 = time.perf_counter()
+        t2 = clock()
         t["fusion"] = (t2 - t1) * 1e3
 
         def hook(name, value):
@@ -113,7 +118,7 @@ class Detector:
                 dump.save(f"head_{name}_feats", value.feats)
 
         outs = head_forward(fused, self.p, cfg.prune_budget, hook if dump else None)
-        t3 = time.perf_counter()
+        t3 = clock()
         t["head"] = (t3 - t2) * 1e3
 
         all_boxes, all_scores, all_level, all_row = [], [], [], []
@@ -142,7 +147,7 @@ class Detector:
         full = boxes.numpy()[idx]
         official = full.copy()
         official[:, 7:9] = 0.0
-        t4 = time.perf_counter()
+        t4 = clock()
         t["nms"] = (t4 - t3) * 1e3
         t["total"] = (t4 - t0) * 1e3
         dump.save("boxes", official)

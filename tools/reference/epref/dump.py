@@ -1,5 +1,6 @@
 """Writes intermediate tensors as .npy files under the names of docs/dump-names.md."""
 import os
+import time
 from typing import Optional
 
 import numpy as np
@@ -11,6 +12,7 @@ class Dumper:
 
     def __init__(self, root: Optional[str]):
         self.root = root
+        self.seconds = 0.0          # time spent writing, kept out of the reported latencies
         if root:
             os.makedirs(root, exist_ok=True)
 
@@ -23,6 +25,7 @@ class Dumper:
     def save(self, name: str, value, dtype=None):
         if not self.root:
             return
+        t0 = time.perf_counter()
         if isinstance(value, torch.Tensor):
             value = value.detach().cpu().numpy()
         arr = np.asarray(value)
@@ -35,3 +38,4 @@ class Dumper:
         elif arr.dtype == np.bool_:
             arr = arr.astype(np.uint8)
         np.save(os.path.join(self.root, name + ".npy"), np.ascontiguousarray(arr))
+        self.seconds += time.perf_counter() - t0

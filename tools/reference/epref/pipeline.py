@@ -84,8 +84,12 @@ def prepare_views(scene: Scene, detector: Detector, dump: Dumper):
 
 
 def run_source(scene: Scene, detector: Detector, dump_root: Optional[str] = None,
-               log: Callable[[str], None] = None) -> Iterator[Answer]:
-    """Yields one Answer (multi-view) or one per view (continuous), in order."""
+               log: Callable[[str], None] = None, answer_at=None) -> Iterator[Answer]:
+    """Yields one Answer (multi-view) or one per view (continuous), in order.
+
+    answer_at (continuous): the positions k in the selected views to answer at; the others
+    only add their points (an answer depends on views 0..k alone, so skipping is exact).
+    """
     dump = Dumper(dump_root)
     maps, proj, scale, image_ms = prepare_views(scene, detector, dump)
     if detector.cfg.mode == "multiview":
@@ -100,10 +104,13 @@ def run_source(scene: Scene, detector: Detector, dump_root: Optional[str] = None
     clouds: List[np.ndarray] = []
     for k, v in enumerate(scene.views):
         clouds.append(view_cloud(scene, v))
+        if answer_at is not None and k not in answer_at:
+            continue
         pts = np.concatenate(clouds)
         det = detector.run(torch.from_numpy(pts), [m[:k + 1] for m in maps], proj[:k + 1],
                            scale[:k + 1], dump.sub(frame_name(v)) if dump else None)
         det.latency_ms["image"] = image_ms[k]
+        det.latency_ms["image_views_0_to_k"] = float(sum(image_ms[:k + 1]))
         if log:
             log(f"frame {v.source_index}: {len(pts)} points, {len(det.scores)} boxes, "
                 f"{det.latency_ms['total']:.0f} ms")

@@ -41,6 +41,15 @@ class CoordTable:
         keys = coord_keys(coords)
         self.sorted_keys, self.order = torch.sort(keys)
         self.size = len(keys)
+        self.coords = coords
+        self._self_maps = {}        # (kernel size, step) -> kernel map onto these coordinates
+
+    def self_map(self, kernel_size: int, step: int):
+        """kernel_map(self.coords, self, ...), computed once (stride-1 convs share it)."""
+        key = (kernel_size, step)
+        if key not in self._self_maps:
+            self._self_maps[key] = kernel_map(self.coords, self, kernel_size, step)
+        return self._self_maps[key]
 
     def lookup(self, coords: torch.Tensor) -> torch.Tensor:
         """Row of each query coordinate, or -1 where it is absent."""

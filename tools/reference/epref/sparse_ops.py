@@ -14,7 +14,11 @@ def _accumulate(x: SparseTensor, out_coords: torch.Tensor, weight: torch.Tensor,
                 kernel_size: int) -> torch.Tensor:
     """out[o] = sum_k x[o + off_k] @ W[k], offsets on x's stride, k ascending."""
     out = torch.zeros((len(out_coords), weight.shape[-1]), dtype=x.feats.dtype)
-    for k, (rows_in, rows_out) in enumerate(kernel_map(out_coords, x.table, kernel_size, x.stride)):
+    if out_coords is x.coords:
+        pairs = x.table.self_map(kernel_size, x.stride)
+    else:
+        pairs = kernel_map(out_coords, x.table, kernel_size, x.stride)
+    for k, (rows_in, rows_out) in enumerate(pairs):
         if len(rows_in):
             out.index_add_(0, rows_out, gemm(x.feats[rows_in], weight[k]))
     return out

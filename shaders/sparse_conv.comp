@@ -33,6 +33,7 @@ layout(constant_id = 0) const uint K = 27;
 layout(constant_id = 1) const uint ACT = 0;
 layout(constant_id = 2) const uint RESIDUAL = 0;
 layout(constant_id = 3) const uint SG = 8;
+layout(constant_id = 4) const uint IDENTITY = 0;  // 1: a 1x1 conv on the same rows, no kernel map
 
 layout(std430, binding = 0) readonly buffer Input { vec4 x[]; };
 layout(std430, binding = 1) readonly buffer Nbr { uint nbr[]; };
@@ -70,7 +71,7 @@ void main() {
     uint src[RX];
     bool any_valid = false;
     for (uint i = 0; i < RX; ++i) {
-      src[i] = r0 + i < rows ? nbr[(r0 + i) * K + k] : kNone;
+      src[i] = r0 + i < rows ? (IDENTITY != 0 ? r0 + i : nbr[(r0 + i) * K + k]) : kNone;
       any_valid = any_valid || src[i] != kNone;
     }
 #if SHARED_WEIGHTS

@@ -7,6 +7,8 @@
 //   4 assign points   new rows appended in first-occurrence order (row = base + prefix)
 //   5 assign coords   likewise for strided coordinate sets
 //   6 finalize        row count, point base and overflow counters
+//   7 index rows      inserts every row's (distinct) coordinate, rows[slot] = row: a table for
+//                     a set built by other ops (generated children, pruned rows)
 // Everything that varies per frame is a counter on the device.
 #extension GL_GOOGLE_include_directive : require
 #include "voxel_hash.glsl"
@@ -111,6 +113,10 @@ void main() {
     const uint s = slots[i];
     const uint me = MODE == 2 ? counts[p.point_base] + i : i;
     flags[i] = (s != kNone && rows[s] == kNone && vals[s] == me) ? 1u : 0u;
+  } else if (MODE == 7) {
+    const uint s = insert(pack_key(coords_in[i].xyz));
+    if (s != kNone) rows[s] = i;
+    else atomicAdd(counts[p.overflow], 1u);
   } else if (MODE == 4 || MODE == 5) {
     if (flags[i] == 0u) return;
     const uint before = (MODE == 5 && p.reset_rows != 0) ? 0u : counts[p.rows_count];

@@ -19,6 +19,12 @@ mutations=(
   "shaders/sparse_conv.comp|s/vec4 v = acc\[i\]\[j\] + b;/vec4 v = acc[i][j];/|*SparseConv*"
   "shaders/sparse_instance_norm.comp|s/s += d \* d;/s += abs(d);/|*InstanceNorm*"
   "shaders/sparse_max_pool.comp|s/m = any ? max(m, v) : v;/m = max(m, v);/|*MaxPoolParity*"
+  "shaders/generative_conv.comp|s/const uint out_row = r \* 8u + child;/const uint out_row = r + child * rows;/|*GenerativeConv*"
+  "shaders/sparse_union.comp|s/const uint row = na + prefix\[i\];/const uint row = na + i;/|*Union*"
+  "shaders/topk_select.comp|s/key == state\[0\] \&\& equal_prefix\[i\] < state\[2\]/key == state[0]/|*TopK*"
+  "shaders/compact_rows.comp|s/if (p.write_source != 0) source\[o\] = i;/if (p.write_source != 0) source[o] = o;/|*TopK*"
+  "shaders/head_scores.comp|s/w = w \* (1.0 - abs(qf.z - float(corner.z)) \/ float(T));/w = w;/|*PruneScores*"
+  "shaders/sparse_conv.comp|s/(IDENTITY != 0 ? r0 + i : nbr/(IDENTITY != 0 ? r0 : nbr/|*SparseConv*"
 )
 status=0
 for m in "${mutations[@]}"; do

@@ -65,6 +65,8 @@ Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
     return Status(StatusCode::kInvalidArgument, "sparse conv: volume, channels and capacity must be positive");
   }
   if (p.residual && !residual.valid()) return Status(StatusCode::kInvalidArgument, "sparse conv: residual missing");
+  if (p.identity && p.volume != 1) return Status(StatusCode::kInvalidArgument, "sparse conv: identity needs volume 1");
+  if (p.identity) nbr = bias;  // bound but not read
   const SparseConvTile t = sparse_conv_tile(p);
   const vk::DeviceFeatures& f = g.context().features();
   const bool shared = p.shared_weights && f.subgroup_shuffle && f.subgroup_size >= 4 && kLocal % f.subgroup_size == 0;
@@ -78,7 +80,8 @@ Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
   const uint64_t in_bytes = g.tensor_bytes(input.tensor) - input.offset;
   const uint64_t out_bytes = sparse_feature_bytes(p.out_capacity, p.cout);
   const uint64_t bias_bytes = sparse_conv_packed_bias_floats(p) * 4;
-  const vk::SpecConstants spec{p.volume, static_cast<uint32_t>(p.act), p.residual ? 1u : 0u, shared ? f.subgroup_size : 1u};
+  const vk::SpecConstants spec{p.volume, static_cast<uint32_t>(p.act), p.residual ? 1u : 0u, shared ? f.subgroup_size : 1u,
+                               p.identity ? 1u : 0u};
   for (uint32_t first = 0; first < total_blocks; first += per_dispatch) {
     const uint32_t count = std::min(per_dispatch, total_blocks - first);
     vk::View args = g.tensor("sparse conv args", 12, vk::MemoryCategory::kActivations);
@@ -86,7 +89,7 @@ Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
     const Push push{c4of(p.cin), c4of(p.cout), p.out_count_index, p.out_capacity, first};
     const vk::Arg a[] = {
         vk::in(input, in_bytes),
-        vk::in(nbr, uint64_t(p.out_capacity) * p.volume * 4),
+        p.identity ? vk::in(bias, bias_bytes) : vk::in(nbr, uint64_t(p.out_capacity) * p.volume * 4),
         vk::in(weights.at(first * block_bytes), count * block_bytes),
         vk::in(bias, bias_bytes),
         p.residual ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes),
@@ -100,12 +103,13 @@ Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
 
 void sparse_conv_reference(const SparseConvParams& p, std::span<const uint32_t> nbr, const float* in, const float* w,
                            const float* bias, const float* res, float* out) {
+  // identity: nbr only gives the row count (its values are unused)
   const size_t rows = nbr.size() / p.volume;
   for (size_t o = 0; o < rows; ++o) {
     for (uint32_t c = 0; c < p.cout; ++c) {
       double acc = bias ? bias[c] : 0.0;
       for (uint32_t k = 0; k < p.volume; ++k) {
-        const uint32_t src = nbr[o * p.volume + k];
+        const uint32_t src = p.identity ? uint32_t(o) : nbr[o * p.volume + k];
         if (src == kNoRow) continue;
         for (uint32_t i = 0; i < p.cin; ++i) acc += double(in[size_t(src) * p.cin + i]) * w[(size_t(k) * p.cin + i) * p.cout + c];
       }

@@ -27,6 +27,7 @@ struct SparseConvParams {
   uint32_t out_count_index = 0;  // counts[] slot with the output rows
   SparseConvTile tile;
   bool shared_weights = true;
+  bool identity = false;  // volume 1 on the same rows (a per-row linear layer): nbr unused
 };
 
 SparseConvTile sparse_conv_tile(const SparseConvParams& p);

@@ -174,3 +174,32 @@ void strided_set_reference(uint32_t step, const std::vector<std::array<int32_t, 
 }
 
 }  // namespace ep::ops
+
+namespace ep::ops {
+
+Status record_index_rows(vk::GraphBuilder& g, vk::View coords, uint32_t capacity, const VoxelTable& table,
+                         vk::View counts, uint32_t count_index, uint32_t overflow_index) {
+  EP_RETURN_IF_ERROR(check_table(table));
+  Push push{};
+  push.origin_voxel[3] = 1.f;
+  push.inv_voxel = 1.f;
+  push.table_mask = table.slots - 1;
+  push.step = 1;
+  push.input_capacity = capacity;
+  push.row_capacity = capacity;
+  push.in_count = count_index;
+  push.rows_count = count_index;
+  push.new_total = count_index;
+  push.point_base = kNone;
+  push.overflow = overflow_index;
+  record_voxel_table_clear(g, table);
+  vk::View args = g.tensor("index rows args", 12, vk::MemoryCategory::kActivations);
+  EP_RETURN_IF_ERROR(record_indirect_args(g, counts, count_index, kLocal, capacity, args));
+  // Unused bindings point at the table words (any valid range will do).
+  VoxelScratch s{table.vals, table.vals, table.vals, table.vals};
+  const Bindings b{coords, coords, coords, coords};
+  VoxelCounters c{count_index, count_index, count_index, kNone, overflow_index};
+  return dispatch_mode(g, 7, push, b, table, s, counts, counts_words(c), args);
+}
+
+}  // namespace ep::ops

@@ -86,3 +86,13 @@ void strided_set_reference(uint32_t step, const std::vector<std::array<int32_t, 
                            std::vector<std::array<int32_t, 3>>* out);
 
 }  // namespace ep::ops
+
+namespace ep::ops {
+
+// A table for a set whose rows were produced by other ops (distinct coordinates): clears the
+// table and inserts row i's coordinate with rows[slot] = i. Dropped rows (full table) are
+// counted in counts[overflow_index].
+Status record_index_rows(vk::GraphBuilder& g, vk::View coords, uint32_t capacity, const VoxelTable& table,
+                         vk::View counts, uint32_t count_index, uint32_t overflow_index);
+
+}  // namespace ep::ops

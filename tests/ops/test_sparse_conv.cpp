@@ -24,6 +24,7 @@ struct SparseCase {
   bool residual;
   SparseConvTile tile;
   bool shared = true;
+  bool identity = false;  // kernel 1 on the same rows without a map
 };
 
 class SparseConvParity : public test::VkTest, public ::testing::WithParamInterface<SparseCase> {};
@@ -64,6 +65,7 @@ TEST_P(SparseConvParity, KernelMapAndConvolutionMatchReference) {
   sp.out_count_index = kp.out_count_index;
   sp.tile = c.tile;
   sp.shared_weights = c.shared;
+  sp.identity = c.identity;
   const uint32_t rows_in = uint32_t(in_set.coords.size()), rows_out = uint32_t(out_coords.size());
   auto feats = test::random_floats(size_t(rows_in) * c.cin, 3);
   auto w = test::random_floats(size_t(sp.volume) * c.cin * c.cout, 4, -0.3f, 0.3f);
@@ -146,7 +148,8 @@ INSTANTIATE_TEST_SUITE_P(
                       SparseCase{3, false, 8, 16, Activation::kRelu, true, {1, 4}},    // forced tiles
                       SparseCase{3, false, 8, 16, Activation::kRelu, true, {4, 1}},
                       SparseCase{3, false, 8, 16, Activation::kRelu, true, {2, 4}},
-                      SparseCase{3, true, 8, 16, Activation::kRelu, false, {}, false}));  // no shuffles
+                      SparseCase{3, true, 8, 16, Activation::kRelu, false, {}, false},  // no shuffles
+                      SparseCase{1, false, 16, 20, Activation::kNone, false, {}, true, true}));  // per-row linear
 
 }  // namespace
 }  // namespace ep::ops

@@ -1,0 +1,130 @@
+#include "perception/bev_iou.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ep::perception {
+namespace {
+
+constexpr double kRelativeTolerance = 1e-9;
+constexpr double kMinUnion = 1e-8;
+// A convex quadrilateral clipped by 4 half-planes keeps at most 8 vertices; each clip adds at
+// most one, because a vertex within the tolerance never makes a crossing.
+constexpr int kMaxVertices = 8;
+
+struct Polygon {
+  double x[kMaxVertices];
+  double y[kMaxVertices];
+  int n = 0;
+};
+
+// One Sutherland-Hodgman step; side[k] >= -tol is inside. Vertex k is emitted before the
+// crossing on edge k -> k+1, as the reference orders them.
+void clip(const Polygon& in, const double* side, double tol, Polygon& out) {
+  out.n = 0;
+  for (int k = 0; k < in.n; ++k) {
+    const int next = k + 1 == in.n ? 0 : k + 1;
+    const double s = side[k], s_next = side[next];
+    if (s >= -tol && out.n < kMaxVertices) {
+      out.x[out.n] = in.x[k];
+      out.y[out.n] = in.y[k];
+      ++out.n;
+    }
+    const bool crosses = (s > tol && s_next < -tol) || (s < -tol && s_next > tol);
+    if (crosses && out.n < kMaxVertices) {
+      const double t = s / (s - s_next);
+      out.x[out.n] = in.x[k] + t * (in.x[next] - in.x[k]);
+      out.y[out.n] = in.y[k] + t * (in.y[next] - in.y[k]);
+      ++out.n;
+    }
+  }
+}
+
+// Shoelace area; the 8 slots (zero past n) are summed in numpy's pairwise order for 8 values.
+double polygon_area(const Polygon& p) {
+  double c[kMaxVertices] = {};
+  for (int k = 0; k < p.n; ++k) {
+    const int next = k + 1 == p.n ? 0 : k + 1;
+    c[k] = p.x[k] * p.y[next] - p.y[k] * p.x[next];
+  }
+  const double sum = ((c[0] + c[1]) + (c[2] + c[3])) + ((c[4] + c[5]) + (c[6] + c[7]));
+  return 0.5 * std::fabs(sum);
+}
+
+}  // namespace
+
+BevBox make_bev_box(const BevRect& r) {
+  BevBox b;
+  b.x = r.x;
+  b.y = r.y;
+  b.dx = r.dx;
+  b.dy = r.dy;
+  b.cos = std::cos(r.angle);
+  b.sin = std::sin(r.angle);
+  const double hx = r.dx / 2, hy = r.dy / 2;
+  const double local_x[4] = {-hx, hx, hx, -hx};
+  const double local_y[4] = {-hy, -hy, hy, hy};
+  for (int k = 0; k < 4; ++k) {
+    b.corner_x[k] = (local_x[k] * b.cos - local_y[k] * b.sin) + r.x;
+    b.corner_y[k] = (local_x[k] * b.sin + local_y[k] * b.cos) + r.y;
+  }
+  b.min_x = std::min({b.corner_x[0], b.corner_x[1], b.corner_x[2], b.corner_x[3]});
+  b.max_x = std::max({b.corner_x[0], b.corner_x[1], b.corner_x[2], b.corner_x[3]});
+  b.min_y = std::min({b.corner_y[0], b.corner_y[1], b.corner_y[2], b.corner_y[3]});
+  b.max_y = std::max({b.corner_y[0], b.corner_y[1], b.corner_y[2], b.corner_y[3]});
+  b.area = r.dx * r.dy;
+  b.max_size = std::max(r.dx, r.dy);
+  b.finite = std::isfinite(r.x) && std::isfinite(r.y) && std::isfinite(r.dx) &&
+             std::isfinite(r.dy) && std::isfinite(r.angle) && std::isfinite(b.area);
+  return b;
+}
+
+double bev_clip_tolerance(const BevBox& a, const BevBox& b) {
+  return kRelativeTolerance * (1.0 + std::max(a.max_size, b.max_size));
+}
+
+double bev_intersection_area(const BevBox& a, const BevBox& b) {
+  Polygon p, q;
+  p.n = 4;
+  for (int k = 0; k < 4; ++k) {
+    const double wx = a.corner_x[k] - b.x, wy = a.corner_y[k] - b.y;
+    p.x[k] = wx * b.cos + wy * b.sin;
+    p.y[k] = -wx * b.sin + wy * b.cos;
+  }
+  const double tol = bev_clip_tolerance(a, b);
+  const double hx = b.dx / 2, hy = b.dy / 2;
+  double side[kMaxVertices];
+  // Half-planes x <= hx, x >= -hx, y <= hy, y >= -hy, in that order.
+  for (int plane = 0; plane < 4; ++plane) {
+    const Polygon& in = plane % 2 == 0 ? p : q;
+    Polygon& out = plane % 2 == 0 ? q : p;
+    const double* coord = plane < 2 ? in.x : in.y;
+    const double h = plane < 2 ? hx : hy;
+    for (int k = 0; k < in.n; ++k) side[k] = plane % 2 == 0 ? h - coord[k] : h + coord[k];
+    clip(in, side, tol, out);
+  }
+  return polygon_area(p);
+}
+
+double bev_iou(const BevBox& a, const BevBox& b) {
+  if (!a.finite || !b.finite) return std::nan("");
+  const double inter = bev_intersection_area(a, b);
+  const double union_area = a.area + b.area - inter;
+  return inter / std::max(union_area, kMinUnion);
+}
+
+bool bev_iou_may_exceed(const BevBox& a, const BevBox& b, double iou_thr) {
+  // Clipping keeps vertices up to tol outside b, so the computed intersection lies in a, in b
+  // grown by tol along its axes, and in the bounds grown by 2 tol: bound it by all three.
+  const double tol = bev_clip_tolerance(a, b);
+  const double grow = 2 * tol;
+  const double ox = std::min(a.max_x, b.max_x) - std::max(a.min_x, b.min_x) + 2 * grow;
+  const double oy = std::min(a.max_y, b.max_y) - std::max(a.min_y, b.min_y) + 2 * grow;
+  if (!(ox > 0 && oy > 0)) return false;  // disjoint (or NaN): the intersection is empty
+  const double band = 2 * (b.dx + b.dy) * tol + 4 * tol * tol;
+  const double inter_bound = std::min({a.area, b.area + band, ox * oy});
+  const double union_bound = std::max(a.area + b.area - inter_bound, kMinUnion);
+  return (inter_bound / union_bound) * (1 + 1e-9) > iou_thr;
+}
+
+}  // namespace ep::perception

@@ -1,0 +1,420 @@
+#include "perception/rotated_nms.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+
+#include "perception/bev_iou.h"
+#include "perception/box_decode.h"
+
+namespace ep::perception {
+namespace {
+
+// Classes are gathered this many at a time: one pass over the score rows reads a cache line
+// per candidate and fills this many member lists.
+constexpr uint32_t kClassBlock = 16;
+constexpr size_t kAlignment = 64;
+
+// A class member: its sort key (descending score as an ascending unsigned key) and its row.
+struct Member {
+  uint32_t key;
+  uint32_t id;
+};
+
+size_t align_up(size_t v) { return (v + kAlignment - 1) / kAlignment * kAlignment; }
+
+// Byte offsets of every scratch array inside the workspace, for one capacity.
+struct Layout {
+  size_t geometry = 0;    // BevBox[M]
+  size_t signature = 0;   // uint64_t[M]: bit (c mod 64) for every class c the row is in
+  size_t active = 0;      // uint32_t[M]: rows above the threshold in some class, ascending
+  size_t sweep = 0;       // uint32_t[M]: active rows with finite geometry, by min_x
+  size_t pairs = 0;       // uint32_t[2P]: (lower row, higher row) of each overlapping pair
+  size_t offsets = 0;     // uint64_t[M + 1]: adjacency list starts
+  size_t adjacency = 0;   // uint32_t[2P]: both directions
+  size_t members = 0;     // Member[kClassBlock][M]
+  size_t sort_tmp = 0;    // Member[M]
+  size_t stamp = 0;       // uint32_t[M]: class + 1 when suppressed in that class
+  size_t kept = 0;        // uint32_t[M * C]: kept rows, class after class
+  size_t class_end = 0;   // uint32_t[C]: end of each class's run in `kept`
+  size_t selection = 0;   // float[M * C]: scores for the output limit
+  size_t total = 0;
+};
+
+Layout layout_for(const NmsCapacity& c) {
+  const size_t m = c.max_candidates;
+  const size_t mc = m * size_t(c.num_classes);
+  const size_t p = size_t(c.max_overlap_pairs);
+  Layout l;
+  size_t at = 0;
+  auto take = [&at](size_t bytes) {
+    const size_t here = at;
+    at = align_up(at + bytes);
+    return here;
+  };
+  l.geometry = take(m * sizeof(BevBox));
+  l.signature = take(m * sizeof(uint64_t));
+  l.active = take(m * sizeof(uint32_t));
+  l.sweep = take(m * sizeof(uint32_t));
+  l.pairs = take(2 * p * sizeof(uint32_t));
+  l.offsets = take((m + 1) * sizeof(uint64_t));
+  l.adjacency = take(2 * p * sizeof(uint32_t));
+  l.members = take(kClassBlock * m * sizeof(Member));
+  l.sort_tmp = take(m * sizeof(Member));
+  l.stamp = take(m * sizeof(uint32_t));
+  l.kept = take(mc * sizeof(uint32_t));
+  l.class_end = take(size_t(c.num_classes) * sizeof(uint32_t));
+  l.selection = take(mc * sizeof(float));
+  l.total = at + kAlignment;  // slack to align the caller's base address
+  return l;
+}
+
+// Ascending unsigned key for descending float order; +0 and -0 tie, as they compare equal.
+uint32_t descending_key(float v) {
+  if (v == 0.0f) v = 0.0f;
+  const uint32_t bits = std::bit_cast<uint32_t>(v);
+  const uint32_t ascending = (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);
+  return ~ascending;
+}
+
+// Stable LSD radix sort by key, 8 bits a pass; passes where every key has the same byte are
+// skipped. Returns the buffer holding the result (data or tmp).
+Member* radix_sort(Member* data, Member* tmp, uint32_t n) {
+  if (n == 0) return data;
+  uint32_t histogram[4][256] = {};
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t k = data[i].key;
+    ++histogram[0][k & 0xff];
+    ++histogram[1][(k >> 8) & 0xff];
+    ++histogram[2][(k >> 16) & 0xff];
+    ++histogram[3][k >> 24];
+  }
+  Member* src = data;
+  Member* dst = tmp;
+  for (int pass = 0; pass < 4; ++pass) {
+    uint32_t* h = histogram[pass];
+    const int shift = pass * 8;
+    if (h[(src[0].key >> shift) & 0xff] == n) continue;
+    uint32_t start = 0;
+    for (int b = 0; b < 256; ++b) {
+      const uint32_t count = h[b];
+      h[b] = start;
+      start += count;
+    }
+    for (uint32_t i = 0; i < n; ++i) dst[h[(src[i].key >> shift) & 0xff]++] = src[i];
+    std::swap(src, dst);
+  }
+  return src;
+}
+
+// Everything one call works on, carved from the workspace.
+struct Scratch {
+  BevBox* geometry;
+  uint64_t* signature;
+  uint32_t* active;
+  uint32_t* sweep;
+  uint32_t* pairs;
+  uint64_t* offsets;
+  uint32_t* adjacency;
+  Member* members;
+  Member* sort_tmp;
+  uint32_t* stamp;
+  uint32_t* kept;
+  uint32_t* class_end;
+  float* selection;
+};
+
+Scratch carve(const Layout& l, std::span<std::byte> memory) {
+  const uintptr_t raw = reinterpret_cast<uintptr_t>(memory.data());
+  std::byte* base = memory.data() + (align_up(raw) - raw);
+  auto at = [base](size_t offset) { return static_cast<void*>(base + offset); };
+  return Scratch{static_cast<BevBox*>(at(l.geometry)),   static_cast<uint64_t*>(at(l.signature)),
+                 static_cast<uint32_t*>(at(l.active)),   static_cast<uint32_t*>(at(l.sweep)),
+                 static_cast<uint32_t*>(at(l.pairs)),    static_cast<uint64_t*>(at(l.offsets)),
+                 static_cast<uint32_t*>(at(l.adjacency)), static_cast<Member*>(at(l.members)),
+                 static_cast<Member*>(at(l.sort_tmp)),   static_cast<uint32_t*>(at(l.stamp)),
+                 static_cast<uint32_t*>(at(l.kept)),     static_cast<uint32_t*>(at(l.class_end)),
+                 static_cast<float*>(at(l.selection))};
+}
+
+class Nms {
+ public:
+  Nms(const NmsCandidates& in, const NmsOptions& options, const NmsCapacity& capacity, Scratch s)
+      : in_(in), options_(options), capacity_(capacity), s_(s),
+        m_(uint32_t(in.boxes.size() / kBoxDims)), c_(in.num_classes) {}
+
+  NmsSummary run(const NmsOutput& out) {
+    find_active_rows();
+    build_geometry();
+    const bool pairs_fit = find_overlapping_pairs();
+    if (pairs_fit) build_adjacency();
+    summary_.pair_capacity_exceeded = !pairs_fit;
+    std::memset(s_.stamp, 0, size_t(m_) * sizeof(uint32_t));
+    uint32_t kept = 0;
+    for (uint32_t c0 = 0; c0 < c_; c0 += kClassBlock) {
+      const uint32_t block = std::min(kClassBlock, c_ - c0);
+      uint32_t counts[kClassBlock] = {};
+      gather_members(c0, block, counts);
+      for (uint32_t k = 0; k < block; ++k) {
+        Member* sorted = radix_sort(members(k), s_.sort_tmp, counts[k]);
+        const uint32_t tag = c0 + k + 1;
+        kept = pairs_fit ? greedy_with_adjacency(sorted, counts[k], tag, kept)
+                         : greedy_computing_ious(sorted, counts[k], tag, kept);
+        s_.class_end[c0 + k] = kept;
+      }
+    }
+    write_output(kept, out);
+    return summary_;
+  }
+
+ private:
+  float score(uint32_t row, uint32_t c) const { return in_.scores[size_t(row) * c_ + c]; }
+  Member* members(uint32_t k) const { return s_.members + size_t(k) * capacity_.max_candidates; }
+
+  void find_active_rows() {
+    const float thr = options_.score_thr;
+    uint32_t n = 0;
+    for (uint32_t row = 0; row < m_; ++row) {
+      const float* r = in_.scores.data() + size_t(row) * c_;
+      uint64_t signature = 0;
+      for (uint32_t c = 0; c < c_; ++c) {
+        if (r[c] > thr) signature |= uint64_t(1) << (c & 63);
+      }
+      s_.signature[row] = signature;
+      if (signature != 0) s_.active[n++] = row;
+    }
+    active_ = n;
+    summary_.active_candidates = n;
+  }
+
+  void build_geometry() {
+    for (uint32_t a = 0; a < active_; ++a) {
+      const uint32_t row = s_.active[a];
+      const float* b = in_.boxes.data() + size_t(row) * kBoxDims;
+      s_.geometry[row] = make_bev_box({b[0], b[1], b[3], b[4], b[6]});
+    }
+  }
+
+  bool overlaps(uint32_t i, uint32_t j) {
+    const uint32_t lo = std::min(i, j), hi = std::max(i, j);
+    const BevBox& a = s_.geometry[lo];
+    const BevBox& b = s_.geometry[hi];
+    if (!bev_iou_may_exceed(a, b, options_.iou_thr)) return false;
+    ++summary_.iou_evaluations;
+    return bev_iou(a, b) > options_.iou_thr;
+  }
+
+  // Sweep over boxes sorted by min_x; a pair is tested only while the x ranges can still meet.
+  bool find_overlapping_pairs() {
+    uint32_t n = 0;
+    double max_size = 0;
+    for (uint32_t a = 0; a < active_; ++a) {
+      const uint32_t row = s_.active[a];
+      if (!s_.geometry[row].finite) continue;
+      s_.sweep[n++] = row;
+      max_size = std::max(max_size, s_.geometry[row].max_size);
+    }
+    const BevBox* g = s_.geometry;
+    std::sort(s_.sweep, s_.sweep + n, [g](uint32_t i, uint32_t j) {
+      return g[i].min_x < g[j].min_x || (g[i].min_x == g[j].min_x && i < j);
+    });
+    // bev_iou_may_exceed grows the bounds by 4 tol; tol is at most this for any pair.
+    const double reach = 4 * 1e-9 * (1 + max_size);
+    const uint64_t capacity = capacity_.max_overlap_pairs;
+    uint64_t found = 0;
+    for (uint32_t a = 0; a < n; ++a) {
+      const uint32_t i = s_.sweep[a];
+      const double end_x = g[i].max_x + reach;
+      for (uint32_t b = a + 1; b < n; ++b) {
+        const uint32_t j = s_.sweep[b];
+        if (g[j].min_x > end_x) break;
+        if ((s_.signature[i] & s_.signature[j]) == 0) continue;
+        if (!overlaps(i, j)) continue;
+        if (found == capacity) {
+          summary_.overlap_pairs = found;
+          return false;
+        }
+        s_.pairs[2 * found] = std::min(i, j);
+        s_.pairs[2 * found + 1] = std::max(i, j);
+        ++found;
+      }
+    }
+    summary_.overlap_pairs = found;
+    return true;
+  }
+
+  // Counting sort of the pairs into per-row lists (each pair in both rows' lists).
+  void build_adjacency() {
+    uint64_t* off = s_.offsets;
+    std::memset(off, 0, (size_t(m_) + 1) * sizeof(uint64_t));
+    const uint64_t pairs = summary_.overlap_pairs;
+    for (uint64_t p = 0; p < 2 * pairs; ++p) ++off[s_.pairs[p] + 1];
+    for (uint32_t row = 0; row < m_; ++row) off[row + 1] += off[row];
+    // Fill from each list's end: afterwards off[row] is its start again.
+    for (uint32_t row = 0; row < m_; ++row) off[row] = off[row + 1];
+    for (uint64_t p = 0; p < pairs; ++p) {
+      const uint32_t i = s_.pairs[2 * p], j = s_.pairs[2 * p + 1];
+      s_.adjacency[--off[i]] = j;
+      s_.adjacency[--off[j]] = i;
+    }
+  }
+
+  void gather_members(uint32_t c0, uint32_t block, uint32_t* counts) {
+    const float thr = options_.score_thr;
+    for (uint32_t a = 0; a < active_; ++a) {
+      const uint32_t row = s_.active[a];
+      const float* r = in_.scores.data() + size_t(row) * c_ + c0;
+      for (uint32_t k = 0; k < block; ++k) {
+        if (r[k] > thr) members(k)[counts[k]++] = Member{descending_key(r[k]), row};
+      }
+    }
+  }
+
+  // A kept box marks every box it overlaps as suppressed in this class. Marks on boxes outside
+  // the class, or already suppressed, change nothing; a kept earlier box cannot be among them
+  // (it would have marked this one).
+  uint32_t greedy_with_adjacency(const Member* sorted, uint32_t n, uint32_t tag, uint32_t kept) {
+    for (uint32_t a = 0; a < n; ++a) {
+      const uint32_t i = sorted[a].id;
+      if (s_.stamp[i] == tag) continue;
+      s_.kept[kept++] = i;
+      for (uint64_t e = s_.offsets[i]; e < s_.offsets[i + 1]; ++e) s_.stamp[s_.adjacency[e]] = tag;
+    }
+    return kept;
+  }
+
+  // The same greedy pass when the pairs did not fit: IoUs are computed against later members.
+  uint32_t greedy_computing_ious(const Member* sorted, uint32_t n, uint32_t tag, uint32_t kept) {
+    for (uint32_t a = 0; a < n; ++a) {
+      const uint32_t i = sorted[a].id;
+      if (s_.stamp[i] == tag) continue;
+      s_.kept[kept++] = i;
+      if (!s_.geometry[i].finite) continue;
+      for (uint32_t b = a + 1; b < n; ++b) {
+        const uint32_t j = sorted[b].id;
+        if (s_.stamp[j] == tag || !s_.geometry[j].finite) continue;
+        if (overlaps(i, j)) s_.stamp[j] = tag;
+      }
+    }
+    return kept;
+  }
+
+  void write_output(uint32_t kept, const NmsOutput& out) {
+    const uint64_t limit = std::min<uint64_t>(options_.max_output_boxes, out.labels.size());
+    // Past the limit, keep the highest scores: those above the limit-th score t, and of those
+    // equal to t the earliest in output order.
+    float t = 0;
+    uint64_t equal_allowed = 0;
+    const bool limited = kept > limit;
+    if (limited && limit > 0) {
+      uint32_t position = 0;
+      for (uint32_t c = 0; c < c_; ++c) {
+        for (; position < s_.class_end[c]; ++position) s_.selection[position] = score(s_.kept[position], c);
+      }
+      std::nth_element(s_.selection, s_.selection + (limit - 1), s_.selection + kept,
+                       [](float x, float y) { return x > y; });
+      t = s_.selection[limit - 1];
+      uint64_t greater = 0;
+      for (uint32_t k = 0; k < kept; ++k) greater += s_.selection[k] > t;
+      equal_allowed = limit - greater;
+    }
+    uint32_t written = 0;
+    uint32_t position = 0;
+    for (uint32_t c = 0; c < c_; ++c) {
+      for (; position < s_.class_end[c]; ++position) {
+        const uint32_t row = s_.kept[position];
+        const float v = score(row, c);
+        if (limited) {
+          if (limit == 0) continue;
+          if (!(v > t)) {
+            if (v != t || equal_allowed == 0) continue;
+            --equal_allowed;
+          }
+        }
+        write_box(out, written++, row, c, v);
+      }
+    }
+    summary_.boxes = written;
+    summary_.dropped = kept - written;
+  }
+
+  void write_box(const NmsOutput& out, uint32_t at, uint32_t row, uint32_t c, float v) const {
+    const float* b = in_.boxes.data() + size_t(row) * kBoxDims;
+    float* o = out.boxes.data() + size_t(at) * kBoxDims;
+    for (int k = 0; k < 7; ++k) o[k] = b[k];
+    o[7] = options_.keep_pitch_roll ? b[7] : 0.0f;
+    o[8] = options_.keep_pitch_roll ? b[8] : 0.0f;
+    out.labels[at] = c;
+    out.scores[at] = v;
+    if (!out.candidates.empty()) out.candidates[at] = row;
+  }
+
+  const NmsCandidates& in_;
+  const NmsOptions& options_;
+  const NmsCapacity& capacity_;
+  Scratch s_;
+  uint32_t m_;
+  uint32_t c_;
+  uint32_t active_ = 0;
+  NmsSummary summary_;
+};
+
+Status check_arguments(const NmsCandidates& in, const NmsOptions& options,
+                       const NmsWorkspace& ws, const NmsOutput& out) {
+  const size_t m = in.boxes.size() / kBoxDims;
+  if (in.boxes.size() != m * kBoxDims || in.scores.size() != m * size_t(in.num_classes)) {
+    return Status::error(StatusCode::kInvalidArgument,
+                         "rotated_nms: %zu box floats and %zu scores are not M x 9 and M x %u",
+                         in.boxes.size(), in.scores.size(), in.num_classes);
+  }
+  if (!std::isfinite(options.iou_thr) || options.iou_thr < 0) {
+    return Status::error(StatusCode::kInvalidArgument, "rotated_nms: iou_thr %g is not finite and >= 0",
+                         options.iou_thr);
+  }
+  const size_t capacity = out.labels.size();
+  if (out.boxes.size() != capacity * kBoxDims || out.scores.size() != capacity ||
+      (!out.candidates.empty() && out.candidates.size() != capacity)) {
+    return Status::error(StatusCode::kInvalidArgument,
+                         "rotated_nms: output of %zu labels needs %zu box floats, %zu scores and "
+                         "0 or %zu candidate rows (got %zu, %zu, %zu)",
+                         capacity, capacity * kBoxDims, capacity, capacity, out.boxes.size(),
+                         out.scores.size(), out.candidates.size());
+  }
+  const NmsCapacity& c = ws.capacity;
+  if (m > c.max_candidates || in.num_classes > c.num_classes) {
+    return Status::error(StatusCode::kCapacityExceeded,
+                         "rotated_nms: %zu candidates x %u classes exceed the workspace's %u x %u",
+                         m, in.num_classes, c.max_candidates, c.num_classes);
+  }
+  if (uint64_t(c.max_candidates) * c.num_classes > 0xffffffffull) {
+    return Status::error(StatusCode::kInvalidArgument,
+                         "rotated_nms: capacity %u x %u is over 2^32 candidate-class entries",
+                         c.max_candidates, c.num_classes);
+  }
+  const size_t need = rotated_nms_workspace_bytes(c);
+  if (ws.memory.size() < need) {
+    return Status::error(StatusCode::kCapacityExceeded,
+                         "rotated_nms: workspace of %zu bytes, %zu needed", ws.memory.size(), need);
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
+NmsCapacity nms_worst_case_capacity(uint32_t max_candidates, uint32_t num_classes) {
+  const uint64_t m = max_candidates;
+  return NmsCapacity{max_candidates, num_classes, m * (m > 0 ? m - 1 : 0) / 2};
+}
+
+size_t rotated_nms_workspace_bytes(const NmsCapacity& capacity) { return layout_for(capacity).total; }
+
+Expected<NmsSummary> rotated_nms(const NmsCandidates& candidates, const NmsOptions& options,
+                                 const NmsWorkspace& workspace, const NmsOutput& output) {
+  EP_RETURN_IF_ERROR(check_arguments(candidates, options, workspace, output));
+  Nms nms(candidates, options, workspace.capacity,
+          carve(layout_for(workspace.capacity), workspace.memory));
+  return nms.run(output);
+}
+
+}  // namespace ep::perception

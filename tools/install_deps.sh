@@ -14,6 +14,8 @@ packages=(
   libv4l-dev v4l-utils libopenni2-dev libcamera-dev
   # tests, benchmarks, fuzzing
   libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
+  # test-side JSON reader of the answer lines
+  nlohmann-json3-dev
   # tokenizer parity: the regex module the GPT-2 pre-tokenisation pattern was written for
   python3-regex
   # converter and reference model

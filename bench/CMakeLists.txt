@@ -6,3 +6,7 @@ target_link_libraries(ep_bench_support PUBLIC ep_runtime benchmark::benchmark)
 
 add_executable(bench_conv2d bench_conv2d.cpp)
 target_link_libraries(bench_conv2d PRIVATE ep_bench_support)
+
+# Host-side NMS of the detection head (no device needed).
+add_executable(bench_rotated_nms bench_rotated_nms.cpp)
+target_link_libraries(bench_rotated_nms PRIVATE ep_runtime benchmark::benchmark)

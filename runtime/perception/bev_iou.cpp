@@ -79,22 +79,35 @@ BevBox make_bev_box(const BevRect& r) {
   return b;
 }
 
-double bev_clip_tolerance(const BevBox& a, const BevBox& b) {
+namespace {
+
+double clip_tolerance(const BevBox& a, const BevBox& b) {
   return kRelativeTolerance * (1.0 + std::max(a.max_size, b.max_size));
 }
 
-double bev_intersection_area(const BevBox& a, const BevBox& b) {
-  Polygon p, q;
+// A's corners in b's frame (centre origin, axes along b).
+void corners_in_frame_of(const BevBox& a, const BevBox& b, Polygon& p) {
   p.n = 4;
   for (int k = 0; k < 4; ++k) {
     const double wx = a.corner_x[k] - b.x, wy = a.corner_y[k] - b.y;
     p.x[k] = wx * b.cos + wy * b.sin;
     p.y[k] = -wx * b.sin + wy * b.cos;
   }
-  const double tol = bev_clip_tolerance(a, b);
+}
+
+// Clips p by b's half-planes x <= hx, x >= -hx, y <= hy, y >= -hy, in that order; the area of
+// what remains.
+double clipped_area(Polygon& p, const BevBox& b, double tol) {
   const double hx = b.dx / 2, hy = b.dy / 2;
+  // All four corners inside (within tol): no clip would change anything.
+  bool inside = true;
+  for (int k = 0; k < 4; ++k) {
+    inside = inside && hx - p.x[k] >= -tol && hx + p.x[k] >= -tol && hy - p.y[k] >= -tol &&
+             hy + p.y[k] >= -tol;
+  }
+  if (inside) return polygon_area(p);
+  Polygon q;
   double side[kMaxVertices];
-  // Half-planes x <= hx, x >= -hx, y <= hy, y >= -hy, in that order.
   for (int plane = 0; plane < 4; ++plane) {
     const Polygon& in = plane % 2 == 0 ? p : q;
     Polygon& out = plane % 2 == 0 ? q : p;
@@ -106,25 +119,42 @@ double bev_intersection_area(const BevBox& a, const BevBox& b) {
   return polygon_area(p);
 }
 
-double bev_iou(const BevBox& a, const BevBox& b) {
-  if (!a.finite || !b.finite) return std::nan("");
-  const double inter = bev_intersection_area(a, b);
+double iou_from(double inter, const BevBox& a, const BevBox& b) {
   const double union_area = a.area + b.area - inter;
   return inter / std::max(union_area, kMinUnion);
 }
 
-bool bev_iou_may_exceed(const BevBox& a, const BevBox& b, double iou_thr) {
-  // Clipping keeps vertices up to tol outside b, so the computed intersection lies in a, in b
-  // grown by tol along its axes, and in the bounds grown by 2 tol: bound it by all three.
-  const double tol = bev_clip_tolerance(a, b);
-  const double grow = 2 * tol;
-  const double ox = std::min(a.max_x, b.max_x) - std::max(a.min_x, b.min_x) + 2 * grow;
-  const double oy = std::min(a.max_y, b.max_y) - std::max(a.min_y, b.min_y) + 2 * grow;
-  if (!(ox > 0 && oy > 0)) return false;  // disjoint (or NaN): the intersection is empty
-  const double band = 2 * (b.dx + b.dy) * tol + 4 * tol * tol;
-  const double inter_bound = std::min({a.area, b.area + band, ox * oy});
-  const double union_bound = std::max(a.area + b.area - inter_bound, kMinUnion);
-  return (inter_bound / union_bound) * (1 + 1e-9) > iou_thr;
+}  // namespace
+
+double bev_intersection_area(const BevBox& a, const BevBox& b) {
+  Polygon p;
+  corners_in_frame_of(a, b, p);
+  return clipped_area(p, b, clip_tolerance(a, b));
+}
+
+double bev_iou(const BevBox& a, const BevBox& b) {
+  if (!a.finite || !b.finite) return std::nan("");
+  return iou_from(bev_intersection_area(a, b), a, b);
+}
+
+BevThresholdTest bev_iou_above(const BevBox& a, const BevBox& b, double iou_thr) {
+  if (!a.finite || !b.finite) return {};
+  Polygon p;
+  corners_in_frame_of(a, b, p);
+  const double tol = clip_tolerance(a, b);
+  // Every vertex the clipping keeps lies in the hull of a's corners and within tol of b, so the
+  // intersection fits in the box spanned by both ranges (with slack for rounding); its area
+  // bounds the computed one.
+  const double hx = b.dx / 2, hy = b.dy / 2;
+  const double slack = 4 * tol;
+  const double ex = std::min(std::max({p.x[0], p.x[1], p.x[2], p.x[3]}), hx) -
+                    std::max(std::min({p.x[0], p.x[1], p.x[2], p.x[3]}), -hx) + slack;
+  const double ey = std::min(std::max({p.y[0], p.y[1], p.y[2], p.y[3]}), hy) -
+                    std::max(std::min({p.y[0], p.y[1], p.y[2], p.y[3]}), -hy) + slack;
+  if (!(ex > 0 && ey > 0)) return {};  // apart: the clipped polygon is empty
+  const double inter_bound = std::min(a.area * (1 + 1e-9), ex * ey);
+  if (iou_from(inter_bound, a, b) * (1 + 1e-9) <= iou_thr) return {};
+  return {iou_from(clipped_area(p, b, tol), a, b) > iou_thr, true};
 }
 
 }  // namespace ep::perception

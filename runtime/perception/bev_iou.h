@@ -28,18 +28,19 @@ struct BevBox {
 
 BevBox make_bev_box(const BevRect& r);
 
-// Tolerance of the clipping of a against b.
-double bev_clip_tolerance(const BevBox& a, const BevBox& b);
-
 // Area of a ∩ b by clipping a's corners with b's half-planes.
 double bev_intersection_area(const BevBox& a, const BevBox& b);
 
 // inter / max(area_a + area_b - inter, 1e-8); NaN for a non-finite box.
 double bev_iou(const BevBox& a, const BevBox& b);
 
-// True when the IoU of a and b may exceed iou_thr (>= 0): the bounds overlap and a cheap upper
-// bound, min(area_a, area_b, bounds overlap) / (area_a + area_b - that), with a margin for
-// rounding, is above the threshold. False only when bev_iou(a, b) <= iou_thr for certain.
-bool bev_iou_may_exceed(const BevBox& a, const BevBox& b, double iou_thr);
+// Whether bev_iou(a, b) > iou_thr (>= 0), with the same answer, but a cheap bound first: the
+// area of the box spanned by a's corners (in b's frame) cut to b. `exact` says whether the
+// clipping had to run.
+struct BevThresholdTest {
+  bool above = false;
+  bool exact = false;
+};
+BevThresholdTest bev_iou_above(const BevBox& a, const BevBox& b, double iou_thr);
 
 }  // namespace ep::perception

@@ -16,6 +16,11 @@ namespace {
 constexpr uint32_t kClassBlock = 16;
 constexpr size_t kAlignment = 64;
 
+// Bounds of a box in sweep order, kept together for a sequential scan.
+struct SweepBounds {
+  double min_x, max_x, min_y, max_y;
+};
+
 // A class member: its sort key (descending score as an ascending unsigned key) and its row.
 struct Member {
   uint32_t key;
@@ -30,9 +35,11 @@ struct Layout {
   size_t signature = 0;   // uint64_t[M]: bit (c mod 64) for every class c the row is in
   size_t active = 0;      // uint32_t[M]: rows above the threshold in some class, ascending
   size_t sweep = 0;       // uint32_t[M]: active rows with finite geometry, by min_x
-  size_t pairs = 0;       // uint32_t[2P]: (lower row, higher row) of each overlapping pair
+  size_t bounds = 0;      // SweepBounds[M]: their bounds, in the same order
+  size_t pair_start = 0;  // uint64_t[M + 1]: first verdict bit of each swept box
+  size_t verdicts = 0;    // uint64_t bits, one per pair of the sweep: IoU above the threshold?
   size_t offsets = 0;     // uint64_t[M + 1]: adjacency list starts
-  size_t adjacency = 0;   // uint32_t[2P]: both directions
+  size_t adjacency = 0;   // uint16_t[2P]: each overlapping pair in both rows' lists
   size_t members = 0;     // Member[kClassBlock][M]
   size_t sort_tmp = 0;    // Member[M]
   size_t stamp = 0;       // uint32_t[M]: class + 1 when suppressed in that class
@@ -57,9 +64,12 @@ Layout layout_for(const NmsCapacity& c) {
   l.signature = take(m * sizeof(uint64_t));
   l.active = take(m * sizeof(uint32_t));
   l.sweep = take(m * sizeof(uint32_t));
-  l.pairs = take(2 * p * sizeof(uint32_t));
+  l.bounds = take(m * sizeof(SweepBounds));
+  l.pair_start = take((m + 1) * sizeof(uint64_t));
+  const size_t all_pairs = m * (m > 0 ? m - 1 : 0) / 2;
+  l.verdicts = take((all_pairs + 63) / 64 * sizeof(uint64_t));
   l.offsets = take((m + 1) * sizeof(uint64_t));
-  l.adjacency = take(2 * p * sizeof(uint32_t));
+  l.adjacency = take(2 * p * sizeof(uint16_t));
   l.members = take(kClassBlock * m * sizeof(Member));
   l.sort_tmp = take(m * sizeof(Member));
   l.stamp = take(m * sizeof(uint32_t));
@@ -114,9 +124,11 @@ struct Scratch {
   uint64_t* signature;
   uint32_t* active;
   uint32_t* sweep;
-  uint32_t* pairs;
+  SweepBounds* bounds;
+  uint64_t* pair_start;
+  uint64_t* verdicts;
   uint64_t* offsets;
-  uint32_t* adjacency;
+  uint16_t* adjacency;
   Member* members;
   Member* sort_tmp;
   uint32_t* stamp;
@@ -131,8 +143,9 @@ Scratch carve(const Layout& l, std::span<std::byte> memory) {
   auto at = [base](size_t offset) { return static_cast<void*>(base + offset); };
   return Scratch{static_cast<BevBox*>(at(l.geometry)),   static_cast<uint64_t*>(at(l.signature)),
                  static_cast<uint32_t*>(at(l.active)),   static_cast<uint32_t*>(at(l.sweep)),
-                 static_cast<uint32_t*>(at(l.pairs)),    static_cast<uint64_t*>(at(l.offsets)),
-                 static_cast<uint32_t*>(at(l.adjacency)), static_cast<Member*>(at(l.members)),
+                 static_cast<SweepBounds*>(at(l.bounds)), static_cast<uint64_t*>(at(l.pair_start)),
+                 static_cast<uint64_t*>(at(l.verdicts)), static_cast<uint64_t*>(at(l.offsets)),
+                 static_cast<uint16_t*>(at(l.adjacency)), static_cast<Member*>(at(l.members)),
                  static_cast<Member*>(at(l.sort_tmp)),   static_cast<uint32_t*>(at(l.stamp)),
                  static_cast<uint32_t*>(at(l.kept)),     static_cast<uint32_t*>(at(l.class_end)),
                  static_cast<float*>(at(l.selection))};
@@ -147,7 +160,10 @@ class Nms {
   NmsSummary run(const NmsOutput& out) {
     find_active_rows();
     build_geometry();
-    const bool pairs_fit = find_overlapping_pairs();
+    prepare_sweep();
+    const uint64_t pairs = judge_pairs();
+    summary_.overlap_pairs = pairs;
+    const bool pairs_fit = pairs <= capacity_.max_overlap_pairs;
     if (pairs_fit) build_adjacency();
     summary_.pair_capacity_exceeded = !pairs_fit;
     std::memset(s_.stamp, 0, size_t(m_) * sizeof(uint32_t));
@@ -198,15 +214,14 @@ class Nms {
 
   bool overlaps(uint32_t i, uint32_t j) {
     const uint32_t lo = std::min(i, j), hi = std::max(i, j);
-    const BevBox& a = s_.geometry[lo];
-    const BevBox& b = s_.geometry[hi];
-    if (!bev_iou_may_exceed(a, b, options_.iou_thr)) return false;
-    ++summary_.iou_evaluations;
-    return bev_iou(a, b) > options_.iou_thr;
+    const BevThresholdTest t = bev_iou_above(s_.geometry[lo], s_.geometry[hi], options_.iou_thr);
+    summary_.iou_evaluations += t.exact;
+    return t.above;
   }
 
-  // Sweep over boxes sorted by min_x; a pair is tested only while the x ranges can still meet.
-  bool find_overlapping_pairs() {
+  // The active rows with finite geometry, sorted by min_x, with their bounds side by side so
+  // that the sweep reads memory in order.
+  void prepare_sweep() {
     uint32_t n = 0;
     double max_size = 0;
     for (uint32_t a = 0; a < active_; ++a) {
@@ -219,44 +234,69 @@ class Nms {
     std::sort(s_.sweep, s_.sweep + n, [g](uint32_t i, uint32_t j) {
       return g[i].min_x < g[j].min_x || (g[i].min_x == g[j].min_x && i < j);
     });
-    // bev_iou_may_exceed grows the bounds by 4 tol; tol is at most this for any pair.
-    const double reach = 4 * 1e-9 * (1 + max_size);
-    const uint64_t capacity = capacity_.max_overlap_pairs;
-    uint64_t found = 0;
     for (uint32_t a = 0; a < n; ++a) {
-      const uint32_t i = s_.sweep[a];
-      const double end_x = g[i].max_x + reach;
-      for (uint32_t b = a + 1; b < n; ++b) {
-        const uint32_t j = s_.sweep[b];
-        if (g[j].min_x > end_x) break;
-        if ((s_.signature[i] & s_.signature[j]) == 0) continue;
-        if (!overlaps(i, j)) continue;
-        if (found == capacity) {
-          summary_.overlap_pairs = found;
-          return false;
-        }
-        s_.pairs[2 * found] = std::min(i, j);
-        s_.pairs[2 * found + 1] = std::max(i, j);
-        ++found;
-      }
+      const BevBox& b = g[s_.sweep[a]];
+      s_.bounds[a] = SweepBounds{b.min_x, b.max_x, b.min_y, b.max_y};
     }
-    summary_.overlap_pairs = found;
-    return true;
+    swept_ = n;
+    // Boxes whose bounds are more than 2 tol apart have an empty clipped intersection; tol is
+    // at most 1e-9 (1 + max_size) for any pair.
+    sweep_reach_ = 4 * 1e-9 * (1 + max_size);
   }
 
-  // Counting sort of the pairs into per-row lists (each pair in both rows' lists).
+  // First pass. For each box a in sweep order, every later box b whose x range can still meet
+  // it gets one verdict bit (IoU > iou_thr), in order; pair_start[a] is a's first bit. The
+  // exact IoU runs only after the y ranges, the class signatures and the IoU bound allow it.
+  // Counts each row's overlaps into offsets[row + 1]; returns the number of overlapping pairs.
+  uint64_t judge_pairs() {
+    uint64_t* degree = s_.offsets + 1;
+    std::memset(s_.offsets, 0, (size_t(m_) + 1) * sizeof(uint64_t));
+    const SweepBounds* w = s_.bounds;
+    const double reach = sweep_reach_;
+    uint64_t bit = 0, pairs = 0;
+    for (uint32_t a = 0; a < swept_; ++a) {
+      s_.pair_start[a] = bit;
+      const uint32_t i = s_.sweep[a];
+      const double end_x = w[a].max_x + reach;
+      const double low_y = w[a].min_y - reach, high_y = w[a].max_y + reach;
+      for (uint32_t b = a + 1; b < swept_ && w[b].min_x <= end_x; ++b, ++bit) {
+        uint64_t& word = s_.verdicts[bit >> 6];
+        if ((bit & 63) == 0) word = 0;
+        if (w[b].min_y > high_y || w[b].max_y < low_y) continue;
+        const uint32_t j = s_.sweep[b];
+        if ((s_.signature[i] & s_.signature[j]) == 0) continue;
+        if (!overlaps(i, j)) continue;
+        word |= uint64_t(1) << (bit & 63);
+        ++degree[i];
+        ++degree[j];
+        ++pairs;
+      }
+    }
+    s_.pair_start[swept_] = bit;
+    return pairs;
+  }
+
+  // Second pass: only the set verdict bits are visited; each overlapping pair is written into
+  // both rows' lists, each list filled from its end so that offsets[row] finishes at its start.
   void build_adjacency() {
     uint64_t* off = s_.offsets;
-    std::memset(off, 0, (size_t(m_) + 1) * sizeof(uint64_t));
-    const uint64_t pairs = summary_.overlap_pairs;
-    for (uint64_t p = 0; p < 2 * pairs; ++p) ++off[s_.pairs[p] + 1];
     for (uint32_t row = 0; row < m_; ++row) off[row + 1] += off[row];
-    // Fill from each list's end: afterwards off[row] is its start again.
     for (uint32_t row = 0; row < m_; ++row) off[row] = off[row + 1];
-    for (uint64_t p = 0; p < pairs; ++p) {
-      const uint32_t i = s_.pairs[2 * p], j = s_.pairs[2 * p + 1];
-      s_.adjacency[--off[i]] = j;
-      s_.adjacency[--off[j]] = i;
+    for (uint32_t a = 0; a < swept_; ++a) {
+      const uint64_t first = s_.pair_start[a], end = s_.pair_start[a + 1];
+      const uint32_t i = s_.sweep[a];
+      for (uint64_t word_at = first & ~uint64_t(63); word_at < end; word_at += 64) {
+        uint64_t word = s_.verdicts[word_at >> 6];
+        if (word_at < first) word &= ~uint64_t(0) << (first - word_at);
+        if (end - word_at < 64) word &= (uint64_t(1) << (end - word_at)) - 1;
+        while (word != 0) {
+          const uint64_t bit = word_at + uint64_t(std::countr_zero(word));
+          word &= word - 1;
+          const uint32_t j = s_.sweep[a + 1 + (bit - first)];
+          s_.adjacency[--off[i]] = uint16_t(j);
+          s_.adjacency[--off[j]] = uint16_t(i);
+        }
+      }
     }
   }
 
@@ -293,7 +333,7 @@ class Nms {
       if (!s_.geometry[i].finite) continue;
       for (uint32_t b = a + 1; b < n; ++b) {
         const uint32_t j = sorted[b].id;
-        if (s_.stamp[j] == tag || !s_.geometry[j].finite) continue;
+        if (s_.stamp[j] == tag) continue;
         if (overlaps(i, j)) s_.stamp[j] = tag;
       }
     }
@@ -357,6 +397,8 @@ class Nms {
   uint32_t m_;
   uint32_t c_;
   uint32_t active_ = 0;
+  uint32_t swept_ = 0;
+  double sweep_reach_ = 0;
   NmsSummary summary_;
 };
 
@@ -386,6 +428,11 @@ Status check_arguments(const NmsCandidates& in, const NmsOptions& options,
     return Status::error(StatusCode::kCapacityExceeded,
                          "rotated_nms: %zu candidates x %u classes exceed the workspace's %u x %u",
                          m, in.num_classes, c.max_candidates, c.num_classes);
+  }
+  if (c.max_candidates > kNmsMaxCandidates) {
+    return Status::error(StatusCode::kInvalidArgument,
+                         "rotated_nms: capacity of %u candidates is over the %u that 16-bit rows allow",
+                         c.max_candidates, kNmsMaxCandidates);
   }
   if (uint64_t(c.max_candidates) * c.num_classes > 0xffffffffull) {
     return Status::error(StatusCode::kInvalidArgument,

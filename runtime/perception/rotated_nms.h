@@ -18,7 +18,9 @@
 // exact but computes IoUs per class instead (slower) and says so in the summary.
 //
 // Memory: every scratch byte comes from the caller's workspace (rotated_nms_workspace_bytes);
-// a call allocates nothing.
+// a call allocates nothing. It is about 8 M C bytes (kept rows and the output limit's scores),
+// 4 bytes per overlapping pair held, M^2 / 16 bytes of pair verdicts and ~200 M bytes of box
+// geometry: 13 MB for M = 4000, C = 284 and 250 000 pairs; 45 MB with every pair held.
 #pragma once
 
 #include <cstddef>
@@ -30,8 +32,11 @@
 
 namespace ep::perception {
 
+// Rows are stored in 16 bits in the pair lists.
+inline constexpr uint32_t kNmsMaxCandidates = 65536;
+
 struct NmsCapacity {
-  uint32_t max_candidates = 0;     // M, e.g. nms_pre x levels = 4000
+  uint32_t max_candidates = 0;     // M <= kNmsMaxCandidates, e.g. nms_pre x levels = 4000
   uint32_t num_classes = 0;        // C, e.g. 284
   uint64_t max_overlap_pairs = 0;  // pairs with IoU > iou_thr held between classes
 };
@@ -74,7 +79,8 @@ struct NmsSummary {
   uint32_t boxes = 0;              // written to the output
   uint32_t dropped = 0;            // kept by NMS, left out by the output limit
   uint32_t active_candidates = 0;  // above score_thr in at least one class
-  uint64_t overlap_pairs = 0;      // pairs found with IoU > iou_thr (sharing a class)
+  uint64_t overlap_pairs = 0;      // pairs with IoU > iou_thr that may share a class (all of
+                                   // them, also when more than the workspace holds)
   uint64_t iou_evaluations = 0;    // exact IoUs computed
   bool pair_capacity_exceeded = false;  // the per-class fallback ran
 };

@@ -48,22 +48,29 @@ TEST(BevIou, FortyFiveDegreeOverlapsHaveTheirKnownAreas) {
   EXPECT_NEAR(iou({0, 0, 4, 1, 0}, {0, 0, 4, 1, kPi / 4}), std::sqrt(2.0) / (8 - std::sqrt(2.0)), 1e-12);
 }
 
-TEST(BevIou, TheUpperBoundNeverRejectsAnOverlapAboveTheThreshold) {
+TEST(BevIou, TheThresholdTestGivesTheIousAnswerAndSkipsMostClippings) {
   std::mt19937 rng(11);
-  std::uniform_real_distribution<double> pos(-1, 1), size(0.002, 2), angle(-4, 4);
-  int evaluated = 0;
+  std::uniform_real_distribution<double> pos(-1, 1), size(0.002, 2), angle(-4, 4), u(0, 1);
+  int exact = 0, tests = 0;
   for (int i = 0; i < 20000; ++i) {
-    const auto a = perception::make_bev_box({pos(rng), pos(rng), size(rng), size(rng), angle(rng)});
-    const auto b = perception::make_bev_box({pos(rng) * 0.3, pos(rng) * 0.3, size(rng), size(rng), angle(rng)});
+    const BevRect ra{pos(rng), pos(rng), size(rng), size(rng), angle(rng)};
+    // Half the pairs are near copies, whose IoU lands anywhere, often near the thresholds.
+    const BevRect rb = i % 2 ? BevRect{pos(rng) * 0.3, pos(rng) * 0.3, size(rng), size(rng), angle(rng)}
+                             : BevRect{ra.x + 0.1 * ra.dx * pos(rng), ra.y + 0.1 * ra.dy * pos(rng),
+                                       ra.dx * (0.8 + 0.4 * u(rng)), ra.dy * (0.8 + 0.4 * u(rng)),
+                                       ra.angle + 0.3 * pos(rng)};
+    const auto a = perception::make_bev_box(ra), b = perception::make_bev_box(rb);
+    const double v = perception::bev_iou(a, b);
     for (double thr : {0.0, 0.1, 0.5, 0.9}) {
-      if (!perception::bev_iou_may_exceed(a, b, thr)) {
-        EXPECT_LE(perception::bev_iou(a, b), thr) << "case " << i;
-      } else {
-        ++evaluated;
+      const auto t = perception::bev_iou_above(a, b, thr);
+      ASSERT_EQ(t.above, v > thr) << "case " << i << " iou " << v << " thr " << thr;
+      if (thr == 0.5) {
+        exact += t.exact;
+        ++tests;
       }
     }
   }
-  EXPECT_LT(evaluated, 4 * 20000);  // it does reject something
+  EXPECT_LT(exact, tests * 3 / 4);  // the bound settles a good part of them (about half here)
 }
 
 TEST(RotatedNms, OverlappingBoxesOfOneClassKeepTheBetter) {

@@ -18,13 +18,22 @@ struct Polygon {
   int n = 0;
 };
 
-// One Sutherland-Hodgman step; side[k] >= -tol is inside. Vertex k is emitted before the
+// One Sutherland-Hodgman step against the half-plane h - x >= 0 (kUpper) or h + x >= 0 of
+// the coordinate x (kUseX) or y; side >= -tol is inside. Vertex k is emitted before the
 // crossing on edge k -> k+1, as the reference orders them.
-void clip(const Polygon& in, const double* side, double tol, Polygon& out) {
+template <bool kUseX, bool kUpper>
+void clip(const Polygon& in, double h, double tol, Polygon& out) {
+  auto side = [&](int k) {
+    const double c = kUseX ? in.x[k] : in.y[k];
+    return kUpper ? h - c : h + c;
+  };
   out.n = 0;
+  if (in.n == 0) return;
+  const double first = side(0);
+  double s = first;
   for (int k = 0; k < in.n; ++k) {
     const int next = k + 1 == in.n ? 0 : k + 1;
-    const double s = side[k], s_next = side[next];
+    const double s_next = next == 0 ? first : side(next);
     if (s >= -tol && out.n < kMaxVertices) {
       out.x[out.n] = in.x[k];
       out.y[out.n] = in.y[k];
@@ -37,6 +46,7 @@ void clip(const Polygon& in, const double* side, double tol, Polygon& out) {
       out.y[out.n] = in.y[k] + t * (in.y[next] - in.y[k]);
       ++out.n;
     }
+    s = s_next;
   }
 }
 
@@ -107,15 +117,10 @@ double clipped_area(Polygon& p, const BevBox& b, double tol) {
   }
   if (inside) return polygon_area(p);
   Polygon q;
-  double side[kMaxVertices];
-  for (int plane = 0; plane < 4; ++plane) {
-    const Polygon& in = plane % 2 == 0 ? p : q;
-    Polygon& out = plane % 2 == 0 ? q : p;
-    const double* coord = plane < 2 ? in.x : in.y;
-    const double h = plane < 2 ? hx : hy;
-    for (int k = 0; k < in.n; ++k) side[k] = plane % 2 == 0 ? h - coord[k] : h + coord[k];
-    clip(in, side, tol, out);
-  }
+  clip<true, true>(p, hx, tol, q);
+  clip<true, false>(q, hx, tol, p);
+  clip<false, true>(p, hy, tol, q);
+  clip<false, false>(q, hy, tol, p);
   return polygon_area(p);
 }
 

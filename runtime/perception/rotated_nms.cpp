@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 #include "perception/bev_iou.h"
 #include "perception/box_decode.h"
@@ -18,7 +19,7 @@ constexpr size_t kAlignment = 64;
 
 // Bounds of a box in sweep order, kept together for a sequential scan.
 struct SweepBounds {
-  double min_x, max_x, min_y, max_y;
+  double min_x, max_x, min_y, max_y, area;
 };
 
 // A class member: its sort key (descending score as an ascending unsigned key) and its row.
@@ -88,6 +89,18 @@ uint32_t descending_key(float v) {
   return ~ascending;
 }
 
+// One stable counting pass over the byte of the key at `shift`; h holds the byte's histogram.
+template <int shift>
+void radix_pass(const Member* src, Member* dst, uint32_t n, uint32_t* h) {
+  uint32_t start = 0;
+  for (int b = 0; b < 256; ++b) {
+    const uint32_t count = h[b];
+    h[b] = start;
+    start += count;
+  }
+  for (uint32_t i = 0; i < n; ++i) dst[h[(src[i].key >> shift) & 0xff]++] = src[i];
+}
+
 // Stable LSD radix sort by key, 8 bits a pass; passes where every key has the same byte are
 // skipped. Returns the buffer holding the result (data or tmp).
 Member* radix_sort(Member* data, Member* tmp, uint32_t n) {
@@ -102,19 +115,17 @@ Member* radix_sort(Member* data, Member* tmp, uint32_t n) {
   }
   Member* src = data;
   Member* dst = tmp;
-  for (int pass = 0; pass < 4; ++pass) {
-    uint32_t* h = histogram[pass];
-    const int shift = pass * 8;
-    if (h[(src[0].key >> shift) & 0xff] == n) continue;
-    uint32_t start = 0;
-    for (int b = 0; b < 256; ++b) {
-      const uint32_t count = h[b];
-      h[b] = start;
-      start += count;
-    }
-    for (uint32_t i = 0; i < n; ++i) dst[h[(src[i].key >> shift) & 0xff]++] = src[i];
+  auto pass = [&](auto shift_constant) {
+    constexpr int shift = decltype(shift_constant)::value;
+    uint32_t* h = histogram[shift / 8];
+    if (h[(src[0].key >> shift) & 0xff] == n) return;
+    radix_pass<shift>(src, dst, n, h);
     std::swap(src, dst);
-  }
+  };
+  pass(std::integral_constant<int, 0>{});
+  pass(std::integral_constant<int, 8>{});
+  pass(std::integral_constant<int, 16>{});
+  pass(std::integral_constant<int, 24>{});
   return src;
 }
 
@@ -236,12 +247,22 @@ class Nms {
     });
     for (uint32_t a = 0; a < n; ++a) {
       const BevBox& b = g[s_.sweep[a]];
-      s_.bounds[a] = SweepBounds{b.min_x, b.max_x, b.min_y, b.max_y};
+      s_.bounds[a] = SweepBounds{b.min_x, b.max_x, b.min_y, b.max_y, b.area};
     }
     swept_ = n;
     // Boxes whose bounds are more than 2 tol apart have an empty clipped intersection; tol is
     // at most 1e-9 (1 + max_size) for any pair.
     sweep_reach_ = 4 * 1e-9 * (1 + max_size);
+  }
+
+  // A first, cheap IoU bound from the world bounds alone. The clipped polygon lies in the
+  // clipped box (area `clipped_area`) and within 2 tol of the bounds of both.
+  bool bounds_may_exceed(const SweepBounds& p, const SweepBounds& q, double clipped_area) const {
+    const double grow = sweep_reach_;
+    const double ox = std::min(p.max_x, q.max_x) - std::max(p.min_x, q.min_x) + grow;
+    const double oy = std::min(p.max_y, q.max_y) - std::max(p.min_y, q.min_y) + grow;
+    const double inter = std::min(clipped_area * (1 + 1e-9), ox * oy);
+    return inter / std::max(p.area + q.area - inter, 1e-8) * (1 + 1e-9) > options_.iou_thr;
   }
 
   // First pass. For each box a in sweep order, every later box b whose x range can still meet
@@ -265,6 +286,7 @@ class Nms {
         if (w[b].min_y > high_y || w[b].max_y < low_y) continue;
         const uint32_t j = s_.sweep[b];
         if ((s_.signature[i] & s_.signature[j]) == 0) continue;
+        if (!bounds_may_exceed(w[a], w[b], i < j ? w[a].area : w[b].area)) continue;
         if (!overlaps(i, j)) continue;
         word |= uint64_t(1) << (bit & 63);
         ++degree[i];
@@ -300,15 +322,21 @@ class Nms {
     }
   }
 
+  // Appends without a branch: each member slot is written, and kept when the score passes.
   void gather_members(uint32_t c0, uint32_t block, uint32_t* counts) {
     const float thr = options_.score_thr;
+    Member* lists[kClassBlock];
+    uint32_t n[kClassBlock] = {};
+    for (uint32_t k = 0; k < block; ++k) lists[k] = members(k);
     for (uint32_t a = 0; a < active_; ++a) {
       const uint32_t row = s_.active[a];
       const float* r = in_.scores.data() + size_t(row) * c_ + c0;
       for (uint32_t k = 0; k < block; ++k) {
-        if (r[k] > thr) members(k)[counts[k]++] = Member{descending_key(r[k]), row};
+        lists[k][n[k]] = Member{descending_key(r[k]), row};
+        n[k] += r[k] > thr;
       }
     }
+    for (uint32_t k = 0; k < block; ++k) counts[k] = n[k];
   }
 
   // A kept box marks every box it overlaps as suppressed in this class. Marks on boxes outside

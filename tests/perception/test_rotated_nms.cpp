@@ -134,6 +134,23 @@ TEST(RotatedNms, EqualScoresKeepTheLowerCandidateFirst) {
   EXPECT_EQ(candidates(run_nms(c)), (std::vector<uint32_t>{0, 1, 3}));
 }
 
+TEST(RotatedNms, OrderWithinAClassFollowsTheScoreToTheLastBit) {
+  // Scores one ulp apart, in scrambled rows; boxes apart, so all are kept, in score order.
+  NmsCase c;
+  const int permutation[6] = {3, 0, 5, 1, 4, 2};
+  float s[6];
+  s[0] = 0.3f;
+  for (int k = 1; k < 6; ++k) s[k] = std::nextafter(s[k - 1], 1.0f);
+  for (int k = 0; k < 6; ++k) c.add(3.0f * k, 0, 1, 1, 0, {s[permutation[k]]});
+  EXPECT_EQ(candidates(run_nms(c)), (std::vector<uint32_t>{2, 4, 0, 5, 3, 1}));
+  // Overlapping, the best by one ulp wins.
+  NmsCase d;
+  d.add(0, 0, 1, 1, 0, {s[3]});
+  d.add(0, 0, 1, 1, 0, {s[4]});
+  d.add(0, 0, 1, 1, 0, {s[2]});
+  EXPECT_EQ(candidates(run_nms(d)), (std::vector<uint32_t>{1}));
+}
+
 TEST(RotatedNms, GreedyChainKeepsTheBoxWhoseSuppressorWasSuppressed) {
   NmsCase c;  // IoU(A,B) = IoU(B,C) = 0.6, IoU(A,C) = 1/3
   c.add(0, 0, 4, 1, 0, {0.9f});

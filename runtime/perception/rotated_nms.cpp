@@ -268,7 +268,8 @@ class Nms {
   // First pass. For each box a in sweep order, every later box b whose x range can still meet
   // it gets one verdict bit (IoU > iou_thr), in order; pair_start[a] is a's first bit. The
   // exact IoU runs only after the y ranges, the class signatures and the IoU bound allow it.
-  // Counts each row's overlaps into offsets[row + 1]; returns the number of overlapping pairs.
+  // Counts each row's overlaps into offsets[row + 1]; returns the number of overlapping pairs,
+  // or stops at one more than the workspace holds.
   uint64_t judge_pairs() {
     uint64_t* degree = s_.offsets + 1;
     std::memset(s_.offsets, 0, (size_t(m_) + 1) * sizeof(uint64_t));
@@ -291,7 +292,7 @@ class Nms {
         word |= uint64_t(1) << (bit & 63);
         ++degree[i];
         ++degree[j];
-        ++pairs;
+        if (++pairs > capacity_.max_overlap_pairs) return pairs;  // the per-class path takes over
       }
     }
     s_.pair_start[swept_] = bit;

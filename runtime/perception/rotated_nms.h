@@ -80,8 +80,8 @@ struct NmsSummary {
   uint32_t boxes = 0;              // written to the output
   uint32_t dropped = 0;            // kept by NMS, left out by the output limit
   uint32_t active_candidates = 0;  // above score_thr in at least one class
-  uint64_t overlap_pairs = 0;      // pairs with IoU > iou_thr that may share a class (all of
-                                   // them, also when more than the workspace holds)
+  uint64_t overlap_pairs = 0;      // pairs with IoU > iou_thr that may share a class; when
+                                   // more than the workspace holds, counting stops at one more
   uint64_t iou_evaluations = 0;    // exact IoUs computed
   bool pair_capacity_exceeded = false;  // the per-class fallback ran
 };

@@ -273,6 +273,18 @@ TEST(RotatedNms, AllocatesNothingPerCall) {
   EXPECT_EQ(alloc::difference(alloc::snapshot(), before).project(), 0u);
 }
 
+TEST(RotatedNms, NoCandidatesOrNoClassesGiveAnEmptyAnswer) {
+  NmsCase none;
+  EXPECT_TRUE(run_nms(none).status.is_ok());
+  EXPECT_TRUE(run_nms(none).rows.empty());
+  NmsCase classless;
+  classless.num_classes = 0;
+  classless.add(0, 0, 1, 1, 0, {});
+  const NmsRun r = run_nms(classless);
+  EXPECT_TRUE(r.status.is_ok()) << r.status.message();
+  EXPECT_EQ(r.summary.active_candidates, 0u);
+}
+
 TEST(RotatedNms, RefusesInconsistentArguments) {
   const NmsCase c = random_scene(50, 3, 6);
   auto capacity = perception::nms_worst_case_capacity(50, 3);

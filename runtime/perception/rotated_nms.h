@@ -19,8 +19,8 @@
 //
 // Memory: every scratch byte comes from the caller's workspace (rotated_nms_workspace_bytes);
 // a call allocates nothing. It is about 8 M C bytes (kept rows and the output limit's scores),
-// 4 bytes per overlapping pair held, M^2 / 16 bytes of pair verdicts and ~400 M bytes of
-// per-box scratch: 12.6 MB for M = 4000, C = 284 and 250 000 pairs; 43.6 MB with every pair
+// 4 bytes per overlapping pair held, M^2 / 16 bytes of pair verdicts and ~400 bytes of
+// scratch per candidate: 12.6 MB for M = 4000, C = 284 and 250 000 pairs; 43.6 MB with every pair
 // held (nms_worst_case_capacity), which never needs the slower path.
 #pragma once
 

@@ -29,11 +29,17 @@ layout(push_constant) uniform Push {
   uint out_count;     // counts[] slot set to 8 * input rows (by the finalize dispatch)
   int child_stride;   // t / 2
   uint finalize;      // 1: only write the output count
+  uint out_capacity;  // output rows; children past it are dropped and counted
+  uint overflow;      // counts[] slot
 } p;
 
 void main() {
   if (p.finalize != 0) {
-    if (gl_GlobalInvocationID.x == 0) counts[p.out_count] = 8u * min(counts[p.in_count], p.in_capacity);
+    if (gl_GlobalInvocationID.x == 0) {
+      const uint children = 8u * min(counts[p.in_count], p.in_capacity);
+      counts[p.out_count] = min(children, p.out_capacity);
+      counts[p.overflow] += children - min(children, p.out_capacity);
+    }
     return;
   }
   const uint tile = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
@@ -59,6 +65,7 @@ void main() {
     const uint r = r0 + i;
     if (r >= rows) break;
     const uint out_row = r * 8u + child;
+    if (out_row >= p.out_capacity) break;
     if (block == 0) coords_out[out_row] = ivec4(coords_in[r].xyz + off, 0);
     for (uint j = 0; j < OCV; ++j) {
       const uint oc4 = block * OCV + j;

@@ -14,6 +14,7 @@ struct Push {
   uint32_t c4in, c4out, in_count, in_capacity, out_count;
   int32_t child_stride;
   uint32_t finalize;
+  uint32_t out_capacity, overflow;
 };
 }  // namespace
 
@@ -53,15 +54,17 @@ Status record_generative_conv(vk::GraphBuilder& g, const GenerativeConvParams& p
     return Status(StatusCode::kUnsupported, "generative conv: weights exceed one binding");
   }
   if (uint64_t(nb) * 8 > 65535) return Status(StatusCode::kUnsupported, "generative conv: too many output blocks");
-  Push push{c4of(p.cin), c4of(p.cout), p.in_count_index, p.in_capacity, p.out_count_index, p.in_stride / 2, 0};
-  const uint64_t cb = uint64_t(std::max(p.in_count_index, p.out_count_index) + 1) * 4;
+  if (p.out_rows() > 8ull * p.in_capacity) return Status(StatusCode::kInvalidArgument, "generative conv: output capacity above 8x input");
+  Push push{c4of(p.cin), c4of(p.cout), p.in_count_index, p.in_capacity, p.out_count_index, p.in_stride / 2, 0,
+            p.out_rows(), p.overflow_index};
+  const uint64_t cb = uint64_t(std::max({p.in_count_index, p.out_count_index, p.overflow_index}) + 1) * 4;
   const vk::Arg a[] = {
       vk::in(in, uint64_t(p.in_capacity) * c4of(p.cin) * 16),
       vk::in(coords_in, uint64_t(p.in_capacity) * 16),
       vk::in(weights, wbytes),
       vk::in(bias, generative_conv_packed_bias_floats(p) * 4),
-      vk::out(out, uint64_t(p.in_capacity) * 8 * c4of(p.cout) * 16),
-      vk::out(coords_out, uint64_t(p.in_capacity) * 8 * 16),
+      vk::out(out, uint64_t(p.out_rows()) * c4of(p.cout) * 16),
+      vk::out(coords_out, uint64_t(p.out_rows()) * 16),
       vk::inout(counts, cb),
   };
   vk::View args = g.tensor("generative conv args", 12, vk::MemoryCategory::kActivations);

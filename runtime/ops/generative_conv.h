@@ -19,6 +19,9 @@ struct GenerativeConvParams {
   uint32_t in_capacity = 0;
   uint32_t in_count_index = 0, out_count_index = 0;
   int32_t in_stride = 2;  // t; children are at t / 2
+  uint32_t out_capacity = 0;      // 0 = 8 x in_capacity; fewer drops the last children, counted
+  uint32_t overflow_index = 0;    // counts[] slot for dropped children
+  uint32_t out_rows() const { return out_capacity ? out_capacity : 8 * in_capacity; }
 };
 
 uint64_t generative_conv_packed_weight_floats(const GenerativeConvParams& p);
@@ -26,7 +29,7 @@ uint64_t generative_conv_packed_bias_floats(const GenerativeConvParams& p);
 Status pack_generative_conv_weights(const GenerativeConvParams& p, const float* weight_kio, const float* bias,
                                     std::span<float> packed_weights, std::span<float> packed_bias);
 
-// coords_out / out hold 8 x in_capacity rows.
+// coords_out / out hold out_rows() rows.
 Status record_generative_conv(vk::GraphBuilder& g, const GenerativeConvParams& p, vk::View in, vk::View coords_in,
                               vk::View weights, vk::View bias, vk::View out, vk::View coords_out, vk::View counts);
 

@@ -69,7 +69,7 @@ class HeadOps : public test::VkTest {};
 
 TEST_F(HeadOps, GenerativeConvMatchesReference) {
   const uint32_t rows = 77, cap = 96, cin = 12, cout = 10;
-  GenerativeConvParams p{cin, cout, Activation::kElu, cap, 0, 1, 16};
+  GenerativeConvParams p{cin, cout, Activation::kElu, cap, 0, 1, 16, 0, 1};
   auto coords = random_coords(rows, 16, 1);
   auto x = test::random_floats(size_t(rows) * cin, 2), w = test::random_floats(8 * cin * cout, 3, -0.4f, 0.4f);
   auto b = test::random_floats(cout, 4);

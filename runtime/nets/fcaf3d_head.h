@@ -1,0 +1,102 @@
+// FCAF3D rotated head (EmbodiedScan's FCAF3DHeadRotMat) at inference, on the device:
+// top-down from the coarsest fused level, each finer level gets the generative upsampling of
+// the level above (8 children per row, transposed conv + BN + ELU, 3^3 conv + BN + ELU), is
+// united with the fused backbone level (backbone rows first), pruned to the configuration's
+// budget by the interpolated coarse max-class logit (ties to the lower row), then out_block
+// (3^3 conv + BN + ELU) and the shared 1x1 predictors give centerness, 12 regression values and
+// the class logits per row. Per level the nms_pre rows (top `nms_pre` by
+// sigmoid(max logit) * sigmoid(centerness), or all) are compacted for the host, which decodes
+// and runs the NMS (runtime/perception).
+//
+// Capacities: each level's kept rows, generated children and union are fixed at start-up
+// (HeadCapacity); rows beyond them are dropped and counted, never written out of bounds.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "nets/sparse_layers.h"
+#include "nets/sparse_tensor.h"
+#include "nets/tensor_source.h"
+#include "nets/weight_store.h"
+#include "ops/generative_conv.h"
+#include "ops/head_scores.h"
+#include "ops/sparse_union.h"
+#include "ops/topk_select.h"
+
+namespace ep::nets {
+
+struct HeadSpec {
+  std::string prefix = "bbox_head";
+  std::array<uint32_t, 4> in_channels = {128, 256, 512, 1024};  // fused widths per level
+  uint32_t out_channels = 128;
+  uint32_t classes = 284;
+  uint32_t prune_budget = 100000;  // per configuration: 100 000 multi-view, 20 000 continuous
+  uint32_t nms_pre = 1000;
+  uint32_t max_rows = 200000;      // cap on any level's children / union rows
+};
+
+Expected<HeadSpec> infer_head_spec(const TensorSource& src, const std::string& prefix = "bbox_head");
+
+// Predictor row layout: [center, reg 0..11, cls 0..C-1], padded to a multiple of 4 floats.
+constexpr uint32_t kPredCenter = 0, kPredReg = 1, kPredCls = 13;
+uint32_t pred_row_floats(uint32_t classes);
+
+// What the host reads per level after a run: the nms_pre rows, compacted.
+struct HeadLevelOutput {
+  uint32_t count_index = 0;        // counts[] slot: selected rows
+  uint32_t rows_index = 0;         // counts[] slot: all rows of the level (before nms_pre)
+  vk::TensorId coords = vk::kNoTensor;  // ivec4 [nms_pre]
+  vk::TensorId pred = vk::kNoTensor;    // float [nms_pre][pred_row_floats]
+  vk::TensorId source = vk::kNoTensor;  // uint [nms_pre]: row in the level
+  int32_t stride = 8;
+  float scale = 1.f;                    // bbox_head.scales.l
+};
+
+// Debug copies of the intermediate tensors (docs/dump-names.md), when requested at load.
+struct HeadLevelDump {
+  vk::TensorId up_coords = vk::kNoTensor, up_feats = vk::kNoTensor;
+  vk::TensorId union_coords = vk::kNoTensor, union_feats = vk::kNoTensor, prune_score = vk::kNoTensor;
+  vk::TensorId keep = vk::kNoTensor, coords = vk::kNoTensor, out_feats = vk::kNoTensor, pred = vk::kNoTensor;
+  uint32_t up_count = 0, union_count = 0, rows_count = 0;  // counts[] slots
+  uint32_t up_channels = 0, union_channels = 0;
+};
+
+class Fcaf3dHead {
+ public:
+  // `levels` describe the fused inputs (capacity, stride, channels); their views may be unset.
+  static Expected<Fcaf3dHead> load(vk::GraphBuilder& g, WeightStore& store, const TensorSource& src,
+                                   const HeadSpec& spec, const std::array<SparseTensor, 4>& levels, CountSlots& counts,
+                                   bool dump);
+
+  // Records the head on the fused levels (coords, feats, tables and counts valid this frame);
+  // with dumps on, it also records the debug copies (dumps()).
+  Status record(vk::GraphBuilder& g, const std::array<SparseTensor, 4>& levels, vk::View counts);
+
+  const std::array<HeadLevelOutput, 4>& outputs() const { return outputs_; }
+  const std::array<HeadLevelDump, 4>& dumps() const { return dumps_; }
+  bool dumping() const { return dump_; }
+  const HeadSpec& spec() const { return spec_; }
+  uint32_t overflow_index() const { return overflow_; }
+
+ private:
+  struct Level {
+    SparseConvLayer out_block;
+    SparseConvLayer up_conv;         // up_block_{l+1}.3 on the children (levels 0..2)
+    vk::TensorId up_weights = vk::kNoTensor, up_bias = vk::kNoTensor;  // up_block_{l+1}.0
+    ops::GenerativeConvParams up_params;
+    SparseTensor children, united, kept;
+    uint32_t new_total = 0, kept_total = 0, equal_total = 0;
+  };
+  HeadSpec spec_;
+  SparseConvLayer predictor_;
+  std::array<Level, 4> levels_;
+  std::array<HeadLevelOutput, 4> outputs_;
+  std::array<HeadLevelDump, 4> dumps_;
+  SetScratch scratch_;
+  uint32_t overflow_ = 0, scratch_counts_ = 0;
+  bool dump_ = false;
+};
+
+}  // namespace ep::nets

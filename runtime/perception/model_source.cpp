@@ -1,0 +1,21 @@
+#include "perception/model_source.h"
+
+namespace ep::perception {
+
+bool ModelTensorSource::has(std::string_view name) const { return file_.tensor(name).has_value(); }
+
+Expected<nets::HostTensor> ModelTensorSource::get(std::string_view name) const {
+  EP_ASSIGN_OR_RETURN(model::TensorView t, file_.tensor(name));
+  nets::HostTensor h;
+  h.shape.assign(t.dims().begin(), t.dims().end());
+  h.data.resize(t.element_count());
+  EP_RETURN_IF_ERROR(model::ModelFile::read_f32(t, h.data));
+  return h;
+}
+
+Expected<std::vector<uint64_t>> ModelTensorSource::shape(std::string_view name) const {
+  EP_ASSIGN_OR_RETURN(model::TensorView t, file_.tensor(name));
+  return std::vector<uint64_t>(t.dims().begin(), t.dims().end());
+}
+
+}  // namespace ep::perception

@@ -1,0 +1,21 @@
+// A TensorSource over a validated model file (runtime/model): the networks load their weights
+// from it by official key name, fp16 tensors converted to fp32.
+#pragma once
+
+#include "model/model_file.h"
+#include "nets/tensor_source.h"
+
+namespace ep::perception {
+
+class ModelTensorSource : public nets::TensorSource {
+ public:
+  explicit ModelTensorSource(const model::ModelFile& file) : file_(file) {}
+  bool has(std::string_view name) const override;
+  Expected<nets::HostTensor> get(std::string_view name) const override;
+  Expected<std::vector<uint64_t>> shape(std::string_view name) const override;
+
+ private:
+  const model::ModelFile& file_;
+};
+
+}  // namespace ep::perception

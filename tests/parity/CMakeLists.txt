@@ -1,0 +1,14 @@
+# End-to-end parity with the PyTorch reference (tools/reference) on real views of ../shared/data:
+# a fixture writes a tiny random checkpoint, its model file and the reference's dumps; the gtest
+# binary runs the networks on the device and compares level by level.
+set(EP_PARITY_DIR ${CMAKE_CURRENT_BINARY_DIR}/detection_fixture)
+add_test(NAME parity_detection_fixture
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_detection_fixture.py --out ${EP_PARITY_DIR})
+set_tests_properties(parity_detection_fixture PROPERTIES FIXTURES_SETUP detection_fixture SKIP_RETURN_CODE 77
+                     TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
+
+add_executable(test_detection_parity test_detection_parity.cpp npy_rows.cpp)
+target_link_libraries(test_detection_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
+add_test(NAME parity_detection COMMAND test_detection_parity)
+set_tests_properties(parity_detection PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};EP_PARITY_DIR=${EP_PARITY_DIR}")

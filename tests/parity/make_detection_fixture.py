@@ -1,0 +1,49 @@
+#!/usr/bin/env python3
+"""Writes the detection parity fixture: a seeded tiny random checkpoint in the official layout,
+its model file, and the PyTorch reference's dumps on a few real views.
+
+    make_detection_fixture.py --out DIR [--views N] [--every K] [--mode multiview|continuous]
+
+Exits 77 (a CTest skip) when ../shared/data is absent.
+"""
+import argparse
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def run(cmd):
+    print("+", " ".join(cmd), flush=True)
+    subprocess.run(cmd, check=True)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--views", type=int, default=3)
+    ap.add_argument("--every", type=int, default=20)
+    ap.add_argument("--mode", default="multiview")
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args()
+    data = os.path.join(os.path.dirname(ROOT), "shared", "data", "7scenes-redkitchen")
+    if not os.path.isdir(data):
+        print("no ../shared/data/7scenes-redkitchen: skipping", file=sys.stderr)
+        return 77
+    os.makedirs(args.out, exist_ok=True)
+    py = sys.executable
+    ckpt = os.path.join(args.out, "tiny.pth")
+    model = os.path.join(args.out, "tiny.epm")
+    run([py, os.path.join(ROOT, "tools", "make_random_checkpoint.py"), "--kind", "detection", "--width", "tiny",
+         "--seed", str(args.seed), "--out", ckpt])
+    run([py, os.path.join(ROOT, "tools", "convert_checkpoint.py"), "--kind", "detection", "--checkpoint", ckpt,
+         "--out", model])
+    run([py, os.path.join(ROOT, "tools", "reference", "detect.py"), "--checkpoint", ckpt, "--source", "frames:" + data,
+         "--mode", args.mode, "--every", str(args.every), "--max-frames", str(args.views),
+         "--dump", os.path.join(args.out, "dump"), "--out", os.path.join(args.out, "reference.jsonl")])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -400,7 +400,10 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   graph->tensors_ = tensors_;
   graph->upload_window_ = window;
 
-  // 5. Initial data (weights, initial state): through the upload window.
+  // 5. Every block starts zeroed (Vulkan does not clear new memory; state such as running sums
+  // and counters relies on it), then initial data (weights, initial state) goes through the
+  // upload window.
+  EP_RETURN_IF_ERROR(graph->zero_blocks());
   for (TensorId t = 0; t < tensors_.size(); ++t) {
     if (!tensors_[t].init) continue;
     EP_RETURN_IF_ERROR(graph->upload(t, tensors_[t].init, tensors_[t].bytes).with_context("uploading '%s'", tensors_[t].name.c_str()));
@@ -603,6 +606,22 @@ Status Graph::read(TensorId t, void* data, uint64_t bytes, uint64_t offset) cons
   }
   std::memcpy(data, p + offset, bytes);
   return Status::ok();
+}
+
+Status Graph::zero_blocks() {
+  alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  EP_VK_RETURN_IF_ERROR(vkBeginCommandBuffer(transfer_cmd_, &bi), "vkBeginCommandBuffer");
+  for (const Block& b : blocks_) vkCmdFillBuffer(transfer_cmd_, b.buffer, 0, VK_WHOLE_SIZE, 0);
+  const VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, VK_ACCESS_TRANSFER_WRITE_BIT,
+                           VK_ACCESS_HOST_READ_BIT | VK_ACCESS_HOST_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT |
+                               VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT};
+  vkCmdPipelineBarrier(transfer_cmd_, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                       VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                       0, 1, &mb, 0, nullptr, 0, nullptr);
+  EP_VK_RETURN_IF_ERROR(vkEndCommandBuffer(transfer_cmd_), "vkEndCommandBuffer");
+  return ctx_.submit_and_wait(transfer_cmd_, fence_);
 }
 
 Status Graph::upload(TensorId t, const void* data, uint64_t bytes, uint64_t offset) {

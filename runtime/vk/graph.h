@@ -213,6 +213,7 @@ class Graph {
     uint32_t barriers = 0;
   };
   Status transfer(TensorId t, void* host, uint64_t bytes, uint64_t offset, bool to_device);
+  Status zero_blocks();
 
   Context& ctx_;
   std::vector<GraphBuilder::TensorInfo> tensors_;

@@ -5,6 +5,7 @@
 // reference's dumps; EP_PARITY_DIR points at them.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -16,6 +17,7 @@
 #include "nets/resnet.h"
 #include "npy_rows.h"
 #include "ops/conv2d.h"
+#include "ops/view_fusion.h"
 #include "perception/model_source.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
@@ -142,6 +144,78 @@ TEST_F(DetectionParity, SparseEncoderMatchesReferencePerLevel) {
     std::vector<float> f(ops::sparse_feature_bytes(rows, o.channels) / 4);
     ASSERT_TRUE((*graph)->download(of[l], f.data(), f.size() * 4).is_ok());
     EXPECT_PARITY(test::unpad_rows(f, rows, o.channels), want_f.data, 1e-8, 1e-3) << "level " << l;
+  }
+}
+
+// Fusion of the reference's image levels at the reference's sparse rows, all views in the window
+// (a batch, as the multi-view answer computes it): image part, valid counts and fused rows.
+TEST_F(DetectionParity, FusionMatchesReferencePerLevel) {
+  std::vector<std::string> view_dirs;
+  for (const auto& e : fs::directory_iterator(dir_ + "/dump/views")) view_dirs.push_back(e.path().string());
+  std::sort(view_dirs.begin(), view_dirs.end());
+  const uint32_t slots = static_cast<uint32_t>(view_dirs.size());
+  std::vector<uint32_t> params(ops::view_params_bytes(slots) / 4, 0);
+  ops::write_view_params_header(params, ops::kNoSlot, ops::kNoSlot);
+  for (uint32_t s = 0; s < slots; ++s) {
+    test::NpyF32 proj = test::load_f32(view_dirs[s] + "/projection.npy");
+    test::NpyF32 scale = test::load_f32(view_dirs[s] + "/scale_factor.npy");
+    ops::ViewSlotParams v;
+    v.active = true;
+    std::copy(proj.data.begin(), proj.data.end(), v.projection.begin());
+    v.scale_x = scale.data[0];
+    v.scale_y = scale.data[1];
+    ops::write_view_params_slot(params, s, v);
+  }
+  for (int l = 0; l < 4; ++l) {
+    const std::string L = std::to_string(l);
+    std::vector<uint64_t> cs;
+    auto coords = test::load_i32(dump("sparse_level" + L + "_coords"), &cs);
+    test::NpyF32 sparse = test::load_f32(dump("sparse_level" + L + "_feats"));
+    const uint32_t rows = static_cast<uint32_t>(cs[0]), cap = rows + 16, cs_ch = static_cast<uint32_t>(sparse.shape[1]);
+    vk::GraphBuilder g(test::device(), test::kernels());
+    std::vector<std::vector<float>> maps(slots);
+    ops::ViewFusionLevel fl;
+    fl.capacity = cap;
+    fl.rows_count = 0;
+    fl.old_rows_count = 1;
+    std::vector<uint32_t> counts = {rows, 0};
+    auto tc = g.tensor("counts", 8, vk::MemoryCategory::kState, counts.data());
+    auto c4 = test::coords4(coords, rows, cap);
+    auto tco = g.tensor("coords", c4.size() * 4, vk::MemoryCategory::kState, c4.data());
+    auto sp4 = test::pad_rows(sparse.data, rows, cs_ch, cap);
+    auto tsp = g.tensor("sparse", sp4.size() * 4, vk::MemoryCategory::kState, sp4.data());
+    auto tpar = g.tensor("params", params.size() * 4, vk::MemoryCategory::kState, params.data());
+    std::vector<vk::TensorId> tmaps;
+    for (uint32_t s = 0; s < slots; ++s) {
+      test::NpyF32 m = test::load_f32(view_dirs[s] + "/image_level" + L + ".npy");
+      fl.channels = static_cast<uint32_t>(m.shape[0]);
+      fl.map_h = static_cast<uint32_t>(m.shape[1]);
+      fl.map_w = static_cast<uint32_t>(m.shape[2]);
+      maps[s].resize(fl.map_bytes() / 4);
+      ops::nchw_to_c4(1, fl.channels, fl.map_h, fl.map_w, m.data.data(), maps[s].data());
+      tmaps.push_back(g.tensor("slot map", maps[s].size() * 4, vk::MemoryCategory::kState, maps[s].data()));
+    }
+    auto sums = g.tensor("sums", uint64_t(cap) * ((fl.channels + 3) / 4) * 16, vk::MemoryCategory::kState);
+    auto views = g.tensor("views", uint64_t(cap) * 4, vk::MemoryCategory::kState);
+    auto fused = g.tensor("fused", uint64_t(cap) * ((cs_ch + fl.channels + 3) / 4) * 16, vk::MemoryCategory::kState);
+    for (uint32_t s = 0; s < slots; ++s) {
+      ASSERT_TRUE(ops::record_view_fusion(g, fl, false, s, tco, tmaps[s], sums, views, tpar, tc).is_ok());
+    }
+    ASSERT_TRUE(ops::record_view_fusion_concat(g, fl, cs_ch, tsp, sums, views, fused, tc).is_ok());
+    auto graph = g.build();
+    ASSERT_TRUE(graph.has_value()) << graph.status().message();
+    ASSERT_TRUE((*graph)->run(0).is_ok());
+    std::vector<uint32_t> got_views(rows);
+    ASSERT_TRUE((*graph)->download(views, got_views.data(), rows * 4).is_ok());
+    auto want_count = test::load_i32(dump("image_level" + L + "_count"));
+    size_t count_diff = 0;
+    for (uint32_t r = 0; r < rows; ++r) count_diff += got_views[r] != uint32_t(want_count[r]);
+    EXPECT_EQ(count_diff, 0u) << "level " << l << " valid-view counts";
+    const uint32_t fch = cs_ch + fl.channels;
+    std::vector<float> f4(uint64_t(rows) * ((fch + 3) / 4) * 4);
+    ASSERT_TRUE((*graph)->download(fused, f4.data(), f4.size() * 4).is_ok());
+    test::NpyF32 want = test::load_f32(dump("fused_level" + L + "_feats"));
+    EXPECT_PARITY(test::unpad_rows(f4, rows, fch), want.data, 1e-10, 1e-4) << "level " << l << " fused rows";
   }
 }
 

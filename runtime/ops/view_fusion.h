@@ -1,0 +1,61 @@
+// EmbodiedScan's isomorphic point/image fusion on the device, incremental over a window of
+// views (shaders/view_fusion.comp): per sparse row, the running sum of nearest samples of the
+// views at the row's min corner and the number of strictly valid views; an evicted view is
+// subtracted exactly the way it was added; the fused row is [sparse, sum / count].
+//
+// The per-frame parameter block (host-written, uint32 words): word 0 the new view's slot, word
+// 1 the evicted slot (kNoSlot for none), words 2..3 reserved; then per slot 20 words: active
+// flag, the 4x4 projection K_c inv(A T_v) row-major (float bits), the x and y scale factors
+// (480 / image width, 480 / image height), one reserved word.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "core/status.h"
+#include "ops/kernel_map.h"
+#include "vk/graph.h"
+
+namespace ep::ops {
+
+constexpr uint32_t kNoSlot = 0xFFFFFFFFu;
+constexpr uint32_t kViewParamsHeader = 4, kViewParamsSlotWords = 20;
+inline uint64_t view_params_bytes(uint32_t slots) { return uint64_t(kViewParamsHeader + slots * kViewParamsSlotWords) * 4; }
+
+struct ViewSlotParams {
+  bool active = false;
+  std::array<float, 16> projection{};  // row-major
+  float scale_x = 1.f, scale_y = 1.f;
+};
+void write_view_params_header(std::span<uint32_t> params, uint32_t new_slot, uint32_t evict_slot);
+void write_view_params_slot(std::span<uint32_t> params, uint32_t slot, const ViewSlotParams& v);
+
+struct ViewFusionLevel {
+  uint32_t channels = 0;            // image channels of this level
+  uint32_t map_h = 0, map_w = 0;    // the level's feature map size
+  uint32_t capacity = 0;            // sparse rows
+  uint32_t rows_count = 0;          // counts[] slot: rows this frame
+  uint32_t old_rows_count = 0;      // counts[] slot: rows that existed before this frame
+  float voxel_size = 0.01f;
+  float input_size = 480.f;
+  uint64_t map_bytes() const { return uint64_t((channels + 3) / 4) * map_h * map_w * 16; }
+};
+
+// MODE 0 (subtract the evicted slot) or 1 (add) for one window slot.
+Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, bool evict, uint32_t slot, vk::View coords,
+                          vk::View slot_map, vk::View sums, vk::View views, vk::View params, vk::View counts);
+// fused [rows][C4s + C4] = [sparse, sums / views].
+Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t sparse_channels,
+                                 vk::View sparse, vk::View sums, vk::View views, vk::View fused, vk::View counts);
+
+// Batch reference over views (maps in C4 layout per view).
+struct ViewReference {
+  const float* map_c4;  // [C4][H][W][4]
+  ViewSlotParams params;
+};
+void view_fusion_reference(const ViewFusionLevel& l, const std::vector<Coord>& coords, std::span<const ViewReference> views,
+                           std::vector<float>* feats, std::vector<uint32_t>* counts);
+
+}  // namespace ep::ops

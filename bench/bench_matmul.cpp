@@ -1,0 +1,148 @@
+// Matmul benchmarks on the Vulkan device (lavapipe unless EP_VK_DEVICE names another), with the
+// measurements behind the shader's design:
+//   FmaPeak      an FMA-bound shader: the arithmetic peak the GFLOP/s figures compare with;
+//   Load/<mode>  vec4 loads per second by access kind (SSBO, UBO, shared; address uniform
+//                across the workgroup or per invocation): lavapipe runs invocations as SIMD
+//                lanes, and per-lane buffer addresses become per-lane scalar loads.
+// Times are GPU timestamps of one stage per run when the device has them, else wall time.
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "vk/context.h"
+#include "vk/graph.h"
+#include "vk/kernel_cache.h"
+
+namespace {
+
+using namespace ep;
+
+struct Device {
+  std::unique_ptr<vk::Context> ctx;
+  std::unique_ptr<vk::KernelCache> kernels;
+};
+
+Device& device() {
+  static Device d = [] {
+    Device dev;
+    auto ctx = vk::Context::create(vk::options_from_environment());
+    if (!ctx) {
+      std::fprintf(stderr, "bench_matmul: no Vulkan device: %s\n", ctx.status().message());
+      std::exit(1);
+    }
+    dev.ctx = std::move(ctx).value();
+    auto kc = vk::KernelCache::create(*dev.ctx);
+    if (!kc) {
+      std::fprintf(stderr, "bench_matmul: %s\n", kc.status().message());
+      std::exit(1);
+    }
+    dev.kernels = std::move(kc).value();
+    std::fprintf(stderr, "bench_matmul: device %s\n", dev.ctx->device_name().c_str());
+    return dev;
+  }();
+  return d;
+}
+
+// Runs segment 0 of `graph` (one stage) for the benchmark's iterations, with manual timing.
+// The first run is untimed: llvmpipe compiles a pipeline's code at its first dispatch.
+void run_timed(benchmark::State& state, vk::Graph& graph, double flops_per_run) {
+  if (Status s = graph.run(0); !s.is_ok()) return state.SkipWithError(s.message());
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Status s = graph.run(0);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!s.is_ok()) {
+      state.SkipWithError(s.message());
+      return;
+    }
+    const double gpu = graph.timings().empty() ? 0.0 : graph.timings()[0].gpu_ms * 1e-3;
+    state.SetIterationTime(gpu > 0 ? gpu : wall);
+  }
+  if (flops_per_run > 0) {
+    state.counters["GFLOP/s"] = benchmark::Counter(flops_per_run * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  }
+}
+
+#define EP_BENCH_CHECK(expr)                      \
+  do {                                            \
+    ::ep::Status s_ = (expr);                     \
+    if (!s_.is_ok()) {                            \
+      state.SkipWithError(s_.message());          \
+      return;                                     \
+    }                                             \
+  } while (0)
+
+// ---- arithmetic peak ----------------------------------------------------------------------
+
+void BM_FmaPeak(benchmark::State& state, const char* shader, int accumulators) {
+  const uint32_t groups = 256, iterations = 4096;
+  vk::GraphBuilder g(*device().ctx, *device().kernels);
+  vk::TensorId d = g.tensor("d", 65536, vk::MemoryCategory::kState);
+  vk::TensorId out = g.tensor("out", groups * 64 * 16, vk::MemoryCategory::kState);
+  g.begin_stage("fma");
+  const uint32_t push[2] = {iterations, 0};
+  const vk::Arg args[] = {vk::in(d, 65536), vk::in(d, 65536), vk::out(out, groups * 64 * 16)};
+  EP_BENCH_CHECK(g.dispatch(shader, {}, args, push, sizeof(push), {groups, 1, 1}));
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  // 8 unrolled steps of `accumulators` vec4 FMAs per iteration, 2 FLOP each.
+  run_timed(state, **graph, double(groups) * 64 * iterations * 8 * accumulators * 4 * 2);
+}
+BENCHMARK_CAPTURE(BM_FmaPeak, acc8, "bench_fma_peak2", 2)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_FmaPeak, acc12, "bench_fma_peak", 3)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_FmaPeak, acc16, "bench_fma_peak4", 4)->UseManualTime()->Unit(benchmark::kMillisecond);
+
+// ---- load paths ---------------------------------------------------------------------------
+
+void BM_Load(benchmark::State& state, uint32_t mode) {
+  const uint32_t groups = 64, iterations = 2048;
+  vk::GraphBuilder g(*device().ctx, *device().kernels);
+  std::vector<float> init(16384, 1.f);
+  vk::TensorId d = g.tensor("d", 65536, vk::MemoryCategory::kState, init.data());
+  vk::TensorId out = g.tensor("out", groups * 64 * 16, vk::MemoryCategory::kState);
+  g.begin_stage("load");
+  const uint32_t push[2] = {iterations, 4095};
+  const vk::Arg args[] = {vk::in(d, 65536), vk::in(d, 65536), vk::out(out, groups * 64 * 16)};
+  EP_BENCH_CHECK(g.dispatch("bench_load", {mode}, args, push, sizeof(push), {groups, 1, 1}));
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  run_timed(state, **graph, 0);
+  state.counters["Gload/s"] =
+      benchmark::Counter(double(groups) * 64 * iterations * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK_CAPTURE(BM_Load, ssbo_uniform, 0u)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Load, ssbo_per_lane, 1u)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Load, ubo_uniform, 2u)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Load, ubo_per_lane, 3u)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Load, shared_uniform, 4u)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Load, shared_per_lane, 5u)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Load, none, 6u)->UseManualTime()->Unit(benchmark::kMillisecond);
+
+void BM_LoadStraight(benchmark::State& state, const char* shader) {
+  const uint32_t groups = 4096;
+  vk::GraphBuilder g(*device().ctx, *device().kernels);
+  std::vector<float> init(16384, 1.f);
+  vk::TensorId d = g.tensor("d", 65536, vk::MemoryCategory::kState, init.data());
+  vk::TensorId out = g.tensor("out", groups * 64 * 16, vk::MemoryCategory::kState);
+  g.begin_stage("load");
+  const uint32_t push[2] = {0, 4095};
+  const vk::Arg args[] = {vk::in(d, 65536), vk::in(d, 65536), vk::out(out, groups * 64 * 16)};
+  EP_BENCH_CHECK(g.dispatch(shader, {}, args, push, sizeof(push), {groups, 1, 1}));
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  run_timed(state, **graph, 0);
+  state.counters["Gload/s"] = benchmark::Counter(double(groups) * 64 * 64 * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK_CAPTURE(BM_LoadStraight, ssbo_uniform, "bench_load_straight_uniform")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LoadStraight, ssbo_per_lane, "bench_load_straight_per_lane")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LoadStraight, ssbo_group_uniform, "bench_load_straight_group")->UseManualTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,71 @@
+#version 450
+// Micro-benchmarks for the matmul design (bench/bench_matmul.cpp), not used by any op.
+//   FMA_PEAK: ACC independent vec4 FMA chains per invocation, no memory traffic in the loop.
+//   LOAD:     one vec4 load per loop iteration; MODE (spec 0) picks the access:
+//             0 SSBO, address uniform across the workgroup; 1 SSBO, address per invocation;
+//             2 UBO, uniform; 3 UBO, per invocation; 4 shared, uniform; 5 shared, per invocation;
+//             6 no load (the loop's own cost).
+//   STRAIGHT: 64 vec4 loads without a loop around them (see there).
+
+layout(local_size_x = 64) in;
+layout(constant_id = 0) const uint MODE = 0;
+
+layout(std430, binding = 0) readonly buffer D { vec4 d[]; };
+layout(std140, binding = 1) uniform U { vec4 u[4096]; };
+layout(std430, binding = 2) writeonly buffer O { vec4 o[]; };
+layout(push_constant) uniform Push {
+  uint iterations;
+  uint mask;  // a power of two minus one, below 4096
+} p;
+
+#ifdef FMA_PEAK
+void main() {
+  float s = float(gl_LocalInvocationIndex) * 1e-3 + float(p.mask);
+  vec4 m = vec4(0.999), c = vec4(1e-3);
+  vec4 acc[ACC];
+  for (int j = 0; j < ACC; ++j) acc[j] = vec4(s + float(j));
+  for (uint i = 0u; i < p.iterations; ++i) {
+    for (int r = 0; r < 8; ++r) {
+      for (int j = 0; j < ACC; ++j) acc[j] = fma(acc[j], m, c);
+    }
+  }
+  vec4 sum = vec4(0.0);
+  for (int j = 0; j < ACC; ++j) sum += acc[j];
+  o[gl_GlobalInvocationID.x] = sum;
+}
+#elif defined(STRAIGHT)
+// 64 loads in straight-line code (no loop around them): PER_LANE 0 = address uniform across the
+// workgroup, 1 = per invocation. `iterations` is unused.
+#define L4(i) acc += d[(base + (i) * 5u) & p.mask]; acc += d[(base + (i) * 5u + 5u) & p.mask]; \
+              acc += d[(base + (i) * 5u + 10u) & p.mask]; acc += d[(base + (i) * 5u + 15u) & p.mask];
+#define L16(i) L4(i) L4(i + 4u) L4(i + 8u) L4(i + 12u)
+void main() {
+  // PER_LANE 2: uniform but from the workgroup id; 0: from push constants only.
+  uint base = PER_LANE == 1 ? gl_LocalInvocationIndex * 3u : PER_LANE == 2 ? gl_WorkGroupID.x * 7u : p.iterations;
+  vec4 acc = vec4(0.0);
+  L16(0u) L16(16u) L16(32u) L16(48u)
+  o[gl_GlobalInvocationID.x] = acc;
+}
+#else
+shared vec4 sh[1024];
+void main() {
+  uint lane = gl_LocalInvocationIndex;
+  if (MODE >= 4u) {
+    for (uint i = lane; i < 1024u; i += 64u) sh[i] = d[i];
+    barrier();
+  }
+  vec4 acc = vec4(0.0);
+  for (uint k = 0u; k < p.iterations; ++k) {
+    uint uni = (k * 5u) & p.mask;
+    uint per = (k * 64u + lane) & p.mask;
+    if (MODE == 0u) acc += d[uni];
+    else if (MODE == 1u) acc += d[per];
+    else if (MODE == 2u) acc += u[uni];
+    else if (MODE == 3u) acc += u[per];
+    else if (MODE == 4u) acc += sh[uni & 1023u];
+    else if (MODE == 5u) acc += sh[per & 1023u];
+    else acc += vec4(float(uni), float(per), 0.0, 1.0);
+  }
+  o[gl_GlobalInvocationID.x] = acc;
+}
+#endif

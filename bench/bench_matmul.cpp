@@ -18,6 +18,7 @@
 #include "vk/context.h"
 #include "vk/graph.h"
 #include "vk/kernel_cache.h"
+#include "ops/matmul.h"
 
 namespace {
 
@@ -50,9 +51,14 @@ Device& device() {
 }
 
 // Runs segment 0 of `graph` (one stage) for the benchmark's iterations, with manual timing.
-// The first run is untimed: llvmpipe compiles a pipeline's code at its first dispatch.
+// The first run is untimed: llvmpipe compiles a pipeline's code at its first dispatch. Its
+// extra time over a timed run is reported as "first_run_s" (mostly that compilation; set
+// MESA_SHADER_CACHE_DISABLE=true to keep Mesa's disk cache from hiding it).
 void run_timed(benchmark::State& state, vk::Graph& graph, double flops_per_run) {
+  const auto f0 = std::chrono::steady_clock::now();
   if (Status s = graph.run(0); !s.is_ok()) return state.SkipWithError(s.message());
+  const double first = std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
+  double last = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     Status s = graph.run(0);
@@ -63,7 +69,9 @@ void run_timed(benchmark::State& state, vk::Graph& graph, double flops_per_run) 
     }
     const double gpu = graph.timings().empty() ? 0.0 : graph.timings()[0].gpu_ms * 1e-3;
     state.SetIterationTime(gpu > 0 ? gpu : wall);
+    last = wall;
   }
+  state.counters["first_run_s"] = first - last;
   if (flops_per_run > 0) {
     state.counters["GFLOP/s"] = benchmark::Counter(flops_per_run * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   }
@@ -142,6 +150,49 @@ void BM_LoadStraight(benchmark::State& state, const char* shader) {
 BENCHMARK_CAPTURE(BM_LoadStraight, ssbo_uniform, "bench_load_straight_uniform")->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_LoadStraight, ssbo_per_lane, "bench_load_straight_per_lane")->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_LoadStraight, ssbo_group_uniform, "bench_load_straight_group")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LoadStraight, ssbo_uniform_unroll_attr, "bench_load_unrolled_uniform")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LoadStraight, ubo_uniform, "bench_load_straight_ubo_uniform")->UseManualTime()->Unit(benchmark::kMillisecond);
+
+// ---- matmul -------------------------------------------------------------------------------
+
+// Args: M, K, N, W layout (0 [N][K], 1 [K][N]), fp16 weights, then the tile (rows, cols4; 0 = default).
+void BM_Matmul(benchmark::State& state) {
+  ops::MatmulParams p;
+  p.m = uint32_t(state.range(0)), p.k = uint32_t(state.range(1)), p.n = uint32_t(state.range(2));
+  p.w_layout = static_cast<ops::WeightLayout>(state.range(3));
+  p.fp16_weights = state.range(4) != 0;
+  p.bias = true;
+  if (state.range(5)) p.tiling = {uint32_t(state.range(5)), uint32_t(state.range(6))};
+  vk::GraphBuilder g(*device().ctx, *device().kernels);
+  vk::TensorId a = g.tensor("a", p.a_floats() * 4, vk::MemoryCategory::kActivations);
+  vk::TensorId w = g.tensor("w", p.w_floats() * 4, vk::MemoryCategory::kState);
+  vk::TensorId b = g.tensor("bias", p.bias_floats() * 4, vk::MemoryCategory::kState);
+  vk::TensorId out = g.tensor("out", p.o_floats() * 4, vk::MemoryCategory::kActivations);
+  g.begin_stage("matmul");
+  g.fill(a, 0, p.a_floats() * 4, 0x3c23d70a);  // 0.01f
+  EP_BENCH_CHECK(ops::record_matmul(g, p, a, w, b, vk::View(), out));
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  run_timed(state, **graph, p.flops());
+}
+// The sizes of the networks: RoBERTa/decoder linears (4096 = 16 prompts x 256 tokens), the FFN
+// up-projection, the grounding head, a sparse-conv-like 1x1 over 100k voxels.
+void matmul_sizes(benchmark::internal::Benchmark* b) {
+  for (int fp16 : {0, 1}) {
+    b->Args({4096, 768, 768, 0, fp16, 0, 0});
+    b->Args({4096, 768, 3072, 0, fp16, 0, 0});
+    b->Args({256, 256, 2048, 0, fp16, 0, 0});
+    b->Args({100000, 64, 64, 1, fp16, 0, 0});
+  }
+}
+BENCHMARK(BM_Matmul)->Apply(matmul_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
+// Register tiles at one size.
+void matmul_tiles(benchmark::internal::Benchmark* b) {
+  for (auto t : std::vector<std::pair<int, int>>{{4, 2}, {4, 3}, {6, 2}, {8, 1}, {8, 2}, {4, 4}, {2, 4}, {3, 3}, {2, 2}}) {
+    b->Args({4096, 768, 768, 0, 0, t.first, t.second});
+  }
+}
+BENCHMARK(BM_Matmul)->Apply(matmul_tiles)->Name("MatmulTile")->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 }  // namespace
 

@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_control_flow_attributes : require
 // Micro-benchmarks for the matmul design (bench/bench_matmul.cpp), not used by any op.
 //   FMA_PEAK: ACC independent vec4 FMA chains per invocation, no memory traffic in the loop.
 //   LOAD:     one vec4 load per loop iteration; MODE (spec 0) picks the access:
@@ -36,14 +37,24 @@ void main() {
 #elif defined(STRAIGHT)
 // 64 loads in straight-line code (no loop around them): PER_LANE 0 = address uniform across the
 // workgroup, 1 = per invocation. `iterations` is unused.
-#define L4(i) acc += d[(base + (i) * 5u) & p.mask]; acc += d[(base + (i) * 5u + 5u) & p.mask]; \
-              acc += d[(base + (i) * 5u + 10u) & p.mask]; acc += d[(base + (i) * 5u + 15u) & p.mask];
+#ifdef FROM_UBO
+#define SRC u
+#else
+#define SRC d
+#endif
+#define L4(i) acc += SRC[(base + (i) * 5u) & p.mask]; acc += SRC[(base + (i) * 5u + 5u) & p.mask]; \
+              acc += SRC[(base + (i) * 5u + 10u) & p.mask]; acc += SRC[(base + (i) * 5u + 15u) & p.mask];
 #define L16(i) L4(i) L4(i + 4u) L4(i + 8u) L4(i + 12u)
 void main() {
   // PER_LANE 2: uniform but from the workgroup id; 0: from push constants only.
   uint base = PER_LANE == 1 ? gl_LocalInvocationIndex * 3u : PER_LANE == 2 ? gl_WorkGroupID.x * 7u : p.iterations;
   vec4 acc = vec4(0.0);
+#ifdef UNROLL_ATTR
+  // The same 64 loads from a loop the compiler must unroll.
+  [[unroll]] for (uint i = 0u; i < 64u; ++i) acc += d[(base + i * 5u) & p.mask];
+#else
   L16(0u) L16(16u) L16(32u) L16(48u)
+#endif
   o[gl_GlobalInvocationID.x] = acc;
 }
 #else

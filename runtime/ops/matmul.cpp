@@ -1,0 +1,102 @@
+#include "ops/matmul.h"
+
+#include <algorithm>
+
+namespace ep::ops {
+namespace {
+
+constexpr uint64_t kMaxIndex = 0xffffffffull;  // 32-bit float indices in the shader
+
+}  // namespace
+
+uint64_t MatmulParams::w_span() const {
+  return w_layout == WeightLayout::kNK ? uint64_t(n - 1) * ldw_or_default() + k : uint64_t(k - 1) * ldw_or_default() + n;
+}
+
+Status validate(const MatmulParams& p) {
+  if (p.m == 0 || p.k == 0 || p.n == 0 || p.batch == 0) {
+    return Status::error(StatusCode::kInvalidArgument, "matmul: empty product (batch %u, M %u, K %u, N %u)", p.batch, p.m, p.k,
+                         p.n);
+  }
+  if (p.k % 4 || p.n % 4) return Status::error(StatusCode::kInvalidArgument, "matmul: K %u and N %u must be multiples of 4", p.k, p.n);
+  const uint32_t lda = p.lda_or_default(), ldo = p.ldo_or_default(), ldr = p.ldr_or_default(), ldw = p.ldw_or_default();
+  if (lda < p.k || lda % 4 || ldo < p.n || ldo % 4 || (p.residual && (ldr < p.n || ldr % 4))) {
+    return Status::error(StatusCode::kInvalidArgument,
+                         "matmul: row strides lda %u, ldo %u, ldr %u must be multiples of 4 and cover a row", lda, ldo, ldr);
+  }
+  if (ldw % 4 || ldw < (p.w_layout == WeightLayout::kNK ? p.k : p.n)) {
+    return Status::error(StatusCode::kInvalidArgument, "matmul: ldw %u must be a multiple of 4 and cover a row", ldw);
+  }
+  if (p.a_stride() % 4 || p.w_stride() % 4 || p.o_stride() % 4 || (p.residual && p.r_stride() % 4) ||
+      (p.bias && p.bias_stride() % 4)) {
+    return Status(StatusCode::kInvalidArgument, "matmul: batch strides must be multiples of 4 elements");
+  }
+  if (p.a_floats() > kMaxIndex || p.w_floats() > kMaxIndex || p.o_floats() > kMaxIndex || p.r_floats() > kMaxIndex ||
+      p.bias_floats() > kMaxIndex) {
+    return Status(StatusCode::kOutOfRange, "matmul: operand too large for 32-bit indexing");
+  }
+  if (p.batch > 65535 || (uint64_t(p.n) / 4 + p.tiling.cols4 - 1) / std::max(p.tiling.cols4, 1u) > 65535) {
+    return Status(StatusCode::kOutOfRange, "matmul: batch or column groups exceed the 65535 workgroup limit");
+  }
+  const MatmulTiling& t = p.tiling;
+  if (t.rows == 0 || t.rows > 8 || t.cols4 == 0 || t.cols4 > 4) return Status(StatusCode::kInvalidArgument, "matmul: tiling out of range");
+  if ((uint64_t(p.m) + t.rows - 1) / t.rows > 65535ull * 64) return Status(StatusCode::kOutOfRange, "matmul: too many rows");
+  return Status::ok();
+}
+
+Status record_matmul(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::View w, vk::View bias,
+                     vk::View residual, vk::View out) {
+  EP_RETURN_IF_ERROR(validate(p));
+  const MatmulTiling& t = p.tiling;
+  if (!p.bias) bias = w;
+  if (!p.residual) residual = a;
+  const vk::Arg args[] = {vk::in(a, p.a_floats() * 4), vk::in(w, p.w_floats() * (p.fp16_weights ? 2 : 4)),
+                          vk::in(bias, p.bias ? p.bias_floats() * 4 : 16), vk::in(residual, p.residual ? p.r_floats() * 4 : 16),
+                          vk::out(out, p.o_floats() * 4)};
+  const vk::SpecConstants spec = {t.rows,
+                                  t.cols4,
+                                  static_cast<uint32_t>(p.w_layout),
+                                  static_cast<uint32_t>(p.act),
+                                  p.bias ? 1u : 0u,
+                                  p.residual ? 1u : 0u};
+  const uint32_t push[12] = {p.m,
+                             p.k / 4,
+                             p.n / 4,
+                             p.lda_or_default() / 4,
+                             p.ldw_or_default() / 4,
+                             p.ldo_or_default() / 4,
+                             p.ldr_or_default() / 4,
+                             static_cast<uint32_t>(p.a_stride() / 4),
+                             static_cast<uint32_t>(p.w_stride() / 4),
+                             static_cast<uint32_t>(p.o_stride() / 4),
+                             static_cast<uint32_t>(p.r_stride() / 4),
+                             static_cast<uint32_t>(p.bias_stride() / 4)};
+  const vk::Groups groups = {vk::div_up(vk::div_up(p.m, t.rows), 64), vk::div_up(p.n / 4, t.cols4), p.batch};
+  return g.dispatch(p.fp16_weights ? "matmul_f16w" : "matmul", spec, args, push, sizeof(push), groups);
+}
+
+void matmul_reference(const MatmulParams& p, const float* a, const float* w, const float* bias, const float* residual,
+                      float* out) {
+  const uint32_t lda = p.lda_or_default(), ldw = p.ldw_or_default(), ldo = p.ldo_or_default(), ldr = p.ldr_or_default();
+  for (uint32_t b = 0; b < p.batch; ++b) {
+    const float* ab = a + b * p.a_stride();
+    const float* wb = w + b * p.w_stride();
+    float* ob = out + b * p.o_stride();
+    for (uint32_t i = 0; i < p.m; ++i) {
+      for (uint32_t j = 0; j < p.n; ++j) {
+        double s = 0;  // double: the reference is the exact product, rounded once
+        for (uint32_t kk = 0; kk < p.k; ++kk) {
+          const float wv = p.w_layout == WeightLayout::kNK ? wb[uint64_t(j) * ldw + kk] : wb[uint64_t(kk) * ldw + j];
+          s += double(ab[uint64_t(i) * lda + kk]) * wv;
+        }
+        float v = static_cast<float>(s);
+        if (p.bias) v += bias[b * p.bias_stride() + j];
+        v = activate(v, p.act);
+        if (p.residual) v += residual[b * p.r_stride() + uint64_t(i) * ldr + j];
+        ob[uint64_t(i) * ldo + j] = v;
+      }
+    }
+  }
+}
+
+}  // namespace ep::ops

@@ -1,0 +1,104 @@
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "ops/matmul.h"
+#include "support/parity.h"
+#include "support/vk_fixture.h"
+
+namespace ep::ops {
+namespace {
+
+using test::GuardedBuffer;
+
+struct Case {
+  const char* name;
+  MatmulParams p;
+  bool in_place_residual = false;  // out is the residual buffer
+};
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
+MatmulParams mm(uint32_t m, uint32_t k, uint32_t n, WeightLayout layout = WeightLayout::kNK) {
+  MatmulParams p;
+  p.m = m, p.k = k, p.n = n, p.w_layout = layout;
+  return p;
+}
+MatmulParams with(MatmulParams p, Activation act, bool bias, bool residual) {
+  p.act = act, p.bias = bias, p.residual = residual;
+  return p;
+}
+MatmulParams tiled(MatmulParams p, uint32_t rows, uint32_t cols4) {
+  p.tiling = {rows, cols4};
+  return p;
+}
+// Attention-like: `heads` products read column slices of packed [M][heads * K] activations.
+MatmulParams heads(uint32_t heads, uint32_t m, uint32_t k, uint32_t n) {
+  MatmulParams p = mm(m, k, n, WeightLayout::kNK);
+  p.batch = heads;
+  p.lda = heads * k, p.a_batch_stride = k;
+  p.ldw = heads * k, p.w_batch_stride = k;
+  return p;
+}
+
+class MatmulParity : public test::VkTest, public ::testing::WithParamInterface<Case> {};
+
+TEST_P(MatmulParity, MatchesReference) {
+  const Case c = GetParam();
+  const MatmulParams& p = c.p;
+  ASSERT_TRUE(validate(p).is_ok()) << validate(p).message();
+  auto a = test::random_floats(p.a_floats(), 1, -1.f, 1.f);
+  auto w = test::random_floats(p.w_floats(), 2, -1.f, 1.f);
+  auto bias = test::random_floats(p.bias_floats(), 3, -1.f, 1.f);
+  auto res = test::random_floats(p.r_floats(), 4, -1.f, 1.f);
+  vk::GraphBuilder g(test::device(), test::kernels());
+  GuardedBuffer ga(g, "a", a.size(), a.data()), gw(g, "w", w.size(), w.data()), gb(g, "bias", bias.size(), bias.data());
+  GuardedBuffer gr(g, "residual", res.size(), res.data()), go(g, "out", p.o_floats());
+  const GuardedBuffer& result = c.in_place_residual ? gr : go;
+  ASSERT_TRUE(record_matmul(g, p, ga.view(), gw.view(), gb.view(), gr.view(), result.view()).is_ok());
+  auto graph = g.build();
+  ASSERT_TRUE(graph.has_value()) << graph.status().message();
+  ASSERT_TRUE((*graph)->run(0).is_ok());
+  // Strided outputs leave gaps the op must not touch: the reference starts from the same contents.
+  std::vector<float> want = c.in_place_residual ? res : std::vector<float>(p.o_floats(), 0.f);
+  matmul_reference(p, a.data(), w.data(), bias.data(), res.data(), want.data());
+  // Tolerance: fp32 sums of K products of values in [-1, 1] against a double reference; the
+  // error grows like sqrt(K) ulp of the partial sums.
+  EXPECT_PARITY(result.read(**graph), want, 1e-11, 2e-5);
+  EXPECT_TRUE(result.guards_intact(**graph));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Ops, MatmulParity,
+    ::testing::Values(
+        Case{"tiny_nk", mm(7, 12, 8)},
+        Case{"odd_m_kn_bias_relu", with(mm(33, 64, 36, WeightLayout::kKN), Activation::kRelu, true, false)},
+        Case{"odd_cols_gelu_residual", with(mm(5, 200, 100), Activation::kGelu, true, true)},
+        Case{"residual_in_place", with(mm(19, 132, 20, WeightLayout::kKN), Activation::kRelu, true, true), true},
+        Case{"single_row", with(mm(1, 16, 4), Activation::kSigmoid, true, false)},
+        Case{"rows_129_kn", mm(129, 68, 44, WeightLayout::kKN)},
+        Case{"heads_strided", heads(3, 9, 8, 12)},
+        Case{"tiling_1x1", tiled(with(mm(11, 40, 24), Activation::kElu, true, true), 1, 1)},
+        Case{"tiling_8x4_kn", tiled(with(mm(13, 36, 40, WeightLayout::kKN), Activation::kNone, true, true), 8, 4)},
+        Case{"tiling_3x3_odd", tiled(mm(10, 24, 28), 3, 3)},
+        Case{"heads_kn_bias_tiling_2x4", [] {
+               MatmulParams p = tiled(with(mm(6, 12, 16, WeightLayout::kKN), Activation::kNone, true, false), 2, 4);
+               p.batch = 2, p.ldw = 20, p.w_batch_stride = 12 * 20, p.bias_batch_stride = 16;
+               return p;
+             }()}),
+    [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
+
+TEST(MatmulValidation, RejectsBadParameters) {
+  EXPECT_EQ(validate(mm(4, 6, 8)).code(), StatusCode::kInvalidArgument);   // K % 4
+  EXPECT_EQ(validate(mm(4, 8, 6)).code(), StatusCode::kInvalidArgument);   // N % 4
+  EXPECT_EQ(validate(mm(0, 8, 8)).code(), StatusCode::kInvalidArgument);
+  MatmulParams p = mm(4, 8, 8);
+  p.lda = 6;
+  EXPECT_EQ(validate(p).code(), StatusCode::kInvalidArgument);
+  p = mm(4, 8, 8);
+  p.tiling.rows = 0;
+  EXPECT_EQ(validate(p).code(), StatusCode::kInvalidArgument);
+  EXPECT_TRUE(validate(mm(4, 8, 8)).is_ok());
+}
+
+}  // namespace
+}  // namespace ep::ops

@@ -7,6 +7,7 @@
 // Times are GPU timestamps of one stage per run when the device has them, else wall time.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -192,7 +193,15 @@ void matmul_tiles(benchmark::internal::Benchmark* b) {
     b->Args({4096, 768, 768, 0, 0, t.first, t.second});
   }
 }
-BENCHMARK(BM_Matmul)->Apply(matmul_tiles)->Name("MatmulTile")->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_Matmul)
+    ->Apply(matmul_tiles)
+    ->Name("MatmulTile")
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(0.5)
+    ->Repetitions(3)
+    ->ComputeStatistics("max", [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); })
+    ->ReportAggregatesOnly(true);
 
 }  // namespace
 

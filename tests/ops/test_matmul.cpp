@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <string>
 
+#include "ops/half.h"
 #include "ops/matmul.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
@@ -48,10 +50,19 @@ TEST_P(MatmulParity, MatchesReference) {
   ASSERT_TRUE(validate(p).is_ok()) << validate(p).message();
   auto a = test::random_floats(p.a_floats(), 1, -1.f, 1.f);
   auto w = test::random_floats(p.w_floats(), 2, -1.f, 1.f);
+  // fp16 storage: the device gets the halves; the reference the same values widened back.
+  std::vector<float> w_device = w;
+  if (p.fp16_weights) {
+    std::vector<uint16_t> halves(w.size());
+    floats_to_halves(w.data(), w.size(), halves.data());
+    for (size_t i = 0; i < w.size(); ++i) w[i] = half_to_float(halves[i]);
+    w_device.assign(halves.size() / 2, 0.f);  // w_floats() is a multiple of 4
+    std::memcpy(w_device.data(), halves.data(), halves.size() * 2);
+  }
   auto bias = test::random_floats(p.bias_floats(), 3, -1.f, 1.f);
   auto res = test::random_floats(p.r_floats(), 4, -1.f, 1.f);
   vk::GraphBuilder g(test::device(), test::kernels());
-  GuardedBuffer ga(g, "a", a.size(), a.data()), gw(g, "w", w.size(), w.data()), gb(g, "bias", bias.size(), bias.data());
+  GuardedBuffer ga(g, "a", a.size(), a.data()), gw(g, "w", w_device.size(), w_device.data()), gb(g, "bias", bias.size(), bias.data());
   GuardedBuffer gr(g, "residual", res.size(), res.data()), go(g, "out", p.o_floats());
   const GuardedBuffer& result = c.in_place_residual ? gr : go;
   ASSERT_TRUE(record_matmul(g, p, ga.view(), gw.view(), gb.view(), gr.view(), result.view()).is_ok());
@@ -80,6 +91,17 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"tiling_1x1", tiled(with(mm(11, 40, 24), Activation::kElu, true, true), 1, 1)},
         Case{"tiling_8x4_kn", tiled(with(mm(13, 36, 40, WeightLayout::kKN), Activation::kNone, true, true), 8, 4)},
         Case{"tiling_3x3_odd", tiled(mm(10, 24, 28), 3, 3)},
+        Case{"fp16_weights_nk_gelu", [] {
+               MatmulParams p = with(mm(21, 72, 36), Activation::kGelu, true, true);
+               p.fp16_weights = true;
+               return p;
+             }()},
+        Case{"fp16_weights_kn_heads", [] {
+               MatmulParams p = heads(2, 7, 16, 8);
+               p.w_layout = WeightLayout::kKN, p.ldw = 32, p.w_batch_stride = 8;  // W [K][2 heads * N]
+               p.fp16_weights = true;
+               return p;
+             }()},
         Case{"heads_kn_bias_tiling_2x4", [] {
                MatmulParams p = tiled(with(mm(6, 12, 16, WeightLayout::kKN), Activation::kNone, true, false), 2, 4);
                p.batch = 2, p.ldw = 20, p.w_batch_stride = 12 * 20, p.bias_batch_stride = 16;

@@ -189,7 +189,7 @@ void matmul_sizes(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_Matmul)->Apply(matmul_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
 // Register tiles at one size.
 void matmul_tiles(benchmark::internal::Benchmark* b) {
-  for (auto t : std::vector<std::pair<int, int>>{{4, 2}, {4, 3}, {6, 2}, {8, 1}, {8, 2}, {4, 4}, {2, 4}, {3, 3}, {2, 2}}) {
+  for (auto t : std::vector<std::pair<int, int>>{{4, 2}, {4, 3}, {6, 2}, {8, 1}, {8, 2}, {4, 4}, {2, 4}, {3, 3}, {2, 2}, {8, 3}, {8, 4}, {12, 2}, {16, 2}, {16, 1}}) {
     b->Args({4096, 768, 768, 0, 0, t.first, t.second});
   }
 }

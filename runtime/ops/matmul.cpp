@@ -1,7 +1,5 @@
 #include "ops/matmul.h"
 
-#include <algorithm>
-
 namespace ep::ops {
 namespace {
 
@@ -35,11 +33,11 @@ Status validate(const MatmulParams& p) {
       p.bias_floats() > kMaxIndex) {
     return Status(StatusCode::kOutOfRange, "matmul: operand too large for 32-bit indexing");
   }
-  if (p.batch > 65535 || (uint64_t(p.n) / 4 + p.tiling.cols4 - 1) / std::max(p.tiling.cols4, 1u) > 65535) {
+  const MatmulTiling& t = p.tiling;
+  if (t.rows == 0 || t.rows > 16 || t.cols4 > 4) return Status(StatusCode::kInvalidArgument, "matmul: tiling out of range");
+  if (p.batch > 65535 || (uint64_t(p.n) / 4 + t.cols4_for(p.n) - 1) / t.cols4_for(p.n) > 65535) {
     return Status(StatusCode::kOutOfRange, "matmul: batch or column groups exceed the 65535 workgroup limit");
   }
-  const MatmulTiling& t = p.tiling;
-  if (t.rows == 0 || t.rows > 8 || t.cols4 == 0 || t.cols4 > 4) return Status(StatusCode::kInvalidArgument, "matmul: tiling out of range");
   if ((uint64_t(p.m) + t.rows - 1) / t.rows > 65535ull * 64) return Status(StatusCode::kOutOfRange, "matmul: too many rows");
   return Status::ok();
 }
@@ -53,8 +51,9 @@ Status record_matmul(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk:
   const vk::Arg args[] = {vk::in(a, p.a_floats() * 4), vk::in(w, p.w_floats() * (p.fp16_weights ? 2 : 4)),
                           vk::in(bias, p.bias ? p.bias_floats() * 4 : 16), vk::in(residual, p.residual ? p.r_floats() * 4 : 16),
                           vk::out(out, p.o_floats() * 4)};
+  const uint32_t cols4 = t.cols4_for(p.n);
   const vk::SpecConstants spec = {t.rows,
-                                  t.cols4,
+                                  cols4,
                                   static_cast<uint32_t>(p.w_layout),
                                   static_cast<uint32_t>(p.act),
                                   p.bias ? 1u : 0u,
@@ -71,7 +70,7 @@ Status record_matmul(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk:
                              static_cast<uint32_t>(p.o_stride() / 4),
                              static_cast<uint32_t>(p.r_stride() / 4),
                              static_cast<uint32_t>(p.bias_stride() / 4)};
-  const vk::Groups groups = {vk::div_up(vk::div_up(p.m, t.rows), 64), vk::div_up(p.n / 4, t.cols4), p.batch};
+  const vk::Groups groups = {vk::div_up(vk::div_up(p.m, t.rows), 64), vk::div_up(p.n / 4, cols4), p.batch};
   return g.dispatch(p.fp16_weights ? "matmul_f16w" : "matmul", spec, args, push, sizeof(push), groups);
 }
 

@@ -20,10 +20,12 @@ namespace ep::ops {
 
 enum class WeightLayout : uint32_t { kNK = 0, kKN = 1 };
 
-// The register tile of one invocation; the default measured fastest on lavapipe.
+// The register tile of one invocation. The defaults measured fastest on lavapipe: 8 rows by
+// 3 vec4 columns when N / 4 is a multiple of 3, else by 2 (bench_matmul's MatmulTile).
 struct MatmulTiling {
-  uint32_t rows = 4;   // rows of out
-  uint32_t cols4 = 2;  // vec4 columns of out
+  uint32_t rows = 8;   // rows of out
+  uint32_t cols4 = 0;  // vec4 columns of out; 0 = 3 or 2 as above
+  uint32_t cols4_for(uint32_t n) const { return cols4 ? cols4 : ((n / 4) % 3 == 0 ? 3 : 2); }
 };
 
 struct MatmulParams {

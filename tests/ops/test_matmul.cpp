@@ -119,7 +119,17 @@ TEST(MatmulValidation, RejectsBadParameters) {
   p = mm(4, 8, 8);
   p.tiling.rows = 0;
   EXPECT_EQ(validate(p).code(), StatusCode::kInvalidArgument);
+  p = mm(4, 8, 8);
+  p.tiling.cols4 = 5;
+  EXPECT_EQ(validate(p).code(), StatusCode::kInvalidArgument);
   EXPECT_TRUE(validate(mm(4, 8, 8)).is_ok());
+}
+
+TEST(MatmulTiling, DefaultColumnsFollowN) {
+  EXPECT_EQ(MatmulTiling{}.cols4_for(768), 3u);
+  EXPECT_EQ(MatmulTiling{}.cols4_for(64), 2u);
+  EXPECT_EQ(MatmulTiling{}.cols4_for(36), 3u);
+  EXPECT_EQ((MatmulTiling{4, 1}.cols4_for(768)), 1u);
 }
 
 }  // namespace

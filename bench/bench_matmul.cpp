@@ -55,27 +55,35 @@ Device& device() {
 // The first run is untimed: llvmpipe compiles a pipeline's code at its first dispatch. Its
 // extra time over a timed run is reported as "first_run_s" (mostly that compilation; set
 // MESA_SHADER_CACHE_DISABLE=true to keep Mesa's disk cache from hiding it).
-void run_timed(benchmark::State& state, vk::Graph& graph, double flops_per_run) {
+// Returns the mean time of a timed run, in seconds (0 on error).
+double run_timed(benchmark::State& state, vk::Graph& graph, double flops_per_run) {
   const auto f0 = std::chrono::steady_clock::now();
-  if (Status s = graph.run(0); !s.is_ok()) return state.SkipWithError(s.message());
+  if (Status s = graph.run(0); !s.is_ok()) {
+    state.SkipWithError(s.message());
+    return 0;
+  }
   const double first = std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
-  double last = 0;
+  double last = 0, total = 0;
+  int64_t runs = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     Status s = graph.run(0);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!s.is_ok()) {
       state.SkipWithError(s.message());
-      return;
+      return 0;
     }
     const double gpu = graph.timings().empty() ? 0.0 : graph.timings()[0].gpu_ms * 1e-3;
     state.SetIterationTime(gpu > 0 ? gpu : wall);
+    total += gpu > 0 ? gpu : wall;
+    ++runs;
     last = wall;
   }
   state.counters["first_run_s"] = first - last;
   if (flops_per_run > 0) {
     state.counters["GFLOP/s"] = benchmark::Counter(flops_per_run * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   }
+  return runs ? total / runs : 0;
 }
 
 #define EP_BENCH_CHECK(expr)                      \
@@ -106,6 +114,35 @@ void BM_FmaPeak(benchmark::State& state, const char* shader, int accumulators) {
 BENCHMARK_CAPTURE(BM_FmaPeak, acc8, "bench_fma_peak2", 2)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_FmaPeak, acc12, "bench_fma_peak", 3)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_FmaPeak, acc16, "bench_fma_peak4", 4)->UseManualTime()->Unit(benchmark::kMillisecond);
+
+// The FMA peak right now: the machine may be shared, so each matmul benchmark measures it next
+// to itself and reports its share of it ("peak_GFLOP/s", "pct_of_peak").
+double current_peak_gflops() {
+  static std::unique_ptr<vk::Graph> graph = [] {
+    vk::GraphBuilder g(*device().ctx, *device().kernels);
+    vk::TensorId d = g.tensor("d", 65536, vk::MemoryCategory::kState);
+    vk::TensorId out = g.tensor("out", 256 * 64 * 16, vk::MemoryCategory::kState);
+    g.begin_stage("fma");
+    const uint32_t push[2] = {1024, 0};
+    const vk::Arg args[] = {vk::in(d, 65536), vk::in(d, 65536), vk::out(out, 256 * 64 * 16)};
+    std::unique_ptr<vk::Graph> r;
+    if (!g.dispatch("bench_fma_peak", {}, args, push, sizeof(push), {256, 1, 1}).is_ok()) return r;
+    auto built = g.build();
+    if (built) r = std::move(built).value();
+    if (r && !r->run(0).is_ok()) r.reset();  // compiles the pipeline
+    return r;
+  }();
+  if (!graph) return 0;
+  double best = 0;
+  for (int i = 0; i < 3; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!graph->run(0).is_ok()) return 0;
+    double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!graph->timings().empty() && graph->timings()[0].gpu_ms > 0) t = graph->timings()[0].gpu_ms * 1e-3;
+    best = std::max(best, 256.0 * 64 * 1024 * 8 * 3 * 4 * 2 / t * 1e-9);
+  }
+  return best;
+}
 
 // ---- load paths ---------------------------------------------------------------------------
 
@@ -174,7 +211,11 @@ void BM_Matmul(benchmark::State& state) {
   EP_BENCH_CHECK(ops::record_matmul(g, p, a, w, b, vk::View(), out));
   auto graph = g.build();
   if (!graph) return state.SkipWithError(graph.status().message());
-  run_timed(state, **graph, p.flops());
+  const double peak_before = current_peak_gflops();
+  const double seconds = run_timed(state, **graph, p.flops());
+  const double peak = 0.5 * (peak_before + current_peak_gflops());
+  state.counters["peak_GFLOP/s"] = peak;
+  if (seconds > 0 && peak > 0) state.counters["pct_of_peak"] = 100.0 * p.flops() * 1e-9 / seconds / peak;
 }
 // The sizes of the networks: RoBERTa/decoder linears (4096 = 16 prompts x 256 tokens), the FFN
 // up-projection, the grounding head, a sparse-conv-like 1x1 over 100k voxels.

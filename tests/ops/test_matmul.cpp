@@ -61,16 +61,17 @@ TEST_P(MatmulParity, MatchesReference) {
   }
   auto bias = test::random_floats(p.bias_floats(), 3, -1.f, 1.f);
   auto res = test::random_floats(p.r_floats(), 4, -1.f, 1.f);
+  const std::vector<float> zeros(p.o_floats(), 0.f);
   vk::GraphBuilder g(test::device(), test::kernels());
   GuardedBuffer ga(g, "a", a.size(), a.data()), gw(g, "w", w_device.size(), w_device.data()), gb(g, "bias", bias.size(), bias.data());
-  GuardedBuffer gr(g, "residual", res.size(), res.data()), go(g, "out", p.o_floats());
+  GuardedBuffer gr(g, "residual", res.size(), res.data()), go(g, "out", zeros.size(), zeros.data());
   const GuardedBuffer& result = c.in_place_residual ? gr : go;
   ASSERT_TRUE(record_matmul(g, p, ga.view(), gw.view(), gb.view(), gr.view(), result.view()).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
   ASSERT_TRUE((*graph)->run(0).is_ok());
   // Strided outputs leave gaps the op must not touch: the reference starts from the same contents.
-  std::vector<float> want = c.in_place_residual ? res : std::vector<float>(p.o_floats(), 0.f);
+  std::vector<float> want = c.in_place_residual ? res : zeros;
   matmul_reference(p, a.data(), w.data(), bias.data(), res.data(), want.data());
   // Tolerance: fp32 sums of K products of values in [-1, 1] against a double reference; the
   // error grows like sqrt(K) ulp of the partial sums.
@@ -88,6 +89,11 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"single_row", with(mm(1, 16, 4), Activation::kSigmoid, true, false)},
         Case{"rows_129_kn", mm(129, 68, 44, WeightLayout::kKN)},
         Case{"heads_strided", heads(3, 9, 8, 12)},
+        Case{"strided_out_rows", [] {
+               MatmulParams p = with(mm(5, 8, 12), Activation::kNone, false, true);
+               p.ldo = 20, p.ldr = 16;  // out rows leave 8 floats untouched
+               return p;
+             }()},
         Case{"tiling_1x1", tiled(with(mm(11, 40, 24), Activation::kElu, true, true), 1, 1)},
         Case{"tiling_8x4_kn", tiled(with(mm(13, 36, 40, WeightLayout::kKN), Activation::kNone, true, true), 8, 4)},
         Case{"tiling_3x3_odd", tiled(mm(10, 24, 28), 3, 3)},

@@ -1,9 +1,12 @@
-// Matmul benchmarks on the Vulkan device (lavapipe unless EP_VK_DEVICE names another), with the
-// measurements behind the shader's design:
-//   FmaPeak      an FMA-bound shader: the arithmetic peak the GFLOP/s figures compare with;
-//   Load/<mode>  vec4 loads per second by access kind (SSBO, UBO, shared; address uniform
-//                across the workgroup or per invocation): lavapipe runs invocations as SIMD
-//                lanes, and per-lane buffer addresses become per-lane scalar loads.
+// Matmul benchmarks on the Vulkan device (the best one, or EP_VK_DEVICE=llvmpipe for lavapipe),
+// with the measurements behind the shader's design (docs/lavapipe-performance.md):
+//   FmaPeak             an FMA-bound shader: the arithmetic peak the GFLOP/s figures compare with;
+//   Load/<mode>         vec4 loads per second inside a loop, by kind (SSBO, UBO, shared) and
+//                       address (uniform across the workgroup or per invocation);
+//   LoadStraight/<mode> the same without a loop around the loads;
+//   Matmul/M/K/N/...    the op at the networks' sizes, fp32 and fp16 weights, with the FMA peak
+//                       measured right beside it and its share of it;
+//   MatmulTile/...      register tiles at one size (best of 3).
 // Times are GPU timestamps of one stage per run when the device has them, else wall time.
 #include <benchmark/benchmark.h>
 
@@ -16,10 +19,10 @@
 #include <vector>
 
 #include "core/status.h"
+#include "ops/matmul.h"
 #include "vk/context.h"
 #include "vk/graph.h"
 #include "vk/kernel_cache.h"
-#include "ops/matmul.h"
 
 namespace {
 

@@ -1,12 +1,15 @@
 #version 450
-#extension GL_EXT_control_flow_attributes : require
 // Micro-benchmarks for the matmul design (bench/bench_matmul.cpp), not used by any op.
 //   FMA_PEAK: ACC independent vec4 FMA chains per invocation, no memory traffic in the loop.
 //   LOAD:     one vec4 load per loop iteration; MODE (spec 0) picks the access:
 //             0 SSBO, address uniform across the workgroup; 1 SSBO, address per invocation;
 //             2 UBO, uniform; 3 UBO, per invocation; 4 shared, uniform; 5 shared, per invocation;
 //             6 no load (the loop's own cost).
-//   STRAIGHT: 64 vec4 loads without a loop around them (see there).
+//   STRAIGHT: 64 vec4 loads without a loop around them; PER_LANE picks the address: 0 from push
+//             constants only, 1 per invocation, 2 from gl_WorkGroupID (uniform, but not provably
+//             so for Mesa 22.3); FROM_UBO reads the UBO; UNROLL_ATTR writes them as an
+//             [[unroll]] loop instead of macros.
+#extension GL_EXT_control_flow_attributes : require
 
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint MODE = 0;

@@ -1,9 +1,30 @@
 #include "ops/matmul.h"
 
+#include <algorithm>
+#include <numeric>
+
 namespace ep::ops {
 namespace {
 
 constexpr uint64_t kMaxIndex = 0xffffffffull;  // 32-bit float indices in the shader
+
+Status record_one(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::View w, vk::View bias, vk::View residual,
+                  vk::View out);
+
+// Rows per dispatch so that the A, out and residual bindings fit maxStorageBufferRange, in steps
+// that keep every chunk's binding offset aligned; 0 when not even one step fits.
+uint32_t rows_per_chunk(const MatmulParams& p, uint64_t limit, uint64_t align) {
+  uint64_t step = 1, rows = p.m;
+  auto fit = [&](uint64_t ld, uint64_t width) {
+    const uint64_t row_bytes = ld * 4;
+    step = std::lcm(step, align / std::gcd(align, row_bytes));
+    rows = limit < width * 4 ? 0 : std::min(rows, (limit - width * 4) / row_bytes + 1);
+  };
+  fit(p.lda_or_default(), p.k);
+  fit(p.ldo_or_default(), p.n);
+  if (p.residual) fit(p.ldr_or_default(), p.n);
+  return static_cast<uint32_t>(rows / step * step);
+}
 
 }  // namespace
 
@@ -45,6 +66,27 @@ Status validate(const MatmulParams& p) {
 Status record_matmul(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::View w, vk::View bias,
                      vk::View residual, vk::View out) {
   EP_RETURN_IF_ERROR(validate(p));
+  const vk::DeviceLimits& lim = g.context().limits();
+  const uint64_t limit = lim.max_storage_buffer_range;
+  const bool too_big = std::max({p.a_floats(), p.o_floats(), p.residual ? p.r_floats() : 0}) * 4 > limit;
+  if (!too_big || p.batch > 1) return record_one(g, p, a, w, bias, residual, out);  // the graph checks the rest
+  // One product larger than a binding: split its rows over several dispatches.
+  const uint32_t chunk = rows_per_chunk(p, limit, std::max<uint64_t>(lim.min_storage_offset_alignment, 4));
+  if (chunk == 0) return Status(StatusCode::kUnsupported, "matmul: a row of A or out exceeds maxStorageBufferRange");
+  for (uint32_t m0 = 0; m0 < p.m; m0 += chunk) {
+    MatmulParams part = p;
+    part.m = std::min(chunk, p.m - m0);
+    EP_RETURN_IF_ERROR(record_one(g, part, a.at(uint64_t(m0) * p.lda_or_default() * 4), w, bias,
+                                  p.residual ? residual.at(uint64_t(m0) * p.ldr_or_default() * 4) : residual,
+                                  out.at(uint64_t(m0) * p.ldo_or_default() * 4)));
+  }
+  return Status::ok();
+}
+
+namespace {
+
+Status record_one(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::View w, vk::View bias, vk::View residual,
+                  vk::View out) {
   const MatmulTiling& t = p.tiling;
   if (!p.bias) bias = w;
   if (!p.residual) residual = a;
@@ -73,6 +115,8 @@ Status record_matmul(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk:
   const vk::Groups groups = {vk::div_up(vk::div_up(p.m, t.rows), 64), vk::div_up(p.n / 4, cols4), p.batch};
   return g.dispatch(p.fp16_weights ? "matmul_f16w" : "matmul", spec, args, push, sizeof(push), groups);
 }
+
+}  // namespace
 
 void matmul_reference(const MatmulParams& p, const float* a, const float* w, const float* bias, const float* residual,
                       float* out) {

@@ -6,8 +6,9 @@
 // batch of independent products (attention heads) steps every operand by its batch stride.
 // W may be stored as IEEE halves (fp16_weights; see ops/half.h), arithmetic is fp32 either way.
 //
-// One dispatch per call; the shader's design and measured speed are described in
-// shaders/matmul.comp and bench/bench_matmul.cpp.
+// One dispatch per call, or one per chunk of rows when a single product's A, out or residual is
+// larger than a storage binding may be. The shader's design and measured speed are described
+// in shaders/matmul.comp, docs/lavapipe-performance.md and bench/bench_matmul.cpp.
 #pragma once
 
 #include <cstdint>

@@ -14,8 +14,10 @@ function(ep_test name)
   # splits a multi-variable ENVIRONMENT list into separate arguments and keeps only the first.
   set(env_script ${CMAKE_CURRENT_BINARY_DIR}/${name}_environment.cmake)
   file(WRITE ${env_script}
-    "set_tests_properties(\${${name}_TESTS} PROPERTIES ENVIRONMENT "
-    "\"EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}\")\n")
+    "if(${name}_TESTS)\n"
+    "  set_tests_properties(\${${name}_TESTS} PROPERTIES ENVIRONMENT "
+    "\"EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}\")\n"
+    "endif()\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${env_script})
 endfunction()
 

@@ -236,6 +236,7 @@ void matmul_tiles(benchmark::internal::Benchmark* b) {
   for (auto t : std::vector<std::pair<int, int>>{{4, 2}, {4, 3}, {6, 2}, {8, 1}, {8, 2}, {4, 4}, {2, 4}, {3, 3}, {2, 2}, {8, 3}, {8, 4}, {12, 2}, {16, 2}, {16, 1}}) {
     b->Args({4096, 768, 768, 0, 0, t.first, t.second});
   }
+  for (auto t : std::vector<std::pair<int, int>>{{8, 2}, {8, 4}, {16, 2}, {16, 4}}) b->Args({100000, 64, 64, 1, 0, t.first, t.second});
 }
 BENCHMARK(BM_Matmul)
     ->Apply(matmul_tiles)

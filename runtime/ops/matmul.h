@@ -21,12 +21,17 @@ namespace ep::ops {
 
 enum class WeightLayout : uint32_t { kNK = 0, kKN = 1 };
 
-// The register tile of one invocation. The defaults measured fastest on lavapipe: 8 rows by
-// 3 vec4 columns when N / 4 is a multiple of 3, else by 2 (bench_matmul's MatmulTile).
+// The register tile of one invocation. The defaults measured fastest on lavapipe: 8 rows by the
+// widest of 4, 3 or 2 vec4 columns that divides N / 4 (bench_matmul's MatmulTile: 8 x 4 beat
+// 8 x 3, 8 x 2 and 4 x 4 by 10 to 30 %; 16 rows and more columns spill without gaining).
 struct MatmulTiling {
   uint32_t rows = 8;   // rows of out
-  uint32_t cols4 = 0;  // vec4 columns of out; 0 = 3 or 2 as above
-  uint32_t cols4_for(uint32_t n) const { return cols4 ? cols4 : ((n / 4) % 3 == 0 ? 3 : 2); }
+  uint32_t cols4 = 0;  // vec4 columns of out; 0 = chosen from N as above
+  uint32_t cols4_for(uint32_t n) const {
+    if (cols4) return cols4;
+    const uint32_t n4 = n / 4;
+    return n4 % 4 == 0 ? 4 : n4 % 3 == 0 ? 3 : 2;
+  }
 };
 
 struct MatmulParams {

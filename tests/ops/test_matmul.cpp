@@ -163,9 +163,10 @@ TEST(MatmulSplit, RowsBeyondOneBindingAreSplit) {
 }
 
 TEST(MatmulTiling, DefaultColumnsFollowN) {
-  EXPECT_EQ(MatmulTiling{}.cols4_for(768), 3u);
-  EXPECT_EQ(MatmulTiling{}.cols4_for(64), 2u);
+  EXPECT_EQ(MatmulTiling{}.cols4_for(768), 4u);
+  EXPECT_EQ(MatmulTiling{}.cols4_for(64), 4u);
   EXPECT_EQ(MatmulTiling{}.cols4_for(36), 3u);
+  EXPECT_EQ(MatmulTiling{}.cols4_for(20), 2u);
   EXPECT_EQ((MatmulTiling{4, 1}.cols4_for(768)), 1u);
 }
 

@@ -4,7 +4,8 @@
 // (nn.Linear's weight) or [K][N] (MinkowskiEngine's 1x1 kernel [Cin][Cout]), row stride ldw.
 // K and N are multiples of 4 (the caller pads), as are all strides; M is any positive count. A
 // batch of independent products (attention heads) steps every operand by its batch stride.
-// W may be stored as IEEE halves (fp16_weights; see ops/half.h), arithmetic is fp32 either way.
+// W may be stored as IEEE halves (fp16_weights; see ops/half.h), arithmetic is fp32 either way;
+// on lavapipe that is also 30 to 45 % faster (half the loaded words).
 //
 // One dispatch per call, or one per chunk of rows when a single product's A, out or residual is
 // larger than a storage binding may be. The shader's design and measured speed are described

@@ -4,6 +4,7 @@
 //   Load/<mode>         vec4 loads per second inside a loop, by kind (SSBO, UBO, shared) and
 //                       address (uniform across the workgroup or per invocation);
 //   LoadStraight/<mode> the same without a loop around the loads;
+//   LoadWide/<mode>     a vec4 per lane read as one vec4 or as two 64-bit words;
 //   Matmul/M/K/N/...    the op at the networks' sizes, fp32 and fp16 weights, with the FMA peak
 //                       measured right beside it and its share of it;
 //   MatmulTile/...      register tiles at one size (best of 3).
@@ -173,6 +174,25 @@ BENCHMARK_CAPTURE(BM_Load, shared_uniform, 4u)->UseManualTime()->Unit(benchmark:
 BENCHMARK_CAPTURE(BM_Load, shared_per_lane, 5u)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Load, none, 6u)->UseManualTime()->Unit(benchmark::kMillisecond);
 
+void BM_LoadWide(benchmark::State& state, const char* shader) {
+  const uint32_t groups = 64, iterations = 2048;
+  vk::GraphBuilder g(*device().ctx, *device().kernels);
+  std::vector<float> init(16384, 1.f);
+  vk::TensorId d = g.tensor("d", 65536, vk::MemoryCategory::kState, init.data());
+  vk::TensorId out = g.tensor("out", groups * 64 * 16, vk::MemoryCategory::kState);
+  g.begin_stage("load");
+  const uint32_t push[2] = {iterations, 4095};
+  const vk::Arg args[] = {vk::in(d, 65536), vk::in(d, 65536), vk::out(out, groups * 64 * 16)};
+  EP_BENCH_CHECK(g.dispatch(shader, {}, args, push, sizeof(push), {groups, 1, 1}));
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  run_timed(state, **graph, 0);
+  state.counters["Gload/s"] =
+      benchmark::Counter(double(groups) * 64 * iterations * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK_CAPTURE(BM_LoadWide, vec4, "bench_load_vec4")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LoadWide, two_u64, "bench_load_wide64")->UseManualTime()->Unit(benchmark::kMillisecond);
+
 void BM_LoadStraight(benchmark::State& state, const char* shader) {
   const uint32_t groups = 4096;
   vk::GraphBuilder g(*device().ctx, *device().kernels);
@@ -196,14 +216,16 @@ BENCHMARK_CAPTURE(BM_LoadStraight, ubo_uniform, "bench_load_straight_ubo_uniform
 
 // ---- matmul -------------------------------------------------------------------------------
 
-// Args: M, K, N, W layout (0 [N][K], 1 [K][N]), fp16 weights, then the tile (rows, cols4; 0 = default).
+// Args: M, K, N, W layout (0 [N][K], 1 [K][N]), fp16 weights, the tile (rows, cols4; 0 = default),
+// and 1 for 32-bit loads only (the variant for devices without shaderInt64).
 void BM_Matmul(benchmark::State& state) {
   ops::MatmulParams p;
   p.m = uint32_t(state.range(0)), p.k = uint32_t(state.range(1)), p.n = uint32_t(state.range(2));
   p.w_layout = static_cast<ops::WeightLayout>(state.range(3));
   p.fp16_weights = state.range(4) != 0;
   p.bias = true;
-  if (state.range(5)) p.tiling = {uint32_t(state.range(5)), uint32_t(state.range(6))};
+  if (state.range(5)) p.tiling.rows = uint32_t(state.range(5)), p.tiling.cols4 = uint32_t(state.range(6));
+  p.tiling.load64 = state.range(7) == 0;
   vk::GraphBuilder g(*device().ctx, *device().kernels);
   vk::TensorId a = g.tensor("a", p.a_floats() * 4, vk::MemoryCategory::kActivations);
   vk::TensorId w = g.tensor("w", p.w_floats() * 4, vk::MemoryCategory::kState);
@@ -224,19 +246,21 @@ void BM_Matmul(benchmark::State& state) {
 // up-projection, the grounding head, a sparse-conv-like 1x1 over 100k voxels.
 void matmul_sizes(benchmark::internal::Benchmark* b) {
   for (int fp16 : {0, 1}) {
-    b->Args({4096, 768, 768, 0, fp16, 0, 0});
-    b->Args({4096, 768, 3072, 0, fp16, 0, 0});
-    b->Args({256, 256, 2048, 0, fp16, 0, 0});
-    b->Args({100000, 64, 64, 1, fp16, 0, 0});
+    for (int loads32 : {0, 1}) {
+      b->Args({4096, 768, 768, 0, fp16, 0, 0, loads32});
+      b->Args({4096, 768, 3072, 0, fp16, 0, 0, loads32});
+      b->Args({256, 256, 2048, 0, fp16, 0, 0, loads32});
+      b->Args({100000, 64, 64, 1, fp16, 0, 0, loads32});
+    }
   }
 }
 BENCHMARK(BM_Matmul)->Apply(matmul_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
 // Register tiles at one size.
 void matmul_tiles(benchmark::internal::Benchmark* b) {
   for (auto t : std::vector<std::pair<int, int>>{{4, 2}, {4, 3}, {6, 2}, {8, 1}, {8, 2}, {4, 4}, {2, 4}, {3, 3}, {2, 2}, {8, 3}, {8, 4}, {12, 2}, {16, 2}, {16, 1}}) {
-    b->Args({4096, 768, 768, 0, 0, t.first, t.second});
+    b->Args({4096, 768, 768, 0, 0, t.first, t.second, 0});
   }
-  for (auto t : std::vector<std::pair<int, int>>{{8, 2}, {8, 4}, {16, 2}, {16, 4}}) b->Args({100000, 64, 64, 1, 0, t.first, t.second});
+  for (auto t : std::vector<std::pair<int, int>>{{8, 2}, {8, 4}, {16, 2}, {16, 4}}) b->Args({100000, 64, 64, 1, 0, t.first, t.second, 0});
 }
 BENCHMARK(BM_Matmul)
     ->Apply(matmul_tiles)

@@ -60,6 +60,25 @@ void main() {
 #endif
   o[gl_GlobalInvocationID.x] = acc;
 }
+#elif defined(WIDE64)
+// Per-lane loads of 4 floats as one vec4 (WIDE64 0) or as two 64-bit words (WIDE64 1): is the
+// cost per component?
+#extension GL_ARB_gpu_shader_int64 : require
+layout(std430, binding = 0) readonly buffer D64 { u64vec2 d64[]; };
+void main() {
+  uint lane = gl_LocalInvocationIndex;
+  vec4 acc = vec4(0.0);
+  for (uint k = 0u; k < p.iterations; ++k) {
+    uint per = (k * 64u + lane) & p.mask;
+    if (WIDE64 == 1) {
+      u64vec2 v = d64[per];
+      acc += vec4(unpackUint2x32(v.x), unpackUint2x32(v.y));
+    } else {
+      acc += d[per];
+    }
+  }
+  o[gl_GlobalInvocationID.x] = acc;
+}
 #else
 shared vec4 sh[1024];
 void main() {

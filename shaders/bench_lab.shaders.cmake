@@ -8,3 +8,5 @@ ep_shader(NAME bench_load_straight_per_lane SOURCE bench_lab.comp DEFINES STRAIG
 ep_shader(NAME bench_load_straight_group SOURCE bench_lab.comp DEFINES STRAIGHT PER_LANE=2)
 ep_shader(NAME bench_load_unrolled_uniform SOURCE bench_lab.comp DEFINES STRAIGHT UNROLL_ATTR PER_LANE=0)
 ep_shader(NAME bench_load_straight_ubo_uniform SOURCE bench_lab.comp DEFINES STRAIGHT FROM_UBO PER_LANE=0)
+ep_shader(NAME bench_load_vec4 SOURCE bench_lab.comp DEFINES WIDE64=0)
+ep_shader(NAME bench_load_wide64 SOURCE bench_lab.comp DEFINES WIDE64=1)

@@ -14,6 +14,9 @@
 // measured slower.
 //
 // FP16_W: W holds IEEE halves, two per 32-bit word (unpackHalf2x16); arithmetic stays fp32.
+// LOAD64 (devices with shaderInt64): A and W are read as 64-bit words, two per vec4 (one for
+// fp16 W). lavapipe's per-lane load costs the same per component whatever its width, so this
+// halves the cost of the loads that bound this kernel.
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 #include "activation.glsl"
@@ -26,13 +29,29 @@ layout(constant_id = 3) const uint ACT = 0;
 layout(constant_id = 4) const uint HAS_BIAS = 0;
 layout(constant_id = 5) const uint HAS_RESIDUAL = 0;
 
+#ifdef LOAD64
+#extension GL_ARB_gpu_shader_int64 : require
+vec4 floats4(u64vec2 v) { return uintBitsToFloat(uvec4(unpackUint2x32(v.x), unpackUint2x32(v.y))); }
+vec4 halves4(uint64_t v) { uvec2 h = unpackUint2x32(v); return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y)); }
+layout(std430, binding = 0) readonly buffer A { u64vec2 a[]; };
+vec4 a_at(uint i) { return floats4(a[i]); }
+#ifdef FP16_W
+layout(std430, binding = 1) readonly buffer W { uint64_t wh[]; };  // 4 halves per element
+vec4 w_at(uint i) { return halves4(wh[i]); }
+#else
+layout(std430, binding = 1) readonly buffer W { u64vec2 w[]; };
+vec4 w_at(uint i) { return floats4(w[i]); }
+#endif
+#else
 layout(std430, binding = 0) readonly buffer A { vec4 a[]; };
+vec4 a_at(uint i) { return a[i]; }
 #ifdef FP16_W
 layout(std430, binding = 1) readonly buffer W { uvec2 wh[]; };  // 4 halves per element
 vec4 w_at(uint i) { uvec2 h = wh[i]; return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y)); }
 #else
 layout(std430, binding = 1) readonly buffer W { vec4 w[]; };
 vec4 w_at(uint i) { return w[i]; }
+#endif
 #endif
 layout(std430, binding = 2) readonly buffer Bias { vec4 bias[]; };
 layout(std430, binding = 3) readonly buffer R { vec4 res[]; };
@@ -60,7 +79,7 @@ void main() {
   }
   for (uint q = 0u; q < p.k4; ++q) {
     vec4 av[ROWS];
-    [[unroll]] for (uint r = 0u; r < ROWS; ++r) av[r] = a[arow[r] + q];
+    [[unroll]] for (uint r = 0u; r < ROWS; ++r) av[r] = a_at(arow[r] + q);
     [[unroll]] for (uint c = 0u; c < COLS4; ++c) {
       vec4 wk[4];  // wk[j] = W[4 q + j][4 columns]
       if (W_KN == 1u) {

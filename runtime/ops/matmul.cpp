@@ -113,7 +113,9 @@ Status record_one(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::Vi
                              static_cast<uint32_t>(p.r_stride() / 4),
                              static_cast<uint32_t>(p.bias_stride() / 4)};
   const vk::Groups groups = {vk::div_up(vk::div_up(p.m, t.rows), 64), vk::div_up(p.n / 4, cols4), p.batch};
-  return g.dispatch(p.fp16_weights ? "matmul_f16w" : "matmul", spec, args, push, sizeof(push), groups);
+  const bool load64 = t.load64 && g.context().limits().shader_int64;
+  const char* shader = p.fp16_weights ? (load64 ? "matmul_f16w_l64" : "matmul_f16w") : (load64 ? "matmul_l64" : "matmul");
+  return g.dispatch(shader, spec, args, push, sizeof(push), groups);
 }
 
 }  // namespace

@@ -5,7 +5,7 @@
 // K and N are multiples of 4 (the caller pads), as are all strides; M is any positive count. A
 // batch of independent products (attention heads) steps every operand by its batch stride.
 // W may be stored as IEEE halves (fp16_weights; see ops/half.h), arithmetic is fp32 either way;
-// on lavapipe that is also 30 to 45 % faster (half the loaded words).
+// on lavapipe fewer loaded words are also faster.
 //
 // One dispatch per call, or one per chunk of rows when a single product's A, out or residual is
 // larger than a storage binding may be. The shader's design and measured speed are described
@@ -28,6 +28,7 @@ enum class WeightLayout : uint32_t { kNK = 0, kKN = 1 };
 struct MatmulTiling {
   uint32_t rows = 8;   // rows of out
   uint32_t cols4 = 0;  // vec4 columns of out; 0 = chosen from N as above
+  bool load64 = true;  // read A and W as 64-bit words where the device has shaderInt64
   uint32_t cols4_for(uint32_t n) const {
     if (cols4) return cols4;
     const uint32_t n4 = n / 4;

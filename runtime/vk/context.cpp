@@ -253,9 +253,17 @@ Status Context::init_device() {
   qi.queueFamilyIndex = queue_family_;
   qi.queueCount = 1;
   qi.pQueuePriorities = &priority;
+  // Optional features the ops use when present: 64-bit integers let a shader load four floats
+  // as two 64-bit words, half the per-component cost on lavapipe (ops/matmul).
+  VkPhysicalDeviceFeatures supported{};
+  vkGetPhysicalDeviceFeatures(physical_, &supported);
+  VkPhysicalDeviceFeatures enabled{};
+  enabled.shaderInt64 = supported.shaderInt64;
+  limits_.shader_int64 = supported.shaderInt64 == VK_TRUE;
   VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   di.queueCreateInfoCount = 1;
   di.pQueueCreateInfos = &qi;
+  di.pEnabledFeatures = &enabled;
   EP_VK_RETURN_IF_ERROR(vkCreateDevice(physical_, &di, nullptr, &device_), "vkCreateDevice");
   ++counts_.objects;
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);

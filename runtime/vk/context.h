@@ -47,6 +47,7 @@ struct DeviceLimits {
   float timestamp_period_ns = 0;
   bool timestamps = false;
   uint64_t device_local_bytes = 0;  // size of the largest device-local heap
+  bool shader_int64 = false;        // 64-bit integers in shaders (enabled when supported)
 };
 
 struct CreationCounts {

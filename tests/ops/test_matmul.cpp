@@ -30,7 +30,11 @@ MatmulParams with(MatmulParams p, Activation act, bool bias, bool residual) {
   return p;
 }
 MatmulParams tiled(MatmulParams p, uint32_t rows, uint32_t cols4) {
-  p.tiling = {rows, cols4};
+  p.tiling.rows = rows, p.tiling.cols4 = cols4;
+  return p;
+}
+MatmulParams loads32(MatmulParams p) {  // the variant for devices without 64-bit integers
+  p.tiling.load64 = false;
   return p;
 }
 // Attention-like: `heads` products read column slices of packed [M][heads * K] activations.
@@ -83,6 +87,13 @@ INSTANTIATE_TEST_SUITE_P(
     Ops, MatmulParity,
     ::testing::Values(
         Case{"tiny_nk", mm(7, 12, 8)},
+        Case{"loads32_nk_gelu_residual", loads32(with(mm(21, 72, 36), Activation::kGelu, true, true))},
+        Case{"loads32_kn_heads", loads32(heads(2, 7, 16, 8))},
+        Case{"loads32_fp16_weights", [] {
+               MatmulParams p = loads32(with(mm(9, 24, 20, WeightLayout::kKN), Activation::kNone, true, false));
+               p.fp16_weights = true;
+               return p;
+             }()},
         Case{"odd_m_kn_bias_relu", with(mm(33, 64, 36, WeightLayout::kKN), Activation::kRelu, true, false)},
         Case{"odd_cols_gelu_residual", with(mm(5, 200, 100), Activation::kGelu, true, true)},
         Case{"residual_in_place", with(mm(19, 132, 20, WeightLayout::kKN), Activation::kRelu, true, true), true},
@@ -167,7 +178,7 @@ TEST(MatmulTiling, DefaultColumnsFollowN) {
   EXPECT_EQ(MatmulTiling{}.cols4_for(64), 4u);
   EXPECT_EQ(MatmulTiling{}.cols4_for(36), 3u);
   EXPECT_EQ(MatmulTiling{}.cols4_for(20), 2u);
-  EXPECT_EQ((MatmulTiling{4, 1}.cols4_for(768)), 1u);
+  EXPECT_EQ((MatmulTiling{4, 1, true}.cols4_for(768)), 1u);
 }
 
 }  // namespace

@@ -272,6 +272,7 @@ Status Context::init_device() {
 
   VkPhysicalDeviceFeatures enabled{};
   enabled.shaderInt64 = features_.int64;
+  limits_.shader_int64 = features_.int64;  // ops/matmul loads four floats as two 64-bit words
   enabled.shaderFloat64 = features_.float64;
   VkPhysicalDeviceShaderAtomicInt64Features enable64{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
   enable64.shaderBufferInt64Atomics = features_.int64_atomics;

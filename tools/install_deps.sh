@@ -10,6 +10,8 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools glslang-tools spirv-tools
   # geometry, image I/O and colour conversion
   libeigen3-dev libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  # scene manifests (JSON)
+  nlohmann-json3-dev
   # cameras
   libv4l-dev v4l-utils libopenni2-dev libcamera-dev
   # tests, benchmarks, fuzzing

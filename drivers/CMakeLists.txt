@@ -17,6 +17,8 @@ file(GLOB EP_DRIVER_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/capture/*.cpp)
 add_library(ep_drivers STATIC ${EP_DRIVER_SOURCES})
 target_include_directories(ep_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The built axis alignment is bit-exact with the reference: no fused multiply-adds.
+target_compile_options(ep_drivers PRIVATE -ffp-contract=off)
 target_link_libraries(ep_drivers
   PUBLIC ep_core Eigen3::Eigen
   PRIVATE ep_runtime OpenCV::core OpenCV::imgproc OpenCV::imgcodecs nlohmann_json::nlohmann_json Threads::Threads)

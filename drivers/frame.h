@@ -69,6 +69,7 @@ class Frame {
   Status pose_status;                                           // why a pose was rejected
   Eigen::Matrix4d axis_align = Eigen::Matrix4d::Identity();     // raw world -> axis-aligned world
   double timestamp = 0;   // seconds (device clock for cameras, the recording's for files)
+  bool has_timestamp = true;  // false: the recording has none; timestamp is index / 30 Hz
   uint64_t index = 0;     // 0-based position in the source's sequence
 
   bool has_colour() const { return colour_width && colour_height; }

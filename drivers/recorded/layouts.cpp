@@ -61,64 +61,88 @@ std::string first_existing(const fs::path& dir, std::initializer_list<const char
 }  // namespace
 
 // ---------------------------------------------------------------- frames: (7-Scenes / 3DMatch)
+// Discovery follows the rule shared with the reference (tools/reference/NOTES.md section 1.1).
+namespace {
+
+struct FrameFiles {
+  long long number;
+  std::string digits;
+  std::string colour;
+};
+
+// frame-<digits>.color.{jpg,png} directly in `folder`, by number; .jpg wins over .png.
+std::vector<FrameFiles> colour_frames_in(const fs::path& folder) {
+  std::vector<FrameFiles> found;
+  std::error_code ec;
+  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    static const std::string prefix = "frame-";
+    if (name.size() < prefix.size() + 11 || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const size_t dot = name.find('.', prefix.size());
+    if (dot == std::string::npos || dot == prefix.size()) continue;
+    const std::string digits = name.substr(prefix.size(), dot - prefix.size());
+    const std::string rest = name.substr(dot);
+    if (rest != ".color.jpg" && rest != ".color.png") continue;
+    if (!std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; })) continue;
+    long long n = 0;
+    if (!text::parse_int64(digits, &n)) continue;
+    auto same = std::find_if(found.begin(), found.end(), [&](const FrameFiles& f) { return f.number == n; });
+    if (same == found.end()) found.push_back({n, digits, it->path().string()});
+    else if (rest == ".color.jpg") *same = {n, digits, it->path().string()};
+  }
+  std::sort(found.begin(), found.end(), [](const FrameFiles& a, const FrameFiles& b) { return a.number < b.number; });
+  return found;
+}
+
+}  // namespace
+
 Expected<RecordedSequence> describe_frames_dir(const std::string& dir) {
   EP_RETURN_IF_ERROR(require_dir(dir, "frames"));
   RecordedSequence seq;
   seq.kind = "frames";
   seq.name = folder_name(dir);
   seq.invalid_depth = kSevenScenesInvalidDepth;
+  seq.has_timestamps = false;
   const fs::path root(dir);
-  const std::string k_path = first_existing(root, {"camera-intrinsics.txt"});
-  if (k_path.empty())
-    return Status::error(StatusCode::kNotFound, "frames:%s: camera-intrinsics.txt is missing", dir.c_str());
-  EP_ASSIGN_OR_RETURN(Eigen::Matrix4d k, read_intrinsics_file(k_path));
-  if (path_exists(root / "gravity-direction.txt")) {
-    EP_ASSIGN_OR_RETURN(Eigen::Vector3d g, read_vector3_file((root / "gravity-direction.txt").string()));
-    if (g.norm() < 1e-6)
-      return Status::error(StatusCode::kCorruptData, "frames:%s: gravity-direction.txt is a zero vector", dir.c_str());
-    seq.gravity = g.normalized();
-  }
-  // Frames flat in DIR, else in seq-XX/ folders in name order.
   std::vector<fs::path> folders;
-  if (!numbered_files(root, "frame-", ".depth.png").empty() || !numbered_files(root, "frame-", ".color.jpg").empty() ||
-      !numbered_files(root, "frame-", ".color.png").empty()) {
+  if (!colour_frames_in(root).empty()) {
     folders.push_back(root);
   } else {
     std::error_code ec;
     for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
-      const std::string name = it->path().filename().string();
-      if (name.rfind("seq-", 0) == 0 && it->is_directory(ec)) folders.push_back(it->path());
+      std::error_code ec2;
+      if (it->path().filename().string().rfind("seq-", 0) == 0 && it->is_directory(ec2)) folders.push_back(it->path());
     }
-    std::sort(folders.begin(), folders.end());
+    std::sort(folders.begin(), folders.end(),
+              [](const fs::path& a, const fs::path& b) { return a.filename().string() < b.filename().string(); });
   }
-  double t_offset = 0;
   for (const fs::path& folder : folders) {
-    // The union of frame numbers that have a colour or a depth file.
-    std::vector<long long> numbers;
-    for (const char* suffix : {".color.jpg", ".color.png", ".depth.png"})
-      for (auto& [n, p] : numbered_files(folder, "frame-", suffix)) numbers.push_back(n);
-    std::sort(numbers.begin(), numbers.end());
-    numbers.erase(std::unique(numbers.begin(), numbers.end()), numbers.end());
-    double last_t = t_offset;
-    for (long long n : numbers) {
-      char stem[64];
-      std::snprintf(stem, sizeof stem, "frame-%06lld", n);
+    for (const FrameFiles& f : colour_frames_in(folder)) {
       RecordedView v;
-      v.colour_path = first_existing(folder, {(std::string(stem) + ".color.jpg").c_str()});
-      if (v.colour_path.empty()) v.colour_path = first_existing(folder, {(std::string(stem) + ".color.png").c_str()});
-      v.depth_path = first_existing(folder, {(std::string(stem) + ".depth.png").c_str()});
-      v.pose_path = first_existing(folder, {(std::string(stem) + ".pose.txt").c_str()});
-      v.cam2img = k;
-      v.depth_cam2img = k;
-      v.timestamp = t_offset + double(n) / kRecordedFrameRateHz;
-      last_t = v.timestamp;
+      v.colour_path = f.colour;
+      v.depth_path = (folder / ("frame-" + f.digits + ".depth.png")).string();
+      v.pose_path = (folder / ("frame-" + f.digits + ".pose.txt")).string();
+      for (const std::string* p : {&v.depth_path, &v.pose_path}) {
+        std::error_code ec;
+        if (!fs::is_regular_file(*p, ec))
+          return Status::error(StatusCode::kNotFound, "frames:%s: %s has no %s", dir.c_str(), f.colour.c_str(),
+                               fs::path(*p).filename().c_str());
+      }
+      v.timestamp = double(seq.views.size()) / kRecordedFrameRateHz;  // nominal: the layout has none
       seq.views.push_back(std::move(v));
     }
-    t_offset = last_t + 1.0;  // sequences follow one another with a 1 s gap
   }
   if (seq.views.empty())
-    return Status::error(StatusCode::kNotFound, "frames:%s: no frame-XXXXXX.{color,depth} files (flat or in seq-XX/)",
-                         dir.c_str());
+    return Status::error(StatusCode::kNotFound, "frames:%s: no frame-XXXXXX.color.jpg|png flat or in seq-*/", dir.c_str());
+  const std::string k_path = (root / "camera-intrinsics.txt").string();
+  if (!path_exists(k_path))
+    return Status::error(StatusCode::kNotFound, "frames:%s: camera-intrinsics.txt is missing", dir.c_str());
+  EP_ASSIGN_OR_RETURN(Eigen::Matrix4d k, read_intrinsics_file(k_path));
+  for (RecordedView& v : seq.views) v.cam2img = v.depth_cam2img = k;
+  if (path_exists(root / "gravity-direction.txt")) {
+    EP_ASSIGN_OR_RETURN(Eigen::Vector3d g, read_vector3_file((root / "gravity-direction.txt").string()));
+    seq.gravity = g;  // validated (finite, non-zero) when the alignment is built
+  }
   return seq;
 }
 

@@ -7,45 +7,33 @@
 namespace ep::drivers {
 
 Expected<Eigen::Matrix4d> parse_matrix_text(std::string_view text, const char* what, int* size_out) {
+  // Whitespace- (or comma-) separated numbers in any line layout: 9 make a row-major 3x3, 16 a 4x4.
   text::LineReader lines(text);
   std::string_view line;
-  double rows[4][4] = {};
-  int n_rows = 0, n_cols = 0;
+  double v[16];
+  int n = 0;
   while (lines.next(&line)) {
     if (text::is_blank_or_comment(line)) continue;
-    double v[4];
-    int count = 0;
-    if (!text::parse_numbers(line, v, 4, &count))
-      return Status::error(StatusCode::kCorruptData, "%s: line %zu is not a row of at most 4 numbers", what,
-                           lines.line_number());
-    if (n_rows == 0) {
-      if (count != 3 && count != 4)
-        return Status::error(StatusCode::kCorruptData, "%s: line %zu has %d numbers; a 3x3 or 4x4 matrix is expected",
-                             what, lines.line_number(), count);
-      n_cols = count;
-    } else if (count != n_cols) {
-      return Status::error(StatusCode::kCorruptData, "%s: line %zu has %d numbers, the first row had %d", what,
-                           lines.line_number(), count, n_cols);
+    text::FieldReader fields(line);
+    std::string_view f;
+    while (fields.next(&f)) {
+      double x;
+      if (!text::parse_double(f, &x))
+        return Status::error(StatusCode::kCorruptData, "%s: line %zu: '%.*s' is not a number", what,
+                             lines.line_number(), int(f.size() > 32 ? 32 : f.size()), f.data());
+      if (!std::isfinite(x))
+        return Status::error(StatusCode::kCorruptData, "%s: line %zu holds a non-finite value", what, lines.line_number());
+      if (n == 16)
+        return Status::error(StatusCode::kCorruptData, "%s: more than 16 numbers (line %zu)", what, lines.line_number());
+      v[n++] = x;
     }
-    if (n_rows == n_cols)
-      return Status::error(StatusCode::kCorruptData, "%s: more than %d rows (line %zu)", what, n_cols,
-                           lines.line_number());
-    for (int c = 0; c < count; ++c) {
-      if (!std::isfinite(v[c]))
-        return Status::error(StatusCode::kCorruptData, "%s: line %zu holds a non-finite value", what,
-                             lines.line_number());
-      rows[n_rows][c] = v[c];
-    }
-    ++n_rows;
   }
-  if (n_rows == 0) return Status::error(StatusCode::kCorruptData, "%s: no matrix rows", what);
-  if (n_rows != n_cols)
-    return Status::error(StatusCode::kCorruptData, "%s: %d rows of %d numbers; a square 3x3 or 4x4 is expected", what,
-                         n_rows, n_cols);
+  if (n != 9 && n != 16)
+    return Status::error(StatusCode::kCorruptData, "%s: %d numbers; a 3x3 (9) or 4x4 (16) matrix is expected", what, n);
+  const int size = n == 9 ? 3 : 4;
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  for (int r = 0; r < n_rows; ++r)
-    for (int c = 0; c < n_cols; ++c) m(r, c) = rows[r][c];
-  if (size_out) *size_out = n_rows;
+  for (int i = 0; i < n; ++i) m(i / size, i % size) = v[i];
+  if (size_out) *size_out = size;
   return m;
 }
 
@@ -91,19 +79,22 @@ Expected<Eigen::Matrix4d> read_matrix4_file(const std::string& path) {
 Expected<Eigen::Vector3d> read_vector3_file(const std::string& path) {
   EP_ASSIGN_OR_RETURN(std::string s, text::read_text_file(path, 1 << 16));
   double v[3];
-  int count = 0;
+  int n = 0;
   text::LineReader lines(s);
   std::string_view line;
   while (lines.next(&line)) {
     if (text::is_blank_or_comment(line)) continue;
-    if (!text::parse_numbers(line, v, 3, &count) || count != 3)
-      return Status::error(StatusCode::kCorruptData, "%s: line %zu: three numbers expected", path.c_str(),
+    double row[3];
+    int count = 0;
+    if (!text::parse_numbers(line, row, 3, &count) || n + count > 3)
+      return Status::error(StatusCode::kCorruptData, "%s: line %zu: three numbers in all are expected", path.c_str(),
                            lines.line_number());
-    for (double x : v)
-      if (!std::isfinite(x)) return Status::error(StatusCode::kCorruptData, "%s: non-finite value", path.c_str());
-    return Eigen::Vector3d(v[0], v[1], v[2]);
+    for (int i = 0; i < count; ++i) v[n++] = row[i];
   }
-  return Status::error(StatusCode::kCorruptData, "%s: empty", path.c_str());
+  if (n != 3) return Status::error(StatusCode::kCorruptData, "%s: %d numbers; three expected", path.c_str(), n);
+  for (double x : v)
+    if (!std::isfinite(x)) return Status::error(StatusCode::kCorruptData, "%s: non-finite value", path.c_str());
+  return Eigen::Vector3d(v[0], v[1], v[2]);
 }
 
 }  // namespace ep::drivers

@@ -1,6 +1,6 @@
 // Parsers for the small matrix files of recorded sequences: intrinsics (camera-intrinsics.txt,
 // intrinsic.txt, intrinsic_color.txt), 4x4 poses (frame-XXXXXX.pose.txt, pose/N.txt) and
-// axis_align_matrix.txt. Numbers are space-, tab- or comma-separated, one matrix row per line;
+// axis_align_matrix.txt. Numbers are space-, tab- or comma-separated, in any line layout;
 // blank and '#' lines are skipped. Every function names `what` in its messages.
 #pragma once
 
@@ -13,7 +13,7 @@
 
 namespace ep::drivers {
 
-// A 3x3 or 4x4 matrix (as many rows as columns). Non-finite values are rejected.
+// 9 numbers (a row-major 3x3) or 16 (a 4x4) in any line layout. Non-finite values are rejected.
 Expected<Eigen::Matrix4d> parse_matrix_text(std::string_view text, const char* what, int* size_out = nullptr);
 
 // Intrinsics: 3x3 K (padded to 4x4) or a 4x4 cam2img. fx, fy > 0, finite, projective row [0 0 1].

@@ -110,35 +110,38 @@ Status RecordedSequenceSource::choose_axis_align() {
       up = -*seq_.gravity;
       break;
   }
-  // Build the alignment from the first frames' poses and depth (start-up: allocations are fine).
+  // Built by the shared rule (align/axis_alignment.h) from frame 0's pose and the depth of the
+  // first frames; start-up only, so allocations are fine here.
+  const Eigen::Vector3d gravity = -*up;
+  EP_ASSIGN_OR_RETURN(Eigen::Matrix3d r, up_rotation(gravity));
+  Eigen::Matrix4d rot4 = Eigen::Matrix4d::Identity();
+  rot4.topLeftCorner<3, 3>() = r;
   Frame scratch;
   EP_ASSIGN_OR_RETURN(scratch, Frame::allocate(info_.capacities()));
-  std::vector<Eigen::Vector3d> points;
+  std::vector<double> heights;
   Eigen::Matrix4d first_pose = Eigen::Matrix4d::Identity();
-  bool have_first = false;
   const size_t n = std::min<size_t>(seq_.views.size(), AlignmentRule::kFloorFrames);
   for (size_t i = 0; i < n; ++i) {
-    if (!read_view(i, scratch).is_ok() || !scratch.has_pose()) continue;
-    if (!have_first) first_pose = scratch.cam2global;
-    have_first = true;
+    EP_RETURN_IF_ERROR(read_view(i, scratch, /*colour=*/false).with_context("axis alignment"));
+    if (!scratch.has_pose())
+      return Status::error(StatusCode::kFailedPrecondition, "%s: building a z-up alignment needs the pose of frame %zu: %s",
+                           info_.uri.c_str(), i, scratch.pose_status.is_ok() ? "none given" : scratch.pose_status.message());
+    if (i == 0) first_pose = scratch.cam2global;
     if (scratch.has_depth())
-      sample_floor_points(scratch.depth(), scratch.depth_width, scratch.depth_height, scratch.depth_shift,
-                          scratch.depth_cam2img, scratch.cam2global, &points);
+      append_heights(scratch.depth(), scratch.depth_width, scratch.depth_height, scratch.depth_shift,
+                     scratch.depth_cam2img, matmul4_ordered(rot4, scratch.cam2global), &heights);
   }
-  if (!have_first)
-    return Status::error(StatusCode::kFailedPrecondition,
-                         "%s: building a z-up alignment needs poses, and the first %zu frames have none",
-                         info_.uri.c_str(), n);
-  EP_ASSIGN_OR_RETURN(axis_align_, build_up_alignment(*up, first_pose, points));
+  axis_align_ = gravity_alignment(r, first_pose, floor_height(heights));
   return Status::ok();
 }
 
-Status RecordedSequenceSource::read_view(size_t i, Frame& frame) {
+Status RecordedSequenceSource::read_view(size_t i, Frame& frame, bool colour) {
   const RecordedView& v = seq_.views[i];
   char what[64];
   std::snprintf(what, sizeof what, "%s frame %zu", seq_.kind.c_str(), i);
   frame.index = i;
   frame.timestamp = v.timestamp;
+  frame.has_timestamp = seq_.has_timestamps;
   frame.depth_shift = seq_.depth_shift;
   frame.cam2img = v.cam2img;
   frame.depth_cam2img = v.depth_cam2img;
@@ -146,7 +149,7 @@ Status RecordedSequenceSource::read_view(size_t i, Frame& frame) {
   frame.colour_width = frame.colour_height = frame.depth_width = frame.depth_height = 0;
   frame.has_points = false;
   frame.point_count = 0;
-  if (!v.colour_path.empty()) {
+  if (colour && !v.colour_path.empty()) {
     EP_RETURN_IF_ERROR(frame.set_colour_size(info_.colour_width, info_.colour_height));
     EP_RETURN_IF_ERROR(file_.read(v.colour_path));
     EP_RETURN_IF_ERROR(decode_colour(file_.bytes(), frame.colour(), info_.colour_width, info_.colour_height, what)

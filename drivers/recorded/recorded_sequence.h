@@ -48,6 +48,7 @@ struct RecordedSequence {
   std::optional<Eigen::Matrix4d> axis_align;  // given by the recording
   std::optional<Eigen::Vector3d> gravity;     // raw-world gravity direction (points down)
   std::string scene_points_path;              // manifest "points"
+  bool has_timestamps = true;                 // false: timestamps are nominal (index / 30 Hz)
 };
 
 class RecordedSequenceSource final : public FrameSource {
@@ -63,7 +64,7 @@ class RecordedSequenceSource final : public FrameSource {
  private:
   Status choose_axis_align();
   Status load_points();
-  Status read_view(size_t i, Frame& frame);
+  Status read_view(size_t i, Frame& frame, bool colour = true);
 
   RecordedSequence seq_;
   AxisAlignOption align_option_;

@@ -87,25 +87,26 @@ Expected<ImageShape> probe_image(const std::string& path) {
 
 namespace {
 
-// Decodes into a Mat header over dst; OpenCV reuses dst when size and type match, so a
-// mismatch shows up as a reallocated data pointer.
+// OpenCV 4.6's imdecode(buf, flags, &dst) returns dst even when decoding failed, so failures
+// would go unseen; the plain form returns an empty Mat instead. Its output Mat is a codec
+// allocation (this function runs in the codec scope) and is copied into the frame's buffer.
 Status decode_into(std::span<const uint8_t> bytes, int flags, int type, void* dst, uint32_t width, uint32_t height,
                    const char* kind, const char* what) {
   if (bytes.empty()) return Status::error(StatusCode::kCorruptData, "%s: empty %s file", what, kind);
   alloc::ScopeGuard codec(alloc::Scope::kCodec);
   try {
     const cv::Mat src(1, int(bytes.size()), CV_8U, const_cast<uint8_t*>(bytes.data()));
+    const cv::Mat decoded = cv::imdecode(src, flags);
+    if (decoded.empty()) return Status::error(StatusCode::kCorruptData, "%s: %s is not a decodable image", what, kind);
+    if (decoded.type() != type)
+      return Status::error(StatusCode::kCorruptData, "%s: %s has %d channel(s) of %d bits; %s expected", what, kind,
+                           decoded.channels(), decoded.depth() == CV_16U ? 16 : 8,
+                           type == CV_16UC1 ? "one 16-bit channel" : "8-bit colour");
+    if (decoded.cols != int(width) || decoded.rows != int(height))
+      return Status::error(StatusCode::kCorruptData, "%s: %s is %dx%d, the sequence's is %ux%u", what, kind,
+                           decoded.cols, decoded.rows, width, height);
     cv::Mat out(int(height), int(width), type, dst);
-    cv::imdecode(src, flags, &out);
-    if (out.empty()) return Status::error(StatusCode::kCorruptData, "%s: %s is not a decodable image", what, kind);
-    if (out.data != dst) {
-      if (out.depth() != CV_MAT_DEPTH(type) || out.channels() != CV_MAT_CN(type))
-        return Status::error(StatusCode::kCorruptData, "%s: %s has %d channel(s) of %d bits; %s expected", what, kind,
-                             out.channels(), out.depth() == CV_16U ? 16 : 8,
-                             type == CV_16UC1 ? "one 16-bit channel" : "8-bit colour");
-      return Status::error(StatusCode::kCorruptData, "%s: %s is %dx%d, the sequence's is %ux%u", what, kind, out.cols,
-                           out.rows, width, height);
-    }
+    decoded.copyTo(out);
     return Status::ok();
   } catch (const cv::Exception& e) {
     return Status::error(StatusCode::kCorruptData, "%s: decoding %s: %s", what, kind, e.what());

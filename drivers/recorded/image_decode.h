@@ -1,7 +1,7 @@
 // Reading image files of recorded sequences into fixed buffers and decoding them in place.
 //
 // File bytes go into a FileBuffer sized once at open (the largest file of the sequence); the
-// decoder (OpenCV imgcodecs) writes straight into the Frame's buffers. Decoding runs inside
+// decoder (OpenCV imgcodecs) output is copied into the Frame's buffers. Decoding runs inside
 // alloc::ScopeGuard(kCodec): libjpeg/libpng's own allocations are reported as codec ones.
 #pragma once
 

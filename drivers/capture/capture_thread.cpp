@@ -41,7 +41,8 @@ Status CaptureThread::end_status() const {
 
 void CaptureThread::run() {
   alloc::register_project_thread();
-  const bool live = source_.info().live;
+  // kUnavailable from a camera means unplugged (it reconnects); from a finite sequence, its end.
+  const bool retry_unavailable = source_.info().live && source_.info().frame_count < 0;
   Status end;
   auto count = [this](uint64_t CaptureStats::*field) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -80,7 +81,7 @@ void CaptureThread::run() {
         EP_LOG_WARNING("skipped a frame: %s", s.message());
         continue;
       case StatusCode::kUnavailable:
-        if (live) {
+        if (retry_unavailable) {
           count(&CaptureStats::unavailable);
           std::this_thread::sleep_for(options_.unavailable_retry);
           continue;

@@ -4,3 +4,13 @@ ep_test(test_drivers_parsers test_parsers.cpp)
 target_link_libraries(test_drivers_parsers PRIVATE ep_drivers)
 ep_test(test_drivers_recorded test_recorded.cpp)
 target_link_libraries(test_drivers_recorded PRIVATE ep_drivers OpenCV::core OpenCV::imgcodecs)
+ep_test(test_drivers_synthetic test_synthetic.cpp)
+target_link_libraries(test_drivers_synthetic PRIVATE ep_drivers)
+
+# The shutdown test runs this stand-in of the loop binary and signals it.
+add_executable(ep_capture_stub capture_stub_main.cpp)
+target_link_libraries(ep_capture_stub PRIVATE ep_drivers ep_alloc_accounting)
+ep_test(test_drivers_capture test_capture.cpp)
+target_link_libraries(test_drivers_capture PRIVATE ep_drivers)
+target_compile_definitions(test_drivers_capture PRIVATE EP_CAPTURE_STUB="$<TARGET_FILE:ep_capture_stub>")
+add_dependencies(test_drivers_capture ep_capture_stub)

@@ -1,0 +1,116 @@
+// The synthetic room: deterministic, fast, geometrically consistent (depth unprojected with
+// the frame's own pose and axis alignment lands on the room's surfaces), allocation-free.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <chrono>
+#include <cstring>
+
+#include "core/alloc_stats.h"
+#include "pose/pose_validation.h"
+#include "source_factory.h"
+#include "synthetic/room_scene.h"
+#include "synthetic/synthetic_source.h"
+
+namespace ep::drivers {
+namespace {
+
+constexpr std::chrono::milliseconds kNoWait{0};
+
+std::unique_ptr<FrameSource> open_synthetic(const std::string& uri, const SourceOptions& o = {}) {
+  auto s = make_frame_source(uri, o);
+  EXPECT_TRUE(s.has_value()) << s.status().message();
+  if (!s.has_value()) return nullptr;
+  EXPECT_TRUE((*s)->open(FrameCapacities{}).is_ok());
+  return std::move(*s);
+}
+
+TEST(Synthetic, HundredFramesByDefaultAndMaxFramesLimits) {
+  auto s = open_synthetic("synthetic:");
+  EXPECT_EQ(s->info().frame_count, 100);
+  EXPECT_EQ(s->info().colour_width, 640u);
+  EXPECT_EQ(s->info().depth_height, 480u);
+  EXPECT_FALSE(s->info().live);
+  SourceOptions o;
+  o.max_frames = 7;
+  auto limited = open_synthetic("synthetic:", o);
+  EXPECT_EQ(limited->info().frame_count, 7);
+  auto frame = Frame::allocate(limited->info().capacities());
+  int n = 0;
+  while (limited->next(*frame, kNoWait).is_ok()) ++n;
+  EXPECT_EQ(n, 7);
+}
+
+TEST(Synthetic, DeterministicAndFast) {
+  auto a = open_synthetic("synthetic:?frames=10");
+  auto b = open_synthetic("synthetic:?frames=10");
+  auto fa = Frame::allocate(a->info().capacities());
+  auto fb = Frame::allocate(b->info().capacities());
+  alloc::register_project_thread();
+  double worst_ms = 0;
+  alloc::Counts before = alloc::snapshot();
+  for (int i = 0; i < 10; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_TRUE(a->next(*fa, kNoWait).is_ok());
+    worst_ms = std::max(worst_ms, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ASSERT_TRUE(b->next(*fb, kNoWait).is_ok());
+    ASSERT_EQ(std::memcmp(fa->colour(), fb->colour(), 640 * 480 * 3), 0);
+    ASSERT_EQ(std::memcmp(fa->depth(), fb->depth(), 640 * 480 * 2), 0);
+    ASSERT_EQ(fa->cam2global, fb->cam2global);
+  }
+  const alloc::Counts used = alloc::difference(alloc::snapshot(), before);
+  if (alloc::hooks_installed()) EXPECT_EQ(used.project(), 0u);
+  std::printf("synthetic 640x480: slowest of 10 frames %.1f ms\n", worst_ms);
+  EXPECT_LT(worst_ms, 100.0);
+}
+
+TEST(Synthetic, DepthUnprojectsOntoTheRoomInTheAlignedFrame) {
+  auto s = open_synthetic("synthetic:?frames=20");
+  auto f = Frame::allocate(s->info().capacities());
+  const auto& room = synthetic::default_room();
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(s->next(*f, kNoWait).is_ok());
+    ASSERT_EQ(f->pose, PoseState::kMeasured);
+    ASSERT_TRUE(validate_pose(f->cam2global, "synthetic").is_ok());
+    const Eigen::Matrix4d a_t = f->axis_align * f->cam2global;
+    const Eigen::Matrix3d k_inv = f->depth_cam2img.topLeftCorner<3, 3>().inverse();
+    int valid = 0, on_floor = 0;
+    double min_z = 1e9;
+    for (uint32_t v = 0; v < 480; v += 16) {
+      for (uint32_t u = 0; u < 640; u += 16) {
+        const uint16_t raw = f->depth()[v * 640 + u];
+        if (!raw) continue;
+        ++valid;
+        const double d = raw / double(f->depth_shift);
+        const Eigen::Vector3d pc = k_inv * Eigen::Vector3d(u * d, v * d, d);
+        const Eigen::Vector3d p = (a_t * pc.homogeneous()).head<3>();
+        // Every point lies inside the room (within the mm quantisation).
+        for (int k = 0; k < 3; ++k) {
+          ASSERT_GE(p[k], room.room_min[k] - 0.01) << i << " " << u << "," << v;
+          ASSERT_LE(p[k], room.room_max[k] + 0.01);
+        }
+        min_z = std::min(min_z, p.z());
+        on_floor += std::abs(p.z()) < 0.01;
+      }
+    }
+    EXPECT_GT(valid, 1000);
+    EXPECT_GT(on_floor, 10) << "frame " << i << " sees the floor at z = 0";
+    EXPECT_NEAR(min_z, 0.0, 0.01);
+  }
+}
+
+TEST(Synthetic, LiveModePacesFramesOnTheClock) {
+  auto s = open_synthetic("synthetic:?frames=4&width=64&height=48&live=1&fps=50");
+  EXPECT_TRUE(s->info().live);
+  auto f = Frame::allocate(s->info().capacities());
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(s->next(*f, std::chrono::milliseconds(500)).is_ok());
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(ms, 55.0);  // frames at 0, 20, 40, 60 ms
+  auto slow = open_synthetic("synthetic:?frames=3&width=64&height=48&live=1&fps=2");
+  ASSERT_TRUE(slow->next(*f, std::chrono::milliseconds(10)).is_ok());  // frame 0 is due at once
+  EXPECT_EQ(slow->next(*f, std::chrono::milliseconds(10)).code(), StatusCode::kTimeout);
+}
+
+}  // namespace
+}  // namespace ep::drivers

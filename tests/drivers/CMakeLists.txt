@@ -1,4 +1,5 @@
 # Driver tests: parsers, recorded layouts (on ../shared/data when present), the synthetic room,
+add_subdirectory(v4l2_emulator)
 # the capture queue and shutdown, and each camera driver against a user-space stand-in device.
 ep_test(test_drivers_parsers test_parsers.cpp)
 target_link_libraries(test_drivers_parsers PRIVATE ep_drivers)

@@ -1,0 +1,35 @@
+// A user-space V4L2 capture device for tests: a shared library that answers open/ioctl/mmap/
+// close/stat (and fopen of the node's sysfs uevent) for configured device paths, so the V4L2
+// driver and v4l2-compliance run against it unchanged. Loaded with LD_PRELOAD (configured by
+// EP_V4L2_EMU) or linked into a test binary (configured by the functions below).
+//
+// A device spec: "path=/dev/video0;formats=YUYV,MJPG;size=640x480;fps=30;buffers_max=8;
+//                 refuse=MJPG;jpeg=/path/frame.jpg;card=Emulated camera;minor=0"
+// Several specs in EP_V4L2_EMU are separated by '|'.
+//
+// Readiness goes through a real socketpair, so poll/select/epoll work natively: one byte per
+// filled buffer; an unplug closes the device's end, which the application sees as POLLHUP,
+// and every ioctl then fails with ENODEV. Buffers live in one memfd.
+#pragma once
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+// Adds (or replaces) a device; 0 on success, -1 on a malformed spec.
+int ep_v4l2_emu_configure(const char* spec);
+void ep_v4l2_emu_reset(void);  // removes every device (closes their fds)
+// Fault injection and counters by device path. Keys:
+//   "unplug" 1: the device disappears (POLLHUP, ENODEV; open fails with ENOENT); 0: plugged back.
+//   "pause" 1: no frames (the application's polls time out).
+//   "delay_ms" N: each frame arrives N ms late.
+//   "corrupt_next" N: the next N frames carry V4L2_BUF_FLAG_ERROR.
+//   "short_next" N: the next N frames have half their bytes.
+//   "timestamp_offset_us" N: added to every timestamp (to skew a colour/depth pair).
+// Read-only: "frames" (filled so far), "opens", "streaming".
+int ep_v4l2_emu_set(const char* path, const char* key, long value);
+long ep_v4l2_emu_get(const char* path, const char* key);
+
+#ifdef __cplusplus
+}
+#endif

@@ -43,3 +43,7 @@ if(EP_LIBCAMERA_FOUND)
   target_compile_definitions(ep_drivers PUBLIC EP_HAVE_LIBCAMERA=1)
 endif()
 message(STATUS "ep_drivers: v4l2=${EP_V4LCONVERT_FOUND} openni2=${EP_OPENNI2_FOUND} libcamera=${EP_LIBCAMERA_FOUND}")
+# For the tests: which drivers this build has.
+set(EP_HAVE_V4L2 ${EP_V4LCONVERT_FOUND} PARENT_SCOPE)
+set(EP_HAVE_OPENNI2 ${EP_OPENNI2_FOUND} PARENT_SCOPE)
+set(EP_HAVE_LIBCAMERA ${EP_LIBCAMERA_FOUND} PARENT_SCOPE)

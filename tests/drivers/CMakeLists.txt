@@ -15,3 +15,12 @@ ep_test(test_drivers_capture test_capture.cpp)
 target_link_libraries(test_drivers_capture PRIVATE ep_drivers)
 target_compile_definitions(test_drivers_capture PRIVATE EP_CAPTURE_STUB="$<TARGET_FILE:ep_capture_stub>")
 add_dependencies(test_drivers_capture ep_capture_stub)
+
+# V4L2: the driver against the emulated device linked in, and v4l2-compliance on the emulator.
+if(EP_HAVE_V4L2)
+  ep_test(test_drivers_v4l2 test_v4l2.cpp)
+  target_link_libraries(test_drivers_v4l2 PRIVATE ep_v4l2_emulator ep_drivers OpenCV::core OpenCV::imgcodecs)
+  ep_test(test_v4l2_compliance test_v4l2_compliance.cpp)
+  target_compile_definitions(test_v4l2_compliance PRIVATE EP_V4L2_EMULATOR="$<TARGET_FILE:ep_v4l2_emulator>")
+  add_dependencies(test_v4l2_compliance ep_v4l2_emulator)
+endif()

@@ -1,0 +1,250 @@
+// The V4L2 driver against the user-space emulated device linked into this binary (its open/
+// ioctl/mmap/poll answer for /dev/video1x, which do not exist on the machine): format
+// negotiation and conversions, a refused format, timeouts, EAGAIN, unplug and reconnection,
+// broken frames, colour/depth pairing by timestamp, and no project allocations per frame.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <thread>
+
+#include "core/alloc_stats.h"
+#include "drivers_test_support.h"
+#include "source_factory.h"
+#include "v4l2/v4l2_source.h"
+#include "v4l2_emulator.h"
+
+namespace ep::drivers::v4l2 {
+namespace {
+
+using namespace std::chrono_literals;
+
+class V4l2 : public ::testing::Test {
+ protected:
+  void SetUp() override { ep_v4l2_emu_reset(); }
+  void TearDown() override { ep_v4l2_emu_reset(); }
+
+  static void device(const std::string& spec) { ASSERT_EQ(ep_v4l2_emu_configure(spec.c_str()), 0) << spec; }
+
+  std::unique_ptr<FrameSource> open(const std::string& uri, Status* status = nullptr) {
+    auto s = make_frame_source(uri);
+    EXPECT_TRUE(s.has_value()) << s.status().message();
+    if (!s.has_value()) return nullptr;
+    const Status st = (*s)->open(FrameCapacities{});
+    if (status) *status = st;
+    else EXPECT_TRUE(st.is_ok()) << st.message();
+    if (!st.is_ok()) return nullptr;
+    return std::move(*s);
+  }
+
+  // Waits (bounded) for a frame, skipping timeouts.
+  static Status next_frame(FrameSource& s, Frame& f, std::chrono::milliseconds budget = 2000ms) {
+    const auto end = std::chrono::steady_clock::now() + budget;
+    Status st;
+    do {
+      st = s.next(f, 100ms);
+    } while (st.code() == StatusCode::kTimeout && std::chrono::steady_clock::now() < end);
+    return st;
+  }
+};
+
+TEST_F(V4l2, YuyvIsConvertedToBgrWithoutProjectAllocationsPerFrame) {
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  auto src = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(src);
+  EXPECT_TRUE(src->info().live);
+  EXPECT_EQ(src->info().colour_width, 64u);
+  EXPECT_EQ(src->info().depth_width, 0u);
+  auto f = Frame::allocate(src->info().capacities());
+  ASSERT_TRUE(next_frame(*src, *f).is_ok());
+  alloc::register_project_thread();
+  const alloc::Counts before = alloc::snapshot();
+  StatusCode codes[20];
+  for (StatusCode& c : codes) c = next_frame(*src, *f).code();
+  const alloc::Counts used = alloc::difference(alloc::snapshot(), before);
+  for (StatusCode c : codes) EXPECT_EQ(c, StatusCode::kOk);
+  if (alloc::hooks_installed()) EXPECT_EQ(used.project(), 0u);
+  const uint8_t* left = f->colour() + (24 * 64 + 5) * 3;
+  const uint8_t* right = f->colour() + (24 * 64 + 60) * 3;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(left[k], 215, 25) << k;   // Y = 200 (limited range)
+    EXPECT_NEAR(right[k], 40, 25) << k;   // Y = 50
+  }
+  EXPECT_GT(f->timestamp, 0.0);
+  EXPECT_EQ(f->pose, PoseState::kNone);
+  EXPECT_GT(f->cam2img(0, 0), 0.0);
+}
+
+TEST_F(V4l2, Rgb24AndUyvyAndMjpegConvertWithTheRightChannelOrder) {
+  device("path=/dev/video10;formats=RGB24;size=64x48;fps=100");
+  auto rgb = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(rgb);
+  auto f = Frame::allocate(rgb->info().capacities());
+  ASSERT_TRUE(next_frame(*rgb, *f).is_ok());
+  const uint8_t* left = f->colour() + (10 * 64 + 5) * 3;  // red in the device's RGB
+  EXPECT_EQ(left[0], 0);
+  EXPECT_EQ(left[2], 255);
+  rgb.reset();
+  device("path=/dev/video10;formats=UYVY;size=64x48;fps=100");
+  auto uyvy = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(uyvy);
+  ASSERT_TRUE(next_frame(*uyvy, *f).is_ok());
+  EXPECT_NEAR(f->colour()[(24 * 64 + 60) * 3 + 1], 40, 25);
+  uyvy.reset();
+  // MJPEG: the device streams a JPEG of a known colour.
+  test::TempDir t("v4l2_mjpeg");
+  cv::Mat solid(48, 64, CV_8UC3, cv::Scalar(10, 200, 30));
+  ASSERT_TRUE(cv::imwrite(t / "frame.jpg", solid));
+  device("path=/dev/video10;formats=MJPG;size=64x48;fps=100;jpeg=" + t / "frame.jpg");
+  auto mjpg = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(mjpg);
+  ASSERT_TRUE(next_frame(*mjpg, *f).is_ok());
+  const uint8_t* px = f->colour() + (20 * 64 + 20) * 3;
+  EXPECT_NEAR(px[0], 10, 12);
+  EXPECT_NEAR(px[1], 200, 12);
+  EXPECT_NEAR(px[2], 30, 12);
+}
+
+TEST_F(V4l2, ARefusedFormatFallsBackOrFailsNamingIt) {
+  // The device lists YUYV and MJPG but sets MJPG when asked for YUYV.
+  test::TempDir t("v4l2_refuse");
+  ASSERT_TRUE(cv::imwrite(t / "frame.jpg", cv::Mat(48, 64, CV_8UC3, cv::Scalar(0, 0, 255))));
+  device("path=/dev/video10;formats=YUYV,MJPG;refuse=YUYV;size=64x48;fps=100;jpeg=" + t / "frame.jpg");
+  auto src = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(src);
+  const auto* v = dynamic_cast<V4l2Source*>(src.get());
+  ASSERT_NE(v, nullptr);
+  EXPECT_EQ(v->colour_node().format().pixelformat, V4L2_PIX_FMT_MJPEG);
+  auto f = Frame::allocate(src->info().capacities());
+  ASSERT_TRUE(next_frame(*src, *f).is_ok());
+  src.reset();
+  Status st;
+  EXPECT_FALSE(open("v4l2:/dev/video10?width=64&height=48&format=YUYV", &st));
+  EXPECT_EQ(st.code(), StatusCode::kUnsupported);
+  EXPECT_NE(std::string(st.message()).find("refused [YUYV]"), std::string::npos) << st.message();
+  EXPECT_FALSE(open("v4l2:/dev/video19", &st));
+  EXPECT_EQ(st.code(), StatusCode::kNotFound) << st.message();
+}
+
+TEST_F(V4l2, TimeoutAndEagainWhenNoFrameArrives) {
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  ep_v4l2_emu_set("/dev/video10", "pause", 1);
+  auto src = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(src);
+  const auto* v = dynamic_cast<V4l2Source*>(src.get());
+  DequeuedBuffer b;
+  EXPECT_EQ(const_cast<Node&>(v->colour_node()).try_dequeue(&b).code(), StatusCode::kTimeout);  // EAGAIN
+  auto f = Frame::allocate(src->info().capacities());
+  const auto t0 = std::chrono::steady_clock::now();
+  const Status st = src->next(*f, 80ms);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(st.code(), StatusCode::kTimeout) << st.message();
+  EXPECT_GE(ms, 75);
+  EXPECT_LT(ms, 1000);
+  ep_v4l2_emu_set("/dev/video10", "pause", 0);
+  EXPECT_TRUE(next_frame(*src, *f).is_ok());
+  ep_v4l2_emu_set("/dev/video10", "delay_ms", 300);  // late frames: timeouts in between
+  int timeouts = 0;
+  for (int i = 0; i < 6; ++i) timeouts += src->next(*f, 50ms).code() == StatusCode::kTimeout;
+  EXPECT_GE(timeouts, 3);
+}
+
+TEST_F(V4l2, UnplugGivesUnavailableAndTheSourceReconnectsWithBackoff) {
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  auto src = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(src);
+  auto f = Frame::allocate(src->info().capacities());
+  ASSERT_TRUE(next_frame(*src, *f).is_ok());
+  ep_v4l2_emu_set("/dev/video10", "unplug", 1);
+  const Status gone = next_frame(*src, *f);
+  EXPECT_EQ(gone.code(), StatusCode::kUnavailable) << gone.message();
+  // While unplugged every call says so quickly (reconnection attempts fail or wait for back-off).
+  for (int i = 0; i < 5; ++i) {
+    const Status s = src->next(*f, 20ms);
+    EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s.message();
+    std::this_thread::sleep_for(60ms);
+  }
+  const auto* v = dynamic_cast<V4l2Source*>(src.get());
+  EXPECT_EQ(v->colour_node().unplugs(), 1u);
+  EXPECT_GE(v->colour_node().reconnect_attempts(), 1u);
+  ep_v4l2_emu_set("/dev/video10", "unplug", 0);
+  Status back;
+  const auto t0 = std::chrono::steady_clock::now();
+  do {
+    back = src->next(*f, 100ms);
+    if (back.code() == StatusCode::kUnavailable) std::this_thread::sleep_for(50ms);
+  } while (!back.is_ok() && std::chrono::steady_clock::now() - t0 < 5s);
+  EXPECT_TRUE(back.is_ok()) << back.message();
+  EXPECT_EQ(ep_v4l2_emu_get("/dev/video10", "opens"), 2);
+}
+
+TEST_F(V4l2, BrokenFramesAreReportedAndSkipped) {
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  auto src = open("v4l2:/dev/video10?width=64&height=48");
+  ASSERT_TRUE(src);
+  auto f = Frame::allocate(src->info().capacities());
+  ASSERT_TRUE(next_frame(*src, *f).is_ok());
+  ep_v4l2_emu_set("/dev/video10", "corrupt_next", 1);
+  Status s;
+  for (int i = 0; i < 10 && (s = next_frame(*src, *f)).is_ok(); ++i) {
+  }
+  EXPECT_EQ(s.code(), StatusCode::kCorruptData) << s.message();
+  EXPECT_TRUE(next_frame(*src, *f).is_ok());
+  ep_v4l2_emu_set("/dev/video10", "short_next", 1);
+  for (int i = 0; i < 10 && (s = next_frame(*src, *f)).is_ok(); ++i) {
+  }
+  EXPECT_EQ(s.code(), StatusCode::kCorruptData);
+  EXPECT_NE(std::string(s.message()).find("bytes"), std::string::npos) << s.message();
+  EXPECT_TRUE(next_frame(*src, *f).is_ok());
+}
+
+TEST_F(V4l2, ColourAndDepthNodesArePairedByTimestamp) {
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  device("path=/dev/video11;minor=11;formats=Z16;size=64x48;fps=100");
+  auto src = open("v4l2:/dev/video10?depth=/dev/video11&width=64&height=48&max_skew_ms=15");
+  ASSERT_TRUE(src);
+  EXPECT_EQ(src->info().depth_width, 64u);
+  auto f = Frame::allocate(src->info().capacities());
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(next_frame(*src, *f).is_ok());
+    EXPECT_TRUE(f->has_colour() && f->has_depth());
+    EXPECT_EQ(f->depth()[0], 1000);            // row 0 of the device's ramp, raw Z16
+    EXPECT_EQ(f->depth()[47 * 64 + 3], 1047);  // row 47
+  }
+  // Depth 200 ms behind colour: no pair within 15 ms.
+  ep_v4l2_emu_set("/dev/video11", "timestamp_offset_us", -200000);
+  std::this_thread::sleep_for(50ms);
+  int ok = 0;
+  for (int i = 0; i < 5; ++i) ok += src->next(*f, 40ms).is_ok();
+  EXPECT_LE(ok, 1);  // at most one pair already dequeued before the skew
+  EXPECT_GT(dynamic_cast<V4l2Source*>(src.get())->unmatched_dropped(), 0u);
+  ep_v4l2_emu_set("/dev/video11", "timestamp_offset_us", 0);
+  EXPECT_TRUE(next_frame(*src, *f).is_ok());
+}
+
+TEST_F(V4l2, ADepthOnlyNodeMakesADepthOnlySource) {
+  device("path=/dev/video11;minor=11;formats=Y16;size=64x48;fps=100");
+  auto src = open("v4l2:/dev/video11?width=64&height=48&depth_shift=1000");
+  ASSERT_TRUE(src);
+  EXPECT_EQ(src->info().colour_width, 0u);
+  EXPECT_EQ(src->info().depth_width, 64u);
+  auto f = Frame::allocate(src->info().capacities());
+  ASSERT_TRUE(next_frame(*src, *f).is_ok());
+  EXPECT_FALSE(f->has_colour());
+  EXPECT_EQ(f->depth()[5 * 64], 1005);
+  src.reset();
+  device("path=/dev/video10;formats=YUYV;size=1280x720;fps=100");
+  auto big = make_frame_source("v4l2:/dev/video10?width=1280&height=720");
+  ASSERT_TRUE(big.has_value());
+  EXPECT_EQ((*big)->open(FrameCapacities{640, 480, 640, 480, 0}).code(), StatusCode::kCapacityExceeded);
+}
+
+TEST_F(V4l2, ListsEmulatedNodesThroughTheSeam) {
+  // /dev has no video nodes here; the listing walks /dev and reports none without error.
+  const auto nodes = list_v4l2_nodes();
+  for (const auto& n : nodes) EXPECT_FALSE(n.path.empty());
+}
+
+}  // namespace
+}  // namespace ep::drivers::v4l2

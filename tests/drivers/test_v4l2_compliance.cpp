@@ -1,0 +1,65 @@
+// v4l2-compliance (Debian v4l-utils) run against the emulated device through LD_PRELOAD, with
+// streaming tests. The emulator allows one open at a time, so exactly these three tests are
+// accepted as failures; any other failure (or a pass count that drops) fails this test.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <regex>
+#include <set>
+#include <string>
+
+namespace {
+
+struct Result {
+  int total = -1, succeeded = -1, failed = -1;
+  std::set<std::string> failures;
+  std::string output;
+};
+
+Result run_compliance(const std::string& spec, const std::string& dev) {
+  Result r;
+  const std::string cmd = "EP_V4L2_EMU='" + spec + "' LD_PRELOAD='" EP_V4L2_EMULATOR "' timeout 120 v4l2-compliance -d " +
+                          dev + " -s 10 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char line[4096];
+  const std::regex total(R"(Total for .*: (\d+), Succeeded: (\d+), Failed: (\d+))");
+  const std::regex fail(R"(^\s*(test .*): FAIL)");
+  while (std::fgets(line, sizeof line, p)) {
+    r.output += line;
+    std::smatch m;
+    const std::string s(line);
+    if (std::regex_search(s, m, total)) {
+      r.total = std::stoi(m[1]);
+      r.succeeded = std::stoi(m[2]);
+      r.failed = std::stoi(m[3]);
+    } else if (std::regex_search(s, m, fail)) {
+      r.failures.insert(m[1]);
+    }
+  }
+  pclose(p);
+  return r;
+}
+
+void check(const std::string& spec, const std::string& dev) {
+  if (std::system("command -v v4l2-compliance > /dev/null 2>&1") != 0) GTEST_SKIP() << "v4l2-compliance not installed";
+  const Result r = run_compliance(spec, dev);
+  ASSERT_GT(r.total, 0) << r.output;
+  const std::set<std::string> accepted = {"test second " + dev + " open", "test for unlimited opens",
+                                          "test VIDIOC_REQBUFS/CREATE_BUFS/QUERYBUF"};
+  EXPECT_EQ(r.failures, accepted) << r.output;
+  EXPECT_EQ(r.failed, 3) << r.output;
+  EXPECT_EQ(r.succeeded, r.total - 3);
+  std::printf("v4l2-compliance on %s: %d of %d passed (accepted failures: the 3 that need multiple opens)\n",
+              dev.c_str(), r.succeeded, r.total);
+}
+
+TEST(V4l2Compliance, ColourDeviceWithYuyvAndMjpeg) {
+  check("path=/dev/video20;minor=20;formats=YUYV,MJPG;size=640x480;fps=30", "/dev/video20");
+}
+
+TEST(V4l2Compliance, DepthDeviceWithZ16AndY16) {
+  check("path=/dev/video21;minor=21;formats=Z16,Y16;size=848x480;fps=30", "/dev/video21");
+}
+
+}  // namespace

@@ -24,3 +24,16 @@ if(EP_HAVE_V4L2)
   target_compile_definitions(test_v4l2_compliance PRIVATE EP_V4L2_EMULATOR="$<TARGET_FILE:ep_v4l2_emulator>")
   add_dependencies(test_v4l2_compliance ep_v4l2_emulator)
 endif()
+
+# OpenNI2: the driver against the synthetic OpenNI2 driver in a private driver folder.
+if(EP_HAVE_OPENNI2)
+  add_subdirectory(openni2_synth)
+  add_executable(test_drivers_openni2 test_openni2.cpp)
+  target_link_libraries(test_drivers_openni2 PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main ep_drivers
+                        ${CMAKE_DL_LIBS})
+  target_compile_definitions(test_drivers_openni2 PRIVATE
+    EP_OPENNI2_SYNTH_DRIVER="${EP_OPENNI2_PRIVATE_DIR}/OpenNI2/Drivers/libEpSynthDevice.so.0")
+  add_dependencies(test_drivers_openni2 ep_openni2_synth)
+  gtest_discover_tests(test_drivers_openni2 DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};LD_LIBRARY_PATH=${EP_OPENNI2_PRIVATE_DIR}")
+endif()

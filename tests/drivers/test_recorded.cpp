@@ -164,7 +164,8 @@ TEST(Frames, BrokenImageIsSkippedWithItsNameAndTheSequenceGoesOn) {
   EXPECT_EQ(src->next(*frame, kNoWait).code(), StatusCode::kUnavailable);
 }
 
-// Writes TUM, ScanNet and demo layouts of the 7-Scenes frames once for the tests below.
+// Writes TUM, ScanNet and demo layouts of the 7-Scenes frames on demand (each test binary
+// process writes only the layout its test reads: ctest runs every test in its own process).
 class Layouts : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -172,63 +173,6 @@ class Layouts : public ::testing::Test {
     if (data.empty() || !fs::exists(data + "/7scenes-redkitchen")) return;
     src_ = data + "/7scenes-redkitchen";
     root_ = new TempDir("layouts");
-    const std::string tum = *root_ / "rgbd_dataset_tum", scannet = *root_ / "scene0000_00", demo = *root_ / "demo_scene";
-    for (const std::string& d : {tum + "/rgb", tum + "/depth", scannet + "/color", scannet + "/depth", scannet + "/pose",
-                                 scannet + "/intrinsic", demo + "/rgb", demo + "/depth"})
-      fs::create_directories(d);
-    const std::string k_text = "585 0 320\n0 585 240\n0 0 1\n";
-    const std::string k4 = "585 0 320 0\n0 585 240 0\n0 0 1 0\n0 0 0 1\n";
-    write_file(tum + "/camera-intrinsics.txt", k_text);
-    write_file(scannet + "/intrinsic/intrinsic_color.txt", k4);
-    write_file(scannet + "/intrinsic/intrinsic_depth.txt", k4);
-    write_file(scannet + "/axis_align_matrix.txt", "0 1 0 0.5\n-1 0 0 0\n0 0 1 0\n0 0 0 1\n");
-    write_file(demo + "/intrinsic.txt", k4);
-    write_file(demo + "/axis_align_matrix.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0.25\n0 0 0 1\n");
-    std::string rgb_txt = "# colour images\n", depth_txt = "# depth images\n", gt = "# timestamp tx ty tz qx qy qz qw\n";
-    std::string poses = "timestamp x y z qx qy qz qw\n";
-    const Eigen::Matrix3d m_body = body_to_optical_rotation();
-    const std::vector<int> png_mm = {cv::IMWRITE_PNG_COMPRESSION, 1};
-    for (int i = 0; i < 100; ++i) {
-      char stem[64], ts[32], name[64];
-      std::snprintf(stem, sizeof stem, "%s/frame-%06d", src_.c_str(), i * 10);
-      const double t = 1305031102.0 + i / 30.0;
-      std::snprintf(ts, sizeof ts, "%.6f", t);
-      cv::Mat depth = cv::imread(std::string(stem) + ".depth.png", cv::IMREAD_UNCHANGED);
-      depth.setTo(0, depth == 65535);
-      // TUM: depth in 1/5000 m; the colour is offset by 5 ms from its depth.
-      cv::Mat tum_depth;
-      depth.convertTo(tum_depth, CV_16U, 5.0);
-      std::snprintf(name, sizeof name, "depth/%s.png", ts);
-      cv::imwrite(tum + "/" + name, tum_depth, png_mm);
-      depth_txt += std::string(ts) + " " + name + "\n";
-      char ts_rgb[32];
-      std::snprintf(ts_rgb, sizeof ts_rgb, "%.6f", t + 0.005);
-      std::snprintf(name, sizeof name, "rgb/%s.jpg", ts_rgb);
-      fs::copy_file(std::string(stem) + ".color.jpg", tum + "/" + name);
-      rgb_txt += std::string(ts_rgb) + " " + name + "\n";
-      const Eigen::Matrix4d pose = read_pose(std::string(stem) + ".pose.txt");
-      const Eigen::Quaterniond q(Eigen::Matrix3d(pose.topLeftCorner<3, 3>()));
-      char line[256];
-      // Ground truth sampled at the colour time (interpolation then returns it exactly).
-      std::snprintf(line, sizeof line, "%s %.9f %.9f %.9f %.12f %.12f %.12f %.12f\n", ts_rgb, pose(0, 3), pose(1, 3),
-                    pose(2, 3), q.x(), q.y(), q.z(), q.w());
-      gt += line;
-      // ScanNet: copies, depth in mm with 0 for invalid.
-      fs::copy_file(std::string(stem) + ".color.jpg", scannet + "/color/" + std::to_string(i) + ".jpg");
-      cv::imwrite(scannet + "/depth/" + std::to_string(i) + ".png", depth, png_mm);
-      fs::copy_file(std::string(stem) + ".pose.txt", scannet + "/pose/" + std::to_string(i) + ".txt");
-      // Demo: the pose of a body frame (x forward, y left, z up): R_body = R_cam M^T.
-      const Eigen::Quaterniond qb(Eigen::Matrix3d(pose.topLeftCorner<3, 3>() * m_body.transpose()));
-      std::snprintf(line, sizeof line, "%s %.9f %.9f %.9f %.12f %.12f %.12f %.12f\n", ts, pose(0, 3), pose(1, 3),
-                    pose(2, 3), qb.x(), qb.y(), qb.z(), qb.w());
-      poses += line;
-      fs::copy_file(std::string(stem) + ".color.jpg", demo + "/rgb/" + ts + ".jpg");
-      fs::copy_file(scannet + "/depth/" + std::to_string(i) + ".png", demo + "/depth/" + ts + ".png");
-    }
-    write_file(tum + "/rgb.txt", rgb_txt);
-    write_file(tum + "/depth.txt", depth_txt);
-    write_file(tum + "/groundtruth.txt", gt);
-    write_file(demo + "/poses.txt", poses);
   }
   static void TearDownTestSuite() {
     delete root_;
@@ -236,6 +180,93 @@ class Layouts : public ::testing::Test {
   }
   void SetUp() override {
     if (!root_) GTEST_SKIP() << "shared data 7scenes-redkitchen not present (../shared/data)";
+  }
+
+  static std::string stem(int i) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%s/frame-%06d", src_.c_str(), i * 10);
+    return b;
+  }
+  static cv::Mat depth_mm(int i) {  // 65535 (7-Scenes' invalid) becomes 0, as other layouts store it
+    cv::Mat depth = cv::imread(stem(i) + ".depth.png", cv::IMREAD_UNCHANGED);
+    depth.setTo(0, depth == 65535);
+    return depth;
+  }
+  static double time_of(int i) { return 1305031102.0 + i / 30.0; }
+  static std::string stamp(double t) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6f", t);
+    return b;
+  }
+  static std::string tum_line(const std::string& ts, const Eigen::Matrix4d& pose, const Eigen::Matrix3d& r) {
+    const Eigen::Quaterniond q(r);
+    char line[256];
+    std::snprintf(line, sizeof line, "%s %.9f %.9f %.9f %.12f %.12f %.12f %.12f\n", ts.c_str(), pose(0, 3), pose(1, 3),
+                  pose(2, 3), q.x(), q.y(), q.z(), q.w());
+    return line;
+  }
+
+  // TUM: depth in 1/5000 m; colour 5 ms after its depth; ground truth at the colour times.
+  static std::string tum() {
+    const std::string dir = *root_ / "rgbd_dataset_tum";
+    if (fs::exists(dir)) return dir;
+    fs::create_directories(dir + "/rgb");
+    fs::create_directories(dir + "/depth");
+    write_file(dir + "/camera-intrinsics.txt", "585 0 320\n0 585 240\n0 0 1\n");
+    std::string rgb = "# colour images\n", depth = "# depth images\n", gt = "# timestamp tx ty tz qx qy qz qw\n";
+    for (int i = 0; i < 100; ++i) {
+      cv::Mat d;
+      depth_mm(i).convertTo(d, CV_16U, 5.0);
+      const std::string td = stamp(time_of(i)), tc = stamp(time_of(i) + 0.005);
+      cv::imwrite(dir + "/depth/" + td + ".png", d, {cv::IMWRITE_PNG_COMPRESSION, 1});
+      depth += td + " depth/" + td + ".png\n";
+      fs::copy_file(stem(i) + ".color.jpg", dir + "/rgb/" + tc + ".jpg");
+      rgb += tc + " rgb/" + tc + ".jpg\n";
+      const Eigen::Matrix4d pose = read_pose(stem(i) + ".pose.txt");
+      gt += tum_line(tc, pose, pose.topLeftCorner<3, 3>());
+    }
+    write_file(dir + "/rgb.txt", rgb);
+    write_file(dir + "/depth.txt", depth);
+    write_file(dir + "/groundtruth.txt", gt);
+    return dir;
+  }
+
+  // ScanNet export: copies, depth in mm with 0 for invalid, 4x4 intrinsics, an axis alignment.
+  static std::string scannet() {
+    const std::string dir = *root_ / "scene0000_00";
+    if (fs::exists(dir)) return dir;
+    for (const char* sub : {"/color", "/depth", "/pose", "/intrinsic"}) fs::create_directories(dir + sub);
+    const std::string k4 = "585 0 320 0\n0 585 240 0\n0 0 1 0\n0 0 0 1\n";
+    write_file(dir + "/intrinsic/intrinsic_color.txt", k4);
+    write_file(dir + "/intrinsic/intrinsic_depth.txt", k4);
+    write_file(dir + "/axis_align_matrix.txt", "0 1 0 0.5\n-1 0 0 0\n0 0 1 0\n0 0 0 1\n");
+    for (int i = 0; i < 100; ++i) {
+      const std::string n = std::to_string(i);
+      fs::copy_file(stem(i) + ".color.jpg", dir + "/color/" + n + ".jpg");
+      cv::imwrite(dir + "/depth/" + n + ".png", depth_mm(i), {cv::IMWRITE_PNG_COMPRESSION, 1});
+      fs::copy_file(stem(i) + ".pose.txt", dir + "/pose/" + n + ".txt");
+    }
+    return dir;
+  }
+
+  // Demo: poses of a body frame (x forward, y left, z up), R_body = R_cam M^T; header line.
+  static std::string demo() {
+    const std::string dir = *root_ / "demo_scene";
+    if (fs::exists(dir)) return dir;
+    fs::create_directories(dir + "/rgb");
+    fs::create_directories(dir + "/depth");
+    write_file(dir + "/intrinsic.txt", "585 0 320 0\n0 585 240 0\n0 0 1 0\n0 0 0 1\n");
+    write_file(dir + "/axis_align_matrix.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0.25\n0 0 0 1\n");
+    std::string poses = "timestamp x y z qx qy qz qw\n";
+    for (int i = 0; i < 100; ++i) {
+      const std::string ts = stamp(time_of(i));
+      const Eigen::Matrix4d pose = read_pose(stem(i) + ".pose.txt");
+      poses += tum_line(ts, pose, pose.topLeftCorner<3, 3>() * body_to_optical_rotation().transpose());
+      fs::copy_file(stem(i) + ".color.jpg", dir + "/rgb/" + ts + ".jpg");
+      cv::imwrite(dir + "/depth/" + ts + ".png", depth_mm(i), {cv::IMWRITE_PNG_COMPRESSION, 1});
+    }
+    write_file(dir + "/poses.txt", poses);
+    return dir;
   }
 
   // Reads every frame of `uri` and compares depth (scaled to mm) and pose with the originals.
@@ -275,23 +306,23 @@ std::string Layouts::src_;
 TempDir* Layouts::root_ = nullptr;
 
 TEST_F(Layouts, TumReadsEveryFrameWithScale5000AndInterpolatedPoses) {
-  check_all_frames("tum:" + *root_ / "rgbd_dataset_tum", 0.2, Eigen::Matrix4d::Identity());
+  check_all_frames("tum:" + tum(), 0.2, Eigen::Matrix4d::Identity());
 }
 
 TEST_F(Layouts, ScanNetReadsEveryFrameWithItsAxisAlignment) {
   Eigen::Matrix4d a;
   a << 0, 1, 0, 0.5, -1, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1;
-  check_all_frames("scannet:" + *root_ / "scene0000_00", 1.0, a);
+  check_all_frames("scannet:" + scannet(), 1.0, a);
 }
 
 TEST_F(Layouts, DemoReadsEveryFrameAndAppliesTheBodyToOpticalRotation) {
   Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
   a(2, 3) = 0.25;
-  check_all_frames("demo:" + *root_ / "demo_scene", 1.0, a);
+  check_all_frames("demo:" + demo(), 1.0, a);
 }
 
 TEST_F(Layouts, ExplicitAxisAlignAndUpOptionsOverrideTheSource) {
-  auto src = open_source("scannet:" + *root_ / "scene0000_00" + "?axis_align=identity");
+  auto src = open_source("scannet:" + scannet() + "?axis_align=identity");
   ASSERT_TRUE(src);
   auto frame = Frame::allocate(src->info().capacities());
   ASSERT_TRUE(src->next(*frame, kNoWait).is_ok());
@@ -299,7 +330,7 @@ TEST_F(Layouts, ExplicitAxisAlignAndUpOptionsOverrideTheSource) {
   // --up builds the shared rule's alignment: the first camera at x = y = 0.
   SourceOptions o;
   o.axis_align = *parse_up_option("-y");
-  auto up = open_source("scannet:" + *root_ / "scene0000_00", o);
+  auto up = open_source("scannet:" + scannet(), o);
   ASSERT_TRUE(up);
   ASSERT_TRUE(up->next(*frame, kNoWait).is_ok());
   const Eigen::Vector4d c = frame->axis_align * frame->cam2global.col(3);
@@ -320,7 +351,7 @@ TEST_F(Layouts, ManifestCarriesGivenPointsAndRejectsABadPoseForItsFrameOnly) {
     ASSERT_TRUE(io::write_npy(dir + "/points/" + std::to_string(i) + ".npy", io::NpyType::kFloat32, shape, pts.data()).is_ok());
     const std::string pose = i == 1 ? "[[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]" : "[[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]";
     views += std::string(i ? "," : "") + R"({"image": ")" + src_ + "/frame-0000" + std::to_string(i) + "0.color.jpg" +
-             R"(", "depth": "../scene0000_00/depth/)" + std::to_string(i) + R"(.png", "cam2global": )" + pose +
+             R"(", "depth": ")" + src_ + "/frame-0000" + std::to_string(i) + R"(0.depth.png", "cam2global": )" + pose +
              R"(, "timestamp": )" + std::to_string(i) + R"(, "points": "points/)" + std::to_string(i) + R"(.npy"})";
   }
   write_file(dir + "/scene.json", R"({"format": "embodied-scene-manifest", "version": 1, "name": "kitchen",

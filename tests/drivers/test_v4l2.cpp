@@ -180,23 +180,26 @@ TEST_F(V4l2, UnplugGivesUnavailableAndTheSourceReconnectsWithBackoff) {
 }
 
 TEST_F(V4l2, BrokenFramesAreReportedAndSkipped) {
-  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  // 20 fps: frames do not pile up (the driver keeps only the newest ready buffer).
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=20");
   auto src = open("v4l2:/dev/video10?width=64&height=48");
   ASSERT_TRUE(src);
   auto f = Frame::allocate(src->info().capacities());
   ASSERT_TRUE(next_frame(*src, *f).is_ok());
-  ep_v4l2_emu_set("/dev/video10", "corrupt_next", 1);
-  Status s;
-  for (int i = 0; i < 10 && (s = next_frame(*src, *f)).is_ok(); ++i) {
+  for (const char* fault : {"corrupt_next", "short_next"}) {
+    ep_v4l2_emu_set("/dev/video10", fault, 2);
+    Status s, broken;
+    bool recovered = false;
+    for (int i = 0; i < 20 && !recovered; ++i) {
+      s = next_frame(*src, *f);
+      if (s.code() == StatusCode::kCorruptData) broken = s;
+      recovered = s.is_ok() && !broken.is_ok();
+    }
+    EXPECT_EQ(broken.code(), StatusCode::kCorruptData) << fault;
+    EXPECT_TRUE(recovered) << fault << ": " << s.message();
+    if (std::string(fault) == "short_next")
+      EXPECT_NE(std::string(broken.message()).find("bytes"), std::string::npos) << broken.message();
   }
-  EXPECT_EQ(s.code(), StatusCode::kCorruptData) << s.message();
-  EXPECT_TRUE(next_frame(*src, *f).is_ok());
-  ep_v4l2_emu_set("/dev/video10", "short_next", 1);
-  for (int i = 0; i < 10 && (s = next_frame(*src, *f)).is_ok(); ++i) {
-  }
-  EXPECT_EQ(s.code(), StatusCode::kCorruptData);
-  EXPECT_NE(std::string(s.message()).find("bytes"), std::string::npos) << s.message();
-  EXPECT_TRUE(next_frame(*src, *f).is_ok());
 }
 
 TEST_F(V4l2, ColourAndDepthNodesArePairedByTimestamp) {

@@ -1,4 +1,5 @@
 # Driver tests: parsers, recorded layouts (on ../shared/data when present), the synthetic room,
+find_package(PkgConfig REQUIRED)
 add_subdirectory(v4l2_emulator)
 
 # libcamera pulls in lttng-ust, whose start-up waits for a tracing daemon: not in tests.
@@ -44,4 +45,11 @@ if(EP_HAVE_OPENNI2)
   add_dependencies(test_drivers_openni2 ep_openni2_synth)
   gtest_discover_tests(test_drivers_openni2 DISCOVERY_TIMEOUT 60 TEST_LIST test_drivers_openni2_TESTS)
   ep_test_environment(test_drivers_openni2 ${EP_DRIVER_TEST_ENV} LD_LIBRARY_PATH=${EP_OPENNI2_PRIVATE_DIR})
+endif()
+
+# libcamera: builds, links, and the no-camera path.
+if(EP_HAVE_LIBCAMERA)
+  ep_driver_test(test_drivers_libcamera test_libcamera.cpp)
+  pkg_check_modules(EP_LIBCAMERA_TESTS REQUIRED libcamera)
+  target_include_directories(test_drivers_libcamera PRIVATE ${EP_LIBCAMERA_TESTS_INCLUDE_DIRS})
 endif()

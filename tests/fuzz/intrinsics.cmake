@@ -1,0 +1,1 @@
+ep_fuzzer(fuzz_intrinsics fuzz_intrinsics.cpp LIBS ep_drivers)

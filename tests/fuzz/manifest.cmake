@@ -1,0 +1,1 @@
+ep_fuzzer(fuzz_manifest fuzz_manifest.cpp LIBS ep_drivers)

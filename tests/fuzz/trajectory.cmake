@@ -1,0 +1,1 @@
+ep_fuzzer(fuzz_trajectory fuzz_trajectory.cpp LIBS ep_drivers)

@@ -21,6 +21,7 @@
 #endif
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "core/alloc_stats.h"
@@ -45,6 +46,8 @@ Expected<std::shared_ptr<libcamera::CameraManager>> shared_manager() {
   std::lock_guard<std::mutex> lock(mutex);
   if (auto m = weak.lock()) return m;
   alloc::ScopeGuard driver(alloc::Scope::kDriver);
+  // libcamera logs every pipeline probe at INFO/WARN; keep errors only unless the user chose.
+  setenv("LIBCAMERA_LOG_LEVELS", "*:ERROR", 0);
   auto m = std::shared_ptr<libcamera::CameraManager>(new libcamera::CameraManager(), [](libcamera::CameraManager* p) {
     p->stop();
     delete p;

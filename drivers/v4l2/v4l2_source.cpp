@@ -292,7 +292,10 @@ std::vector<V4l2NodeDescription> list_v4l2_nodes(V4l2Io& io) {
     const std::string name = it->path().filename().string();
     if (name.rfind("video", 0) == 0) paths.push_back(it->path().string());
   }
+  // Also the usual node names, opened through the seam (nodes may be hidden from the listing).
+  for (int i = 0; i < 16; ++i) paths.push_back("/dev/video" + std::to_string(i));
   std::sort(paths.begin(), paths.end());
+  paths.erase(std::unique(paths.begin(), paths.end()), paths.end());
   for (const std::string& p : paths) {
     const int fd = io.open(p.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) continue;

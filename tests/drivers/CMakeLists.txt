@@ -53,3 +53,11 @@ if(EP_HAVE_LIBCAMERA)
   pkg_check_modules(EP_LIBCAMERA_TESTS REQUIRED libcamera)
   target_include_directories(test_drivers_libcamera PRIVATE ${EP_LIBCAMERA_TESTS_INCLUDE_DIRS})
 endif()
+
+# `embodied devices`, run as a program.
+if(EP_HAVE_V4L2)
+  ep_driver_test(test_devices_command test_devices_command.cpp)
+  target_compile_definitions(test_devices_command PRIVATE EP_EMBODIED="$<TARGET_FILE:embodied>"
+                             EP_V4L2_EMULATOR="$<TARGET_FILE:ep_v4l2_emulator>")
+  add_dependencies(test_devices_command embodied ep_v4l2_emulator)
+endif()

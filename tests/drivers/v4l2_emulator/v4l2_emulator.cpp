@@ -82,7 +82,7 @@ struct Device {
 };
 
 pthread_mutex_t g_mutex = PTHREAD_MUTEX_INITIALIZER;
-Device g_devices[kMaxDevices];  // constant-initialised (all members have constant initialisers)
+constinit Device g_devices[kMaxDevices];  // no dynamic initialiser: usable before constructors run
 pthread_once_t g_env_once = PTHREAD_ONCE_INIT;
 bool g_thread_started = false;
 

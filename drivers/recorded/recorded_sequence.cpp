@@ -21,7 +21,8 @@ RecordedSequenceSource::RecordedSequenceSource(std::string uri, RecordedSequence
 
 Status RecordedSequenceSource::open(const FrameCapacities& limits) {
   if (seq_.views.empty()) return Status::error(StatusCode::kNotFound, "%s: the sequence has no frames", info_.uri.c_str());
-  if (max_frames_ >= 0 && size_t(max_frames_) < seq_.views.size()) seq_.views.resize(size_t(max_frames_));
+  // --max-frames limits what next() plays, not what the alignment sees (it uses the whole list).
+  limit_ = max_frames_ >= 0 && size_t(max_frames_) < seq_.views.size() ? size_t(max_frames_) : seq_.views.size();
   const RecordedView& first = seq_.views.front();
   if (first.colour_path.empty() && first.depth_path.empty())
     return Status::error(StatusCode::kNotFound, "%s: frame 0 has neither colour nor depth", info_.uri.c_str());
@@ -60,7 +61,7 @@ Status RecordedSequenceSource::open(const FrameCapacities& limits) {
   if (info_.max_points > limits.max_points)
     return Status::error(StatusCode::kCapacityExceeded, "%s: a frame carries %u given points; the capacity is %u",
                          info_.uri.c_str(), info_.max_points, limits.max_points);
-  info_.frame_count = int64_t(seq_.views.size());
+  info_.frame_count = int64_t(limit_);
   info_.depth_shift = seq_.depth_shift;
   info_.provides_pose = std::any_of(seq_.views.begin(), seq_.views.end(),
                                     [](const RecordedView& v) { return v.has_pose || !v.pose_path.empty(); });
@@ -200,9 +201,8 @@ Status RecordedSequenceSource::read_view(size_t i, Frame& frame, bool colour) {
 
 Status RecordedSequenceSource::next(Frame& frame, std::chrono::milliseconds) {
   if (!opened_) return Status::error(StatusCode::kFailedPrecondition, "%s: next() before open()", info_.uri.c_str());
-  if (cursor_ >= seq_.views.size())
-    return Status::error(StatusCode::kUnavailable, "%s: end of the sequence after %zu frames", info_.uri.c_str(),
-                         seq_.views.size());
+  if (cursor_ >= limit_)
+    return Status::error(StatusCode::kUnavailable, "%s: end of the sequence after %zu frames", info_.uri.c_str(), limit_);
   const size_t i = cursor_++;
   return read_view(i, frame);
 }

@@ -76,6 +76,7 @@ class RecordedSequenceSource final : public FrameSource {
   std::vector<size_t> view_point_offset_; // rows; size views + 1
   std::vector<float> scene_points_;
   size_t cursor_ = 0;
+  size_t limit_ = 0;  // frames next() delivers (max_frames)
   bool opened_ = false;
 };
 

@@ -103,6 +103,23 @@ TEST(SevenScenes, EveryFrameWithPosesAlignmentAndNoProjectAllocations) {
   EXPECT_LT((frame->cam2global - read_pose(pose_path(dir, 99))).cwiseAbs().maxCoeff(), 1e-12);
 }
 
+TEST(SevenScenes, MaxFramesDoesNotChangeTheBuiltAlignment) {
+  EP_REQUIRE_SHARED_DATA("7scenes-redkitchen");
+  SourceOptions o;
+  o.max_frames = 2;
+  auto all = open_source("frames:" + data_dir + "/7scenes-redkitchen");
+  auto two = open_source("frames:" + data_dir + "/7scenes-redkitchen", o);
+  ASSERT_TRUE(all && two);
+  EXPECT_EQ(two->info().frame_count, 2);
+  auto fa = Frame::allocate(all->info().capacities());
+  auto fb = Frame::allocate(two->info().capacities());
+  ASSERT_TRUE(all->next(*fa, kNoWait).is_ok());
+  ASSERT_TRUE(two->next(*fb, kNoWait).is_ok());
+  EXPECT_EQ(fa->axis_align, fb->axis_align);  // the floor comes from the first 5 frames either way
+  ASSERT_TRUE(two->next(*fb, kNoWait).is_ok());
+  EXPECT_EQ(two->next(*fb, kNoWait).code(), StatusCode::kUnavailable);
+}
+
 TEST(Sun3d, SequenceFolderTabSeparatedIntrinsicsIdentityAlignment) {
   EP_REQUIRE_SHARED_DATA("sun3d-mit_76_studyroom");
   auto src = open_source("frames:" + data_dir + "/sun3d-mit_76_studyroom");

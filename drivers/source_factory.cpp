@@ -120,6 +120,37 @@ Expected<Eigen::Matrix4d> parse_fixed_pose(const SourceUri& u) {
 
 }  // namespace
 
+// Cameras have no recording to build an alignment from: an explicit matrix (or identity) is
+// stamped on every frame they deliver.
+class FixedAxisAlign final : public FrameSource {
+ public:
+  FixedAxisAlign(std::unique_ptr<FrameSource> inner, const Eigen::Matrix4d& a) : inner_(std::move(inner)), a_(a) {}
+  Status open(const FrameCapacities& limits) override { return inner_->open(limits); }
+  Status next(Frame& frame, std::chrono::milliseconds timeout) override {
+    const Status s = inner_->next(frame, timeout);
+    if (s.is_ok()) frame.axis_align = a_;
+    return s;
+  }
+  const SourceInfo& info() const override { return inner_->info(); }
+  std::span<const float> scene_points() const override { return inner_->scene_points(); }
+  void close() override { inner_->close(); }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+  Eigen::Matrix4d a_;
+};
+
+Expected<std::unique_ptr<FrameSource>> with_camera_alignment(Expected<std::unique_ptr<FrameSource>> source,
+                                                             const SourceUri& u, const AxisAlignOption& align) {
+  if (!source.has_value() || align.mode == AxisAlignOption::Mode::kFromSource) return source;
+  if (align.mode == AxisAlignOption::Mode::kUp)
+    return Status::error(StatusCode::kInvalidArgument,
+                         "%s: --up builds an alignment from a recording's poses and depth; give a camera --axis-align",
+                         u.text.c_str());
+  const Eigen::Matrix4d a = align.mode == AxisAlignOption::Mode::kMatrix ? align.matrix : Eigen::Matrix4d::Identity();
+  return std::unique_ptr<FrameSource>(new FixedAxisAlign(std::move(*source), a));
+}
+
 Expected<std::unique_ptr<FrameSource>> make_frame_source(std::string_view text, const SourceOptions& options) {
   EP_ASSIGN_OR_RETURN(SourceUri u, parse_source_uri(text));
   if (u.scheme == "frames") return recorded(u, options, describe_frames_dir);
@@ -130,13 +161,13 @@ Expected<std::unique_ptr<FrameSource>> make_frame_source(std::string_view text, 
   if (u.scheme == "synthetic") return synthetic_source(u, options);
   if (u.scheme == "v4l2" || u.scheme == "openni2" || u.scheme == "libcamera") {
 #if EP_HAVE_V4L2
-    if (u.scheme == "v4l2") return v4l2::make_v4l2_source(u, options);
+    if (u.scheme == "v4l2") return with_camera_alignment(v4l2::make_v4l2_source(u, options), u, options.axis_align);
 #endif
 #if EP_HAVE_OPENNI2
-    if (u.scheme == "openni2") return make_openni2_source(u, options);
+    if (u.scheme == "openni2") return with_camera_alignment(make_openni2_source(u, options), u, options.axis_align);
 #endif
 #if EP_HAVE_LIBCAMERA
-    if (u.scheme == "libcamera") return make_libcamera_source(u, options);
+    if (u.scheme == "libcamera") return with_camera_alignment(make_libcamera_source(u, options), u, options.axis_align);
 #endif
     return Status::error(StatusCode::kUnsupported, "%s: this build has no %s driver (its -dev package was missing)",
                          u.text.c_str(), u.scheme.c_str());

@@ -243,6 +243,21 @@ TEST_F(V4l2, ADepthOnlyNodeMakesADepthOnlySource) {
   EXPECT_EQ((*big)->open(FrameCapacities{640, 480, 640, 480, 0}).code(), StatusCode::kCapacityExceeded);
 }
 
+TEST_F(V4l2, AnExplicitAxisAlignmentIsStampedOnCameraFrames) {
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  SourceOptions o;
+  o.axis_align = *parse_axis_align_option("1 0 0 0 0 0 -1 0 0 1 0 1.2 0 0 0 1");
+  auto s = make_frame_source("v4l2:/dev/video10?width=64&height=48", o);
+  ASSERT_TRUE(s.has_value()) << s.status().message();
+  ASSERT_TRUE((*s)->open(FrameCapacities{}).is_ok());
+  auto f = Frame::allocate((*s)->info().capacities());
+  ASSERT_TRUE(next_frame(**s, *f).is_ok());
+  EXPECT_EQ(f->axis_align(2, 3), 1.2);
+  EXPECT_EQ(f->axis_align(1, 2), -1);
+  o.axis_align = *parse_up_option("-y");
+  EXPECT_EQ(make_frame_source("v4l2:/dev/video10", o).status().code(), StatusCode::kInvalidArgument);
+}
+
 TEST_F(V4l2, ListsEmulatedNodesThroughTheSeam) {
   // /dev has no video nodes here; the listing walks /dev and reports none without error.
   const auto nodes = list_v4l2_nodes();

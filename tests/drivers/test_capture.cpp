@@ -55,7 +55,9 @@ TEST(FrameQueue, DropOldestKeepsTheNewestFramesAndCountsTheDrops) {
   }
   EXPECT_EQ((*q)->begin_read(1ms), nullptr);
   EXPECT_EQ((*q)->stats().popped, 3u);
-  if (alloc::hooks_installed()) EXPECT_EQ(used.project(), 0u);
+  if (alloc::hooks_installed()) {
+    EXPECT_EQ(used.project(), 0u);
+  }
 }
 
 TEST(FrameQueue, WaitPolicyNeverDropsAndBlocksTheProducer) {

@@ -37,7 +37,9 @@ TEST(Intrinsics, RejectsMalformed) {
                           "585 0 320 0\n0 585 240 0\n0 0 1 0\n0 0 1 1\n", "1e999 0 0\n0 1 0\n0 0 1\n"}) {
     auto k = parse_intrinsics_text(bad, "camera-intrinsics.txt");
     EXPECT_FALSE(k.has_value()) << bad;
-    if (!k.has_value()) EXPECT_NE(std::string(k.status().message()).find("camera-intrinsics.txt"), std::string::npos);
+    if (!k.has_value()) {
+      EXPECT_NE(std::string(k.status().message()).find("camera-intrinsics.txt"), std::string::npos);
+    }
   }
 }
 
@@ -68,7 +70,9 @@ TEST(TumTrajectory, RejectsMalformedLines) {
                           "x 0 0 0 0 0 0 1\n", "2 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n", "1 nan 0 0 0 0 0 1\n", ""}) {
     auto t = parse_tum_trajectory(bad, "traj.txt");
     EXPECT_FALSE(t.has_value()) << bad;
-    if (!t.has_value()) EXPECT_NE(std::string(t.status().message()).find("traj.txt"), std::string::npos);
+    if (!t.has_value()) {
+      EXPECT_NE(std::string(t.status().message()).find("traj.txt"), std::string::npos);
+    }
   }
   TumParseOptions demo;
   demo.skip_first_line = true;
@@ -230,7 +234,9 @@ TEST(Manifest, ParsesTheDocumentedExampleAndRejectsBrokenOnes) {
   for (const char* b : bad) {
     auto r = parse_manifest(b, ".", "bad.json");
     EXPECT_FALSE(r.has_value()) << b;
-    if (!r.has_value()) EXPECT_NE(std::string(r.status().message()).find("bad.json"), std::string::npos) << r.status().message();
+    if (!r.has_value()) {
+      EXPECT_NE(std::string(r.status().message()).find("bad.json"), std::string::npos) << r.status().message();
+    }
   }
 }
 

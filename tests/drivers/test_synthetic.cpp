@@ -69,7 +69,9 @@ TEST(Synthetic, DeterministicAndFast) {
     ASSERT_EQ(fa->cam2global, fb->cam2global);
   }
   const alloc::Counts used = alloc::difference(alloc::snapshot(), before);
-  if (alloc::hooks_installed()) EXPECT_EQ(used.project(), 0u);
+  if (alloc::hooks_installed()) {
+    EXPECT_EQ(used.project(), 0u);
+  }
   std::sort(ms.begin(), ms.end());
   std::printf("synthetic 640x480: median %.1f ms, slowest %.1f ms of CPU per frame (10 frames)\n", ms[5], ms[9]);
   EXPECT_LT(ms[5], 100.0);

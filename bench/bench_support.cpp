@@ -40,25 +40,28 @@ vk::Context& device() { return *shared().ctx; }
 vk::KernelCache& kernels() { return *shared().kernels; }
 
 double fma_peak_gflops() {
+  // The FMA-bound probe of shaders/bench_lab.comp (bench_fma_peak: 8 unrolled steps of 3
+  // independent vec4 FMAs per iteration), timed by process CPU time per core, as the conv
+  // figures: robust to other load on the machine.
   static double peak = [] {
     vk::GraphBuilder g(device(), kernels());
-    const uint32_t invocations = 64 * 256, iterations = 4096;
-    vk::TensorId out = g.tensor("out", invocations * 16, vk::MemoryCategory::kState);
-    const vk::Arg args[] = {vk::out(out, invocations * 16)};
-    Status s = g.dispatch("bench_fma_peak", {}, args, &iterations, 4, {invocations / 64, 1, 1});
+    const uint32_t groups = 256, iterations = 2048;
+    vk::TensorId d = g.tensor("d", 65536, vk::MemoryCategory::kState);
+    vk::TensorId out = g.tensor("out", groups * 64 * 16, vk::MemoryCategory::kState);
+    const uint32_t push[2] = {iterations, 0};
+    const vk::Arg args[] = {vk::in(d, 65536), vk::in(d, 65536), vk::out(out, groups * 64 * 16)};
+    Status s = g.dispatch("bench_fma_peak", {}, args, push, sizeof(push), {groups, 1, 1});
     auto graph = g.build();
     if (!s.is_ok() || !graph) return 0.0;
-    (void)(*graph)->run(0);  // warm-up
-    // By process CPU time per core, as the conv figures: robust to other load.
+    (void)(*graph)->run(0);  // compiles the pipeline
     double best = 1e30;
+    const double cores = std::max(1u, std::thread::hardware_concurrency());
     for (int r = 0; r < 3; ++r) {
       const double c0 = process_cpu_seconds();
       (void)(*graph)->run(0);
-      const double cores = std::max(1u, std::thread::hardware_concurrency());
       best = std::min(best, (process_cpu_seconds() - c0) / cores);
     }
-    const double flops = double(invocations) * iterations * 8 * 4 * 2;
-    return flops / best * 1e-9;
+    return double(groups) * 64 * iterations * 8 * 3 * 4 * 2 / best * 1e-9;
   }();
   return peak;
 }

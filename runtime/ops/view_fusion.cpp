@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "ops/dispatch_grid.h"
 #include "ops/prefix_scan.h"
 
 namespace ep::ops {
@@ -75,6 +76,14 @@ Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, 
     return Status(StatusCode::kInvalidArgument, "view fusion: sparse channels must be a multiple of 4");
   }
   return dispatch(g, l, 2, 0, sparse_channels / 4, sparse, sums, sums, views, sums, sparse, fused, counts);
+}
+
+Status record_window_store(vk::GraphBuilder& g, uint64_t bytes, uint32_t slot, vk::View latest, vk::View slot_map,
+                           vk::View params) {
+  if (!bytes || bytes % 16) return Status(StatusCode::kInvalidArgument, "window store: size must be whole vec4s");
+  const uint32_t push[2] = {slot, static_cast<uint32_t>(bytes / 16)};
+  const vk::Arg a[] = {vk::in(latest, bytes), vk::out(slot_map, bytes), vk::in(params, 4)};
+  return g.dispatch("window_store", {}, a, push, sizeof(push), grid_1d(bytes / 16, 64));
 }
 
 void view_fusion_reference(const ViewFusionLevel& l, const std::vector<Coord>& coords, std::span<const ViewReference> views,

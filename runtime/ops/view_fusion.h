@@ -50,6 +50,11 @@ Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, bool ev
 Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t sparse_channels,
                                  vk::View sparse, vk::View sums, vk::View views, vk::View fused, vk::View counts);
 
+// Copies `latest` into `slot_map` when the parameter block names `slot` as the new view's
+// (record one per slot: the slot changes every frame, the command buffers do not).
+Status record_window_store(vk::GraphBuilder& g, uint64_t bytes, uint32_t slot, vk::View latest, vk::View slot_map,
+                           vk::View params);
+
 // Batch reference over views (maps in C4 layout per view).
 struct ViewReference {
   const float* map_c4;  // [C4][H][W][4]

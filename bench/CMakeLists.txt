@@ -6,3 +6,6 @@ target_link_libraries(ep_bench_support PUBLIC ep_runtime benchmark::benchmark)
 
 add_executable(bench_conv2d bench_conv2d.cpp)
 target_link_libraries(bench_conv2d PRIVATE ep_bench_support)
+
+add_executable(bench_depth_points bench_depth_points.cpp)
+target_link_libraries(bench_depth_points PRIVATE ep_bench_support)

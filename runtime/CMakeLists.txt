@@ -25,6 +25,8 @@ file(GLOB EP_RUNTIME_SOURCES CONFIGURE_DEPENDS
 add_library(ep_runtime STATIC ${EP_RUNTIME_SOURCES})
 target_include_directories(ep_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ep_runtime PUBLIC ep_core ep_shaders Vulkan::Vulkan)
+# ops/depth_points.cpp: its float64 reference keeps NOTES.md's operation order, nothing fused.
+set_source_files_properties(ops/depth_points.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # ops/image_resize.cpp: the host resize of camera images (bit-exact with the official cv2 path).
 target_link_libraries(ep_runtime PRIVATE OpenCV::core OpenCV::imgproc)
 # zlib's crc32 checks model files (runtime/model).

@@ -1,3 +1,5 @@
 # One parity test file per op family; all in one binary so lavapipe starts once.
 file(GLOB EP_OP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 ep_test(test_ops ${EP_OP_TESTS})
+# test_depth_points.cpp decodes a real 16-bit depth PNG as the reference does (cv2.imread).
+target_link_libraries(test_ops PRIVATE OpenCV::core OpenCV::imgcodecs)

@@ -63,18 +63,18 @@ bool valid_raw(uint raw) { return raw != 0u && raw != p.invalid_raw && raw >= p.
 uint mul_div(uint a, uint b, uint d) { return uint((uint64_t(a) * uint64_t(b)) / uint64_t(d)); }
 uint mul_div_up(uint a, uint b, uint d) { return uint((uint64_t(a) * uint64_t(b) + uint64_t(d - 1u)) / uint64_t(d)); }
 #else
-// floor(a * b / d) and its remainder for a * b < d * 2^32 (the quotient fits 32 bits): long
-// division of the 64-bit product, one bit at a time.
+// floor(a * b / d) and its remainder for a < d <= 2^31 (both callers have a < d, and
+// record_depth_points caps pixels and points at 2^31), so the quotient fits 32 bits: long
+// division of the 64-bit product, one bit at a time; r < d keeps 2 r + 1 below 2^32.
 uint mul_div_rem(uint a, uint b, uint d, out uint rem) {
   uint hi, lo;
   umulExtended(a, b, hi, lo);
-  uint q = 0u, r = hi;  // r < d
+  uint q = 0u, r = hi;  // hi < d
   for (int bit = 31; bit >= 0; --bit) {
-    const uint carry = r >> 31;
     r = (r << 1) | ((lo >> uint(bit)) & 1u);
     q <<= 1;
-    if (carry != 0u || r >= d) {
-      r -= d;  // modulo 2^32: the true value was below 2 d
+    if (r >= d) {
+      r -= d;
       q |= 1u;
     }
   }

@@ -130,8 +130,8 @@ Status record_depth_points(vk::GraphBuilder& g, const DepthPointsConfig& c, vk::
   if (c.max_width == 0 || c.max_height == 0 || c.point_capacity == 0) {
     return Status(StatusCode::kInvalidArgument, "depth points: capacities must be positive");
   }
-  if (uint64_t(c.max_width) * c.max_height > (1ull << 31)) {
-    return Status(StatusCode::kInvalidArgument, "depth points: more than 2^31 pixels");
+  if (uint64_t(c.max_width) * c.max_height > (1ull << 31) || c.point_capacity > (1u << 31)) {
+    return Status(StatusCode::kInvalidArgument, "depth points: more than 2^31 pixels or points");
   }
   if (c.variant == DepthPointsVariant::kExactF64 && !g.context().features().float64) {
     return Status(StatusCode::kUnsupported, "depth points: the exact variant needs float64 (shaderFloat64)");

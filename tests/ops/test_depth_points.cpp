@@ -41,7 +41,8 @@ constexpr std::array<double, 16> kRedkitchenAlign = {
     0.008875, -0.904426, -0.426539, 1.502391, 0, 0, 0, 1};
 
 // Float32 variant: the same formula in float32 (GLSL division within 2.5 ulp, M rounded to
-// float32). Measured on lavapipe at a few 1e-7 m for points within ~10 m; stated tolerance:
+// float32). Measured on lavapipe: max 9.5e-7 m (one float32 ulp at 8..16 m), nmse ~3e-15, for
+// points within ~11 m. Stated tolerance:
 constexpr double kF32AbsTol = 4e-6;   // metres
 constexpr double kF32NmseTol = 1e-12;
 
@@ -282,7 +283,7 @@ TEST_F(DepthPointsRules, AllInvalidFrameGivesCountZeroAndWritesNothing) {
   std::mt19937 rng(3);
   DepthFrame f = frame_for(64, 48, 256, rng);
   const std::vector<uint16_t> zeros(64 * 48, 0), marked(64 * 48, 65535);
-  std::vector<uint16_t> far(64 * 48, 9000);
+  const std::vector<uint16_t> far(64 * 48, 9000);
   for (const auto* d : {&zeros, &marked, &far}) {
     if (d == &far) f.range_limits = true, f.min_depth_m = 0.5, f.max_depth_m = 8.0;
     ASSERT_TRUE(h->run(f, *d).is_ok());

@@ -384,6 +384,64 @@ TEST_F(DepthPointsRules, RejectsBadFramesAndConfigs) {
   EXPECT_EQ(record_depth_points(g, cfg, t, t, s, t, t, {1, 1, 2}).code(), StatusCode::kInvalidArgument);
 }
 
+// Random data almost never tells a fused or reordered float64 sum from NOTES.md's order (the
+// float32 cast hides one float64 ulp), so these frames are built to: each point's exact float64
+// result is T = 1 + 2^-24, the midpoint of float32 1 and its successor (ties to even give 1),
+// and any other order or a fused multiply-add lands above T.
+TEST_F(DepthPointsRules, OperationOrderAndNoFusedMultiplyAddAreVisible) {
+  if (!depth_points_bit_exact(test::device(), DepthPointsConfig{2, 2, 4})) GTEST_SKIP() << "no float64";
+  DepthPointsConfig cfg{2, 2, 4};
+  auto h = build(cfg);
+  ASSERT_TRUE(h);
+  const double T = 1.0 + std::ldexp(1.0, -24), s = std::ldexp(1.0, -53);
+  const float one = 1.0f, above = std::nextafter(1.0f, 2.0f);
+  ASSERT_EQ(float(T), one);
+  ASSERT_EQ(float(T + 2 * s), above);
+  // One valid pixel (u, v) = (1, 1), raw R; fx = fy = shift = 1, cx = cy = 0: x = y = z = R.
+  DepthFrame f;
+  f.width = f.height = 2;
+  f.fx = f.fy = 1;
+  f.cx = f.cy = 0;
+  f.depth_shift = 1;
+  f.budget = 4;
+  auto run_one = [&](uint16_t raw) {
+    std::vector<uint16_t> depth = {0, 0, 0, raw};
+    expect_matches_reference(*h, f, depth, "crafted");
+    return h->read_points(1);
+  };
+
+  // (1) Fusion: c * R is inexact with c * R - R = T + e, e > 2^-53 exactly, while the rounded
+  // product gives T. Rows: c x - y, -x + c y, -x + c z (each term that could fuse is tried).
+  uint16_t raw = 0;
+  double c = 0;
+  for (uint32_t r = 3; r < 200 && !raw; ++r) {
+    const double R = r, c0 = (R + T) / R;
+    for (int k = -4; k <= 4 && !raw; ++k) {
+      double cand = c0;
+      for (int i = 0; i < std::abs(k); ++i) cand = std::nextafter(cand, k > 0 ? 2.0 : 0.0);
+      const double product = cand * R;
+      if (product != R + T) continue;
+      if (float(std::fma(cand, R, -R)) != float(product - R)) raw = uint16_t(r), c = cand;
+    }
+  }
+  ASSERT_NE(raw, 0) << "no fusion-sensitive case found";
+  f.world_from_camera = {c, -1, 0, 0, -1, c, 0, 0, -1, 0, c, 0, 0, 0, 0, 1};
+  auto got = run_one(raw);
+  for (int r = 0; r < 3; ++r) EXPECT_EQ(got[r], one) << "row " << r << ": a fused multiply-add (raw " << raw << ")";
+
+  // (2) Order: with R = 4, products exact; rows (T, s, s, s), (s, s, T, 0), (T, s, 0, s) in
+  // units of R. Left to right gives T, T + 2s, T; any other grouping gives the other side.
+  const double q = 0.25;
+  f.world_from_camera = {T * q, s * q, s * q, s, s * q, s * q, T * q, 0, T * q, s * q, 0, s, 0, 0, 0, 1};
+  got = run_one(4);
+  EXPECT_EQ(got[0], one) << "row 0 not summed left to right";
+  EXPECT_EQ(got[1], above) << "row 1 not summed left to right";
+  EXPECT_EQ(got[2], one) << "row 2 not summed left to right";
+  EXPECT_EQ(float(T + (s + (s + s))), above);  // the alternatives really differ
+  EXPECT_EQ(float(s + (s + T)), one);
+  EXPECT_EQ(float(T + (s + (0 + s))), above);
+}
+
 // --- the real 7-Scenes frame, against the C++ reference and the Python reference ---
 
 bool read_numbers(const std::string& path, size_t count, double* out) {

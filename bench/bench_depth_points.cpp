@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <random>
+#include <string>
 #include <vector>
 
 #include "bench_support.h"
@@ -39,8 +40,8 @@ void BM_DepthPoints(benchmark::State& state, uint32_t budget, ops::DepthPointsVa
   auto counts = g.tensor("counts", 16, vk::MemoryCategory::kState);
   auto points = g.tensor("points", ops::depth_points_output_bytes(cfg), vk::MemoryCategory::kState);
   ops::DepthPointsScratch s{
-      g.tensor("flags", ops::DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations),
-      g.tensor("prefix", ops::DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations),
+      g.tensor("chunk counts", ops::DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations),
+      g.tensor("prefix", ops::DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations),
       g.tensor("blocks", ops::DepthPointsScratch::scan_block_bytes(cfg), vk::MemoryCategory::kActivations)};
   g.begin_stage("depth_points");
   Status st = ops::record_depth_points(g, cfg, depth, params, s, points, counts, {0, 1, 2});
@@ -56,6 +57,7 @@ void BM_DepthPoints(benchmark::State& state, uint32_t budget, ops::DepthPointsVa
   f.invalid_raw = 65535;
   f.budget = budget;
   double gpu_ms = 0;
+  const double cpu0 = process_cpu_seconds();
   for (auto _ : state) {
     ops::DepthPointsParamBlock block;
     if (!ops::encode_depth_frame(cfg, f, &block).is_ok()) return state.SkipWithError("encode");
@@ -69,6 +71,7 @@ void BM_DepthPoints(benchmark::State& state, uint32_t budget, ops::DepthPointsVa
   state.counters["valid"] = c[1];
   state.counters["points"] = c[2];
   state.counters["gpu_ms"] = gpu_ms / double(state.iterations());
+  state.counters["cpu_ms"] = (process_cpu_seconds() - cpu0) * 1e3 / double(state.iterations());  // all threads
 }
 
 int register_all() {

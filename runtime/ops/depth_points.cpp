@@ -13,12 +13,12 @@
 namespace ep::ops {
 namespace {
 
-constexpr uint32_t kLocal = 256;
+constexpr uint32_t kLocal = 64;
 constexpr uint32_t kMaxRaw = 65535;
 
 struct Push {
   uint32_t pixel_capacity, point_capacity;
-  uint32_t pixels_slot, valid_slot, points_slot;
+  uint32_t chunks_slot, valid_slot, points_slot;
 };
 
 static_assert(offsetof(DepthPointsParamBlock, k32) == 32);
@@ -55,11 +55,13 @@ double metres(uint32_t raw, double shift) { return double(raw) / shift; }
 
 }  // namespace
 
-uint64_t depth_points_depth_bytes(const DepthPointsConfig& c) { return (uint64_t(c.pixel_capacity()) + 1) / 2 * 4; }
+uint64_t depth_points_depth_bytes(const DepthPointsConfig& c) {
+  return uint64_t(DepthPointsScratch::chunks(c)) * DepthPointsScratch::kChunk * 2;  // whole chunks
+}
 uint64_t depth_points_output_bytes(const DepthPointsConfig& c) { return uint64_t(c.point_capacity) * 16; }
 uint64_t depth_points_param_bytes() { return sizeof(DepthPointsParamBlock); }
 uint64_t DepthPointsScratch::scan_block_bytes(const DepthPointsConfig& c) {
-  return prefix_scan_scratch_bytes(c.pixel_capacity());
+  return prefix_scan_scratch_bytes(chunks(c));
 }
 
 Status encode_depth_frame(const DepthPointsConfig& c, const DepthFrame& f, DepthPointsParamBlock* out) {
@@ -136,32 +138,32 @@ Status record_depth_points(vk::GraphBuilder& g, const DepthPointsConfig& c, vk::
   if (c.variant == DepthPointsVariant::kExactF64 && !g.context().features().float64) {
     return Status(StatusCode::kUnsupported, "depth points: the exact variant needs float64 (shaderFloat64)");
   }
-  if (k.pixels == k.valid || k.pixels == k.points || k.valid == k.points) {
+  if (k.chunks == k.valid || k.chunks == k.points || k.valid == k.points) {
     return Status(StatusCode::kInvalidArgument, "depth points: the three counters need distinct slots");
   }
-  const uint32_t pixels = c.pixel_capacity();
-  const Push push{pixels, c.point_capacity, k.pixels, k.valid, k.points};
-  const uint64_t counts_bytes = uint64_t(std::max({k.pixels, k.valid, k.points}) + 1) * 4;
-  const uint64_t flag_bytes = DepthPointsScratch::flag_bytes(c);
+  const uint32_t chunks = DepthPointsScratch::chunks(c);
+  const Push push{c.pixel_capacity(), c.point_capacity, k.chunks, k.valid, k.points};
+  const uint64_t counts_bytes = uint64_t(std::max({k.chunks, k.valid, k.points}) + 1) * 4;
+  const uint64_t chunk_bytes = DepthPointsScratch::chunk_bytes(c);
   const char* shader = shader_name(g.context(), c);
-  const vk::Groups grid = grid_1d(pixels, kLocal);
 
-  // MODE 0: validity flags per pixel, and the pixel count of this frame.
-  const vk::Arg flag_args[] = {
+  // MODE 0: valid pixels per chunk, and this frame's chunk count.
+  const vk::Arg count_args[] = {
       vk::in(depth, depth_points_depth_bytes(c)),   vk::in(params, depth_points_param_bytes()),
-      vk::out(s.flags, flag_bytes),                 vk::in(s.prefix, flag_bytes),   // prefix, points:
+      vk::out(s.chunk_counts, chunk_bytes),         vk::in(s.prefix, chunk_bytes),   // prefix, points:
       vk::in(points, depth_points_output_bytes(c)),  vk::inout(counts, counts_bytes),  // bound, unused
   };
-  EP_RETURN_IF_ERROR(g.dispatch(shader, {0}, flag_args, &push, sizeof(push), grid));
-  // Ranks of the valid pixels; their total is n.
-  EP_RETURN_IF_ERROR(record_prefix_scan(g, pixels, s.flags, s.prefix, s.scan_blocks, counts, k.pixels, k.valid));
-  // MODE 1: the sampled valid pixels become points; the point count.
+  EP_RETURN_IF_ERROR(g.dispatch(shader, {0}, count_args, &push, sizeof(push), grid_1d(chunks, kLocal)));
+  // Rank of each chunk's first valid pixel; the total is n.
+  EP_RETURN_IF_ERROR(record_prefix_scan(g, chunks, s.chunk_counts, s.prefix, s.scan_blocks, counts, k.chunks, k.valid));
+  // MODE 1: one invocation per output row: its sampled pixel becomes a point; the point count.
+  // (chunk_counts: bound, unused.)
   const vk::Arg emit_args[] = {
       vk::in(depth, depth_points_depth_bytes(c)),   vk::in(params, depth_points_param_bytes()),
-      vk::in(s.flags, flag_bytes),                  vk::in(s.prefix, flag_bytes),
+      vk::in(s.chunk_counts, chunk_bytes),          vk::in(s.prefix, chunk_bytes),
       vk::out(points, depth_points_output_bytes(c)), vk::inout(counts, counts_bytes),
   };
-  return g.dispatch(shader, {1}, emit_args, &push, sizeof(push), grid);
+  return g.dispatch(shader, {1}, emit_args, &push, sizeof(push), grid_1d(c.point_capacity, kLocal));
 }
 
 void stride_sample_reference(uint32_t n, uint32_t budget, std::vector<uint32_t>* indices) {

@@ -49,20 +49,23 @@ struct DepthPointsConfig {
 };
 
 // Bytes of the tensors the op reads and writes.
-uint64_t depth_points_depth_bytes(const DepthPointsConfig& c);   // uint16 pixels, 2 per uint32 word
+uint64_t depth_points_depth_bytes(const DepthPointsConfig& c);   // uint16 pixels, 2 per uint32 word (padded)
 uint64_t depth_points_output_bytes(const DepthPointsConfig& c);  // vec4 rows
 uint64_t depth_points_param_bytes();                             // the per-frame parameter block
 
-// Scratch: a flag and its prefix sum per pixel, and the scan's block totals.
+// Scratch: per chunk of 16 pixels its valid count and their prefix sum (the rank of its first
+// valid pixel), and the scan's block totals.
 struct DepthPointsScratch {
-  vk::View flags, prefix, scan_blocks;
-  static uint64_t flag_bytes(const DepthPointsConfig& c) { return uint64_t(c.pixel_capacity()) * 4; }
+  static constexpr uint32_t kChunk = 16;
+  vk::View chunk_counts, prefix, scan_blocks;
+  static uint32_t chunks(const DepthPointsConfig& c) { return (c.pixel_capacity() + kChunk - 1) / kChunk; }
+  static uint64_t chunk_bytes(const DepthPointsConfig& c) { return uint64_t(chunks(c)) * 4; }  // chunk_counts, prefix each
   static uint64_t scan_block_bytes(const DepthPointsConfig& c);
 };
 
 // Device counters the op writes (indices into a uint32 counts tensor).
 struct DepthPointsCounters {
-  uint32_t pixels = 0;  // W * H of this frame (the prefix scan's element count)
+  uint32_t chunks = 0;  // ceil(W * H / 16) of this frame (the prefix scan's element count)
   uint32_t valid = 0;   // valid pixels n, before sampling
   uint32_t points = 0;  // points written, min(n, budget): the voxelizer's in_count
 };
@@ -99,9 +102,12 @@ Status encode_depth_frame(const DepthPointsConfig& c, const DepthFrame& f, Depth
 std::array<double, 16> world_from_camera(const std::array<double, 16>& axis_align,
                                          const std::array<double, 16>& cam2world);
 
-// Records the op: flags, prefix scan, sampled unprojection. `depth` holds the frame's W * H
-// uint16 pixels row-major, tightly packed; `params` the block (depth_points_param_bytes());
-// `points` receives up to point_capacity vec4 rows; counters as above.
+// Records the op: valid counts per 16-pixel chunk, their prefix scan (ops/prefix_scan.h), and
+// the sampled unprojection, one invocation per output row (5 dispatches, fixed grids over the
+// pixel and point capacities). `depth` holds the
+// frame's W * H uint16 pixels row-major, tightly packed (past them: anything); `params` the
+// block (depth_points_param_bytes()); `points` receives up to point_capacity vec4 rows, and
+// nothing past the frame's count; the counters need distinct slots.
 Status record_depth_points(vk::GraphBuilder& g, const DepthPointsConfig& c, vk::View depth, vk::View params,
                            const DepthPointsScratch& scratch, vk::View points, vk::View counts,
                            const DepthPointsCounters& counters);

@@ -31,9 +31,9 @@ namespace {
 namespace fs = std::filesystem;
 
 // Counter words: 0 and 4 are guards the op must not touch.
-constexpr uint32_t kPixels = 1, kValid = 2, kPoints = 3, kCountWords = 5;
+constexpr uint32_t kChunks = 1, kValid = 2, kPoints = 3, kCountWords = 5;
 constexpr uint32_t kCountGuard = 0xC0FFEE00u;
-constexpr DepthPointsCounters kCounters{kPixels, kValid, kPoints};
+constexpr DepthPointsCounters kCounters{kChunks, kValid, kPoints};
 
 // The redkitchen axis alignment as NOTES.md 1.2 prints it.
 constexpr std::array<double, 16> kRedkitchenAlign = {
@@ -104,8 +104,10 @@ struct Harness {
   Status run(const DepthFrame& f, const std::vector<uint16_t>& pixels) {
     DepthPointsParamBlock block;
     EP_RETURN_IF_ERROR(encode_depth_frame(cfg, f, &block));
-    std::vector<uint16_t> padded(pixels);
-    if (padded.size() % 2) padded.push_back(0);
+    // Past the frame's pixels the tensor holds valid-looking depth: the op must not read it.
+    std::vector<uint16_t> padded(depth_points_depth_bytes(cfg) / 2, 1234);
+    if (pixels.size() > padded.size()) return Status(StatusCode::kInvalidArgument, "frame over the capacity");
+    std::copy(pixels.begin(), pixels.end(), padded.begin());
     EP_RETURN_IF_ERROR(graph->write(depth, padded.data(), padded.size() * 2));
     EP_RETURN_IF_ERROR(graph->write(params, &block, sizeof(block)));
     return graph->run(0);
@@ -134,8 +136,8 @@ std::unique_ptr<Harness> build(const DepthPointsConfig& cfg) {
   h->counts = g.tensor("counts", kCountWords * 4, vk::MemoryCategory::kState, counts.data());
   h->points = test::GuardedBuffer(g, "points", size_t(cfg.point_capacity) * 4);
   DepthPointsScratch s;
-  s.flags = g.tensor("flags", DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations);
-  s.prefix = g.tensor("prefix", DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations);
+  s.chunk_counts = g.tensor("chunk counts", DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations);
+  s.prefix = g.tensor("prefix", DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations);
   s.scan_blocks = g.tensor("scan blocks", DepthPointsScratch::scan_block_bytes(cfg), vk::MemoryCategory::kActivations);
   Status st = record_depth_points(g, cfg, h->depth, h->params, s, h->points.view(), h->counts, kCounters);
   EXPECT_TRUE(st.is_ok()) << st.message();
@@ -167,7 +169,7 @@ void expect_matches_reference(Harness& h, const DepthFrame& f, const std::vector
   const uint32_t m = uint32_t(want.size() / 4);
   ASSERT_TRUE(h.run(f, depth).is_ok()) << what;
   const auto c = h.read_counts();
-  EXPECT_EQ(c[kPixels], f.width * f.height) << what;
+  EXPECT_EQ(c[kChunks], (f.width * f.height + 15) / 16) << what;
   EXPECT_EQ(c[kValid], n) << what;
   ASSERT_EQ(c[kPoints], m) << what;
   EXPECT_EQ(m, std::min(n, f.budget)) << what;
@@ -288,7 +290,7 @@ TEST_F(DepthPointsRules, AllInvalidFrameGivesCountZeroAndWritesNothing) {
     if (d == &far) f.range_limits = true, f.min_depth_m = 0.5, f.max_depth_m = 8.0;
     ASSERT_TRUE(h->run(f, *d).is_ok());
     const auto c = h->read_counts();
-    EXPECT_EQ(c[kPixels], 64u * 48);
+    EXPECT_EQ(c[kChunks], 64u * 48 / 16);
     EXPECT_EQ(c[kValid], 0u);
     EXPECT_EQ(c[kPoints], 0u);
   }
@@ -544,8 +546,8 @@ TEST_F(DepthPointsRules, FeedsTheVoxelizerThroughTheDeviceCount) {
   const std::vector<uint32_t> zeros(kWords, 0);
   auto counts = g.tensor("counts", kWords * 4, vk::MemoryCategory::kState, zeros.data());
   auto points = g.tensor("points", depth_points_output_bytes(cfg), vk::MemoryCategory::kActivations);
-  DepthPointsScratch ds{g.tensor("flags", DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations),
-                        g.tensor("prefix", DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations),
+  DepthPointsScratch ds{g.tensor("chunk counts", DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations),
+                        g.tensor("prefix", DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations),
                         g.tensor("blocks", DepthPointsScratch::scan_block_bytes(cfg), vk::MemoryCategory::kActivations)};
   VoxelTable table;
   table.slots = voxel_table_slots(rows, budget);
@@ -611,8 +613,8 @@ TEST(DepthPointsZeroAllocation, ManyFramesAfterStartUpAllocateNothing) {
   auto counts = g.tensor("counts", kCountWords * 4, vk::MemoryCategory::kActivations);
   auto points = g.tensor("points", depth_points_output_bytes(cfg), vk::MemoryCategory::kActivations);
   auto readback = g.tensor("readback", kCountWords * 4 + depth_points_output_bytes(cfg), vk::MemoryCategory::kStaging);
-  DepthPointsScratch s{g.tensor("flags", DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations),
-                       g.tensor("prefix", DepthPointsScratch::flag_bytes(cfg), vk::MemoryCategory::kActivations),
+  DepthPointsScratch s{g.tensor("chunk counts", DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations),
+                       g.tensor("prefix", DepthPointsScratch::chunk_bytes(cfg), vk::MemoryCategory::kActivations),
                        g.tensor("blocks", DepthPointsScratch::scan_block_bytes(cfg), vk::MemoryCategory::kActivations)};
   ASSERT_TRUE(record_depth_points(g, cfg, depth_t, params, s, points, counts, kCounters).is_ok());
   g.copy(counts, 0, readback, 0, kCountWords * 4);

@@ -21,12 +21,13 @@ mutations=(
   "shaders/sparse_max_pool.comp|s/m = any ? max(m, v) : v;/m = max(m, v);/|*MaxPoolParity*"
   "shaders/depth_points.comp|s/precise double gx = ((p.m64\[0\] \* x + p.m64\[1\] \* y) + p.m64\[2\] \* z) + p.m64\[3\];/precise double gx = (p.m64[0] * x + (p.m64[1] * y + p.m64[2] * z)) + p.m64[3];/|*DepthPoints*"
   "shaders/depth_points.comp|s/precise double d = double(raw) \/ p.shift64\[0\];/precise double d = double(float(raw) \/ float(p.shift64[0]));/|*DepthPoints*"
-  "shaders/depth_points.comp|s/k = mul_div_up(r, budget, n);/k = mul_div(r, budget, n);/|*DepthPoints*"
+  "shaders/depth_points.comp|s/precise float x = ((float(u) - p.k32.z) \* d) \/ p.k32.x;/precise float x = ((float(u) + 0.5 - p.k32.z) * d) \/ p.k32.x;/|*DepthPoints*"
+  "shaders/depth_points.comp|s/if (n > budget) r = mul_div(k, n, budget);/if (n > budget) r = mul_div(k, n - 1u, budget);/|*DepthPoints*"
   "shaders/depth_points.comp|s/    if (r >= d) {/    if (r > d) {/|*DepthPoints*"
   "shaders/depth_points.comp|s/raw >= p.raw_lo \&\& raw <= p.raw_hi/raw >= p.raw_lo \&\& raw < p.raw_hi/|*DepthPoints*"
   "shaders/depth_points.comp|s/raw != 0u \&\& raw != p.invalid_raw \&\& /raw != 0u \&\& /|*DepthPoints*"
-  "shaders/depth_points.comp|s/if (i == 0u) counts\[c.points_slot\] = min(n, budget);/if (i == 0u) counts[c.points_slot] = n;/|*DepthPoints*"
-  "shaders/depth_points.comp|s/precise float x = ((float(u) - p.k32.z) \* d) \/ p.k32.x;/precise float x = ((float(u) + 0.5 - p.k32.z) * d) \/ p.k32.x;/|*DepthPoints*"
+  "shaders/depth_points.comp|s/if (prefix\[mid\] <= r) lo = mid;/if (prefix[mid] < r) lo = mid;/|*DepthPoints*"
+  "shaders/depth_points.comp|s/if (i + 1u < pixels \&\& valid_raw(word >> 16))/if (valid_raw(word >> 16))/|*DepthPoints*"
 )
 status=0
 for m in "${mutations[@]}"; do

@@ -14,3 +14,7 @@ target_link_libraries(bench_matmul PRIVATE ep_runtime benchmark::benchmark)
 # Host-side NMS of the detection head (no device needed).
 add_executable(bench_rotated_nms bench_rotated_nms.cpp)
 target_link_libraries(bench_rotated_nms PRIVATE ep_runtime benchmark::benchmark)
+
+# Depth to points on the device.
+add_executable(bench_depth_points bench_depth_points.cpp)
+target_link_libraries(bench_depth_points PRIVATE ep_bench_support)

@@ -528,6 +528,18 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
       }
     }
     close_stage();
+    // A stage that recorded no command still gets its two timestamps (an unwritten query
+    // would make the whole segment's results "not ready").
+    if (timestamps) {
+      for (size_t st = 0; st < stages_.size(); ++st) {
+        if (stages_[st].segment != s) continue;
+        bool used = false;
+        for (const Command& c : commands_) used |= c.segment == s && c.stage == static_cast<int>(st);
+        if (used) continue;
+        vkCmdWriteTimestamp(seg.cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, graph->query_pool_, 2 * uint32_t(st));
+        vkCmdWriteTimestamp(seg.cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, graph->query_pool_, 2 * uint32_t(st) + 1);
+      }
+    }
     const VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr,
                                   VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT};
     vkCmdPipelineBarrier(seg.cmd, src_stages, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);

@@ -31,7 +31,7 @@ set_source_files_properties(ops/depth_points.cpp PROPERTIES COMPILE_OPTIONS -ffp
 target_link_libraries(ep_runtime PRIVATE OpenCV::core OpenCV::imgproc)
 # zlib's crc32 checks model files (runtime/model).
 find_package(ZLIB REQUIRED)
-target_link_libraries(ep_runtime PRIVATE ZLIB::ZLIB)
+target_link_libraries(ep_runtime PRIVATE ZLIB::ZLIB Eigen3::Eigen)
 
 # Binaries that report allocation counts link this instead of ep_alloc_hooks directly; in
 # sanitizer builds the sanitizer owns malloc, so the hooks are left out.

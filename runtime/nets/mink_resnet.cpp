@@ -1,5 +1,8 @@
 #include "nets/mink_resnet.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace ep::nets {
 namespace {
 
@@ -31,6 +34,18 @@ vk::View nbr_tensor(vk::GraphBuilder& g, const SparseTensor& out, uint32_t volum
 
 }  // namespace
 
+std::array<uint32_t, 6> level_capacities(uint32_t input_capacity, float voxel_size, float surface_m2) {
+  std::array<uint32_t, 6> caps{};
+  uint32_t prev = input_capacity;
+  for (int i = 0; i < 6; ++i) {
+    const double cell = double(2 << i) * voxel_size;
+    const double want = std::max(256.0, 1.5 * surface_m2 / (cell * cell));
+    caps[i] = static_cast<uint32_t>(std::min<double>(prev, std::ceil(want)));
+    prev = caps[i];
+  }
+  return caps;
+}
+
 Expected<MinkResNetSpec> infer_mink_resnet_spec(const TensorSource& src, const std::string& prefix) {
   MinkResNetSpec spec;
   spec.prefix = prefix;
@@ -58,8 +73,8 @@ Expected<MinkResNet> MinkResNet::load(vk::GraphBuilder& g, WeightStore& store, c
   net.spec_ = spec;
   const uint32_t cap = spec.capacity;
   EP_ASSIGN_OR_RETURN(net.stem_, load_sparse_conv(g, store, src, spec.prefix + ".conv1", 27, spec.in_channels,
-                                                  spec.stem_channels, ops::Activation::kNone, false, cap));
-  net.norm_ = {spec.stem_channels, cap, 0, 1e-8f, ops::Activation::kRelu};
+                                                  spec.stem_channels, ops::Activation::kNone, false, cap));  // rows of s2
+  net.norm_ = {spec.stem_channels, cap, 0, 1e-8f, ops::Activation::kRelu};  // capacity set below
   {
     const uint64_t shape[] = {spec.stem_channels};
     EP_ASSIGN_OR_RETURN(HostTensor w, src.get_shaped(spec.prefix + ".norm1.weight", shape));
@@ -68,23 +83,31 @@ Expected<MinkResNet> MinkResNet::load(vk::GraphBuilder& g, WeightStore& store, c
     EP_RETURN_IF_ERROR(ops::pack_instance_norm_affine(net.norm_, w.data.data(), b.data.data(), affine));
     net.norm_affine_ = store.add(g, spec.prefix + ".norm1", std::move(affine));
   }
-  net.s2_ = make_level(g, "sparse s2", spec.stem_channels, cap, 2, counts);
-  net.s4_ = make_level(g, "sparse s4", spec.stem_channels, cap, 4, counts);
+  auto level_cap = [&](int i) {
+    uint32_t c = spec.level_capacity[i] ? std::min(spec.level_capacity[i], cap) : cap;
+    for (int j = 0; j < i; ++j) if (spec.level_capacity[j]) c = std::min(c, spec.level_capacity[j]);
+    return c;
+  };
+  net.s2_ = make_level(g, "sparse s2", spec.stem_channels, level_cap(0), 2, counts);
+  net.s4_ = make_level(g, "sparse s4", spec.stem_channels, level_cap(1), 4, counts);
   net.norm_.count_index = net.s2_.count_index;
+  net.norm_.capacity = net.s2_.capacity;
+  net.stem_.params.out_capacity = net.s2_.capacity;
   uint32_t cin = spec.stem_channels;
   for (int s = 0; s < 4; ++s) {
     const uint32_t c = spec.channels[s];
-    net.levels_[s] = make_level(g, "sparse level", c, cap, 8 << s, counts);
+    net.levels_[s] = make_level(g, "sparse level", c, level_cap(2 + s), 8 << s, counts);
+    const uint32_t lcap = net.levels_[s].capacity;
     for (uint32_t b = 0; b < spec.blocks[s]; ++b) {
       Block blk;
       EP_ASSIGN_OR_RETURN(blk.conv1, load_sparse_conv(g, store, src, block_name(spec.prefix, s, b, "conv1"), 27, cin, c,
-                                                      ops::Activation::kRelu, false, cap));
+                                                      ops::Activation::kRelu, false, lcap));
       EP_ASSIGN_OR_RETURN(blk.conv2, load_sparse_conv(g, store, src, block_name(spec.prefix, s, b, "conv2"), 27, c, c,
-                                                      ops::Activation::kRelu, true, cap));
+                                                      ops::Activation::kRelu, true, lcap));
       blk.has_downsample = src.has(block_name(spec.prefix, s, b, "downsample.0.kernel"));
       if (blk.has_downsample) {
         EP_ASSIGN_OR_RETURN(blk.downsample, load_sparse_conv(g, store, src, block_name(spec.prefix, s, b, "downsample.0"),
-                                                             1, cin, c, ops::Activation::kNone, false, cap));
+                                                             1, cin, c, ops::Activation::kNone, false, lcap));
       } else if (b == 0) {
         return Status::error(StatusCode::kInvalidArgument, "%s: the first block of a stage needs a downsample",
                              block_name(spec.prefix, s, b, "").c_str());

@@ -24,8 +24,16 @@ struct MinkResNetSpec {
   uint32_t stem_channels = 64;
   std::array<uint32_t, 4> channels = {64, 128, 256, 512};
   std::array<uint32_t, 4> blocks = {3, 4, 6, 3};
-  uint32_t capacity = 0;  // rows of the input set; every coarser level is sized the same
+  uint32_t capacity = 0;  // rows of the input set
+  // Rows of the sets at strides 2, 4, 8, 16, 32, 64; 0 = the input capacity (every set is at
+  // most as large as the one it comes from). See level_capacities().
+  std::array<uint32_t, 6> level_capacity = {0, 0, 0, 0, 0, 0};
 };
+
+// Capacities for the strided sets from the input capacity and the largest scene surface the
+// robot expects (m^2): a surface of area S has about S / (stride * voxel)^2 voxels at a stride;
+// 1.5x headroom, at least 256, never more than the finer set. Rows beyond are dropped and counted.
+std::array<uint32_t, 6> level_capacities(uint32_t input_capacity, float voxel_size, float surface_m2);
 
 Expected<MinkResNetSpec> infer_mink_resnet_spec(const TensorSource& src, const std::string& prefix = "backbone_3d");
 

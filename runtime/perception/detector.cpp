@@ -1,0 +1,72 @@
+#include "perception/detector.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include "core/log.h"
+#include "ops/preprocess.h"
+#include "perception/detector_impl.h"
+#include "perception/model_source.h"
+
+namespace ep::perception {
+namespace {
+
+Expected<float> hyper_float(const model::ModelFile& m, const char* key, float fallback) {
+  if (!m.hyper().find(key)) return fallback;
+  EP_ASSIGN_OR_RETURN(double v, m.get_float(key));
+  return static_cast<float>(v);
+}
+
+}  // namespace
+
+Detector::Detector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Detector::~Detector() = default;
+
+const DetectionResult& Detector::answer() const { return impl_->answer; }
+const DetectorCounters& Detector::counters() const { return impl_->counters; }
+const std::vector<std::string>& Detector::class_names() const { return impl_->names; }
+const vk::Footprint& Detector::device_footprint() const { return impl_->graph->footprint(); }
+uint64_t Detector::host_bytes() const { return impl_->arena.total_bytes(); }
+
+Expected<std::unique_ptr<Detector>> Detector::create(vk::Context& ctx, vk::KernelCache& kernels,
+                                                      const model::ModelFile& model, DetectionMode mode,
+                                                      const DetectorCapacities& cap, const DetectorOptions& opt) {
+  if (model.kind() != model::ModelKind::kDetection) {
+    return Status(StatusCode::kInvalidArgument, "the model file is not a detection model");
+  }
+  if (!cap.window_views || !cap.points_per_frame || !cap.voxels || !cap.image_width || !cap.image_height) {
+    return Status(StatusCode::kInvalidArgument, "detector capacities must be positive");
+  }
+  auto impl = std::make_unique<Impl>();
+  Impl& d = *impl;
+  d.ctx = &ctx;
+  d.mode = mode;
+  d.cap = cap;
+  d.opt = opt;
+  d.names = model.class_names();
+  EP_ASSIGN_OR_RETURN(d.voxel_size, hyper_float(model, "voxel_size", 0.01f));
+  EP_ASSIGN_OR_RETURN(int64_t classes, model.get_int("num_classes"));
+  d.classes = static_cast<uint32_t>(classes);
+  EP_ASSIGN_OR_RETURN(int64_t nms_pre, model.get_int("test.nms_pre"));
+  d.nms_pre = static_cast<uint32_t>(nms_pre);
+  EP_ASSIGN_OR_RETURN(double iou, model.get_float("test.iou_thr"));
+  d.iou_thr = iou;
+  EP_ASSIGN_OR_RETURN(d.score_thr, hyper_float(model, "test.score_thr", 0.01f));
+  const char* budget_key = mode == DetectionMode::kMultiview ? "mode.multiview.pts_prune_threshold"
+                                                             : "mode.continuous.pts_prune_threshold";
+  EP_ASSIGN_OR_RETURN(int64_t budget, model.get_int(budget_key));
+  d.prune_budget = static_cast<uint32_t>(budget);
+  d.mean = {123.675f, 116.28f, 103.53f};
+  d.std = {58.395f, 57.12f, 57.375f};
+  if (model.hyper().find("image.mean")) {
+    EP_ASSIGN_OR_RETURN(auto m, model.get_float_list("image.mean"));
+    EP_ASSIGN_OR_RETURN(auto s, model.get_float_list("image.std"));
+    if (m.size() != 3 || s.size() != 3) return Status(StatusCode::kCorruptData, "image.mean/std must have 3 values");
+    for (int i = 0; i < 3; ++i) d.mean[i] = float(m[i]), d.std[i] = float(s[i]);
+  }
+  d.kernels = &kernels;
+  EP_RETURN_IF_ERROR(d.build(model).with_context("planning the detector"));
+  return std::unique_ptr<Detector>(new Detector(std::move(impl)));
+}
+
+}  // namespace ep::perception

@@ -1,0 +1,134 @@
+// The 3D detector of the Embodied Perceptron on the device: RGB-D frames with poses in, 9-DoF
+// boxes of the model's classes out, in the axis-aligned world frame.
+//
+//   auto det = Detector::create(ctx, kernels, model, DetectionMode::kContinuous, capacities, options);
+//   det->push_frame(frame);            // continuous: one answer per frame
+//   det->answer();                     // the latest answer (boxes, counters, latency)
+//
+// Continuous mode keeps an incremental voxel feature volume: each frame runs the image encoder
+// on the new view only, inserts its points into the persistent voxel set, and updates per-voxel
+// image sums and valid-view counts from a window of the last N views' feature maps (a view
+// leaving the window is subtracted exactly as it was added); the sparse backbone and the head
+// are recomputed on the current set (the network has no recurrent state). Multi-view mode stores
+// every pushed view and answers once for the set (finish()).
+//
+// Memory: everything is planned at create() from DetectorCapacities; push_frame() makes no heap
+// or Vulkan allocation. A frame with a bad pose (not finite, not rigid), an image larger than
+// planned or a timestamp going backwards is refused with a status and changes nothing; a frame
+// without valid depth is accepted (its image is fused, it adds no points) and counted.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "model/model_file.h"
+#include "vk/context.h"
+#include "vk/graph.h"
+#include "vk/kernel_cache.h"
+
+namespace ep::perception {
+
+enum class DetectionMode : uint8_t { kMultiview, kContinuous };
+
+struct DetectorCapacities {
+  uint32_t window_views = 50;        // continuous: views kept for fusion; multiview: views per answer
+  uint32_t image_width = 640, image_height = 480;  // largest colour image
+  uint32_t depth_width = 640, depth_height = 480;  // largest depth image
+  uint32_t points_per_frame = 10000;  // per-view point budget (the official sample size)
+  uint32_t scene_points = 100000;     // multiview: the scene sample over all views
+  uint32_t voxels = 500000;           // rows of the 1 cm voxel set (continuous: accumulated)
+  float surface_m2 = 100.f;           // sizes the coarser sparse levels (nets::level_capacities)
+  uint32_t head_rows = 200000;        // cap on the head's generated and united rows per level
+  uint32_t max_boxes = 20000;         // boxes one answer can hold
+};
+
+struct DetectorOptions {
+  bool explicit_points = false;  // frames bring their points (a manifest's); depth is not unprojected
+  bool keep_pitch_roll = false;  // output the decoded pitch and roll instead of the official zeros
+  uint32_t max_output_boxes = 0xFFFFFFFFu;  // an answer keeps the best this many (the rest counted)
+  bool dump = false;             // keep the intermediate tensors for write_dump()
+};
+
+// One RGB-D frame. Matrices are 4x4 row-major (a 3x3 intrinsic padded with identity).
+struct FrameInput {
+  const uint8_t* bgr = nullptr;  // 8-bit BGR, `width` x `height`, `stride` bytes per row
+  uint32_t width = 0, height = 0;
+  size_t stride = 0;
+  const uint16_t* depth = nullptr;  // depth units, 0 = none; may be null with explicit points
+  uint32_t depth_width = 0, depth_height = 0;
+  double depth_shift = 1000;        // units per metre
+  uint32_t invalid_depth = 0;       // a raw value meaning "no measurement" (7-Scenes: 65535)
+  const float* points = nullptr;    // explicit points, xyz rows in the axis-aligned frame
+  uint32_t point_count = 0;
+  std::array<double, 16> cam2img{};        // colour intrinsics at the colour image's size
+  std::array<double, 16> depth_cam2img{};  // depth intrinsics
+  std::array<double, 16> cam2global{};     // camera -> world (OpenCV camera axes)
+  std::array<double, 16> axis_align{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  double timestamp = 0;
+  bool has_timestamp = false;
+  int64_t index = 0;  // the frame's position in its source
+};
+
+struct DetectionBox {
+  std::array<float, 9> box;  // centre, size, ZXY Euler (alpha, beta, gamma)
+  uint32_t label = 0;
+  float score = 0;
+};
+
+struct StageTime {
+  const char* name;
+  double ms;
+};
+
+struct DetectionResult {
+  int64_t frame = -1;
+  double timestamp = 0;
+  bool has_timestamp = false;
+  std::span<const DetectionBox> boxes;
+  uint32_t dropped_boxes = 0;       // kept by NMS, beyond max_output_boxes / max_boxes
+  std::span<const StageTime> latency;
+  uint32_t points = 0;              // points fed to the network this answer
+  uint32_t voxels = 0;              // rows of the 1 cm voxel set
+};
+
+struct DetectorCounters {
+  uint64_t frames = 0;
+  uint64_t refused_frames = 0;
+  uint64_t frames_without_depth = 0;
+  uint64_t voxel_overflow = 0;      // points or voxels dropped because a capacity was full
+};
+
+class Detector {
+ public:
+  static Expected<std::unique_ptr<Detector>> create(vk::Context& ctx, vk::KernelCache& kernels,
+                                                    const model::ModelFile& model, DetectionMode mode,
+                                                    const DetectorCapacities& capacities, const DetectorOptions& options);
+  ~Detector();
+
+  // Continuous: runs the network and makes an answer. Multiview: stores the view.
+  Status push_frame(const FrameInput& frame);
+  // Multiview: the answer for the views pushed since the last finish().
+  Status finish();
+  const DetectionResult& answer() const;
+  const DetectorCounters& counters() const;
+  const std::vector<std::string>& class_names() const;
+
+  // Bytes planned on the device (per category) and on the host.
+  const vk::Footprint& device_footprint() const;
+  uint64_t host_bytes() const;
+  // Writes the last answer's intermediate tensors (docs/dump-names.md) under `dir` (options.dump).
+  Status write_dump(const std::string& dir) const;
+
+  struct Impl;
+
+ private:
+  explicit Detector(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ep::perception

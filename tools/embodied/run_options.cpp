@@ -1,0 +1,90 @@
+#include "tools/embodied/run_options.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+namespace ep::cli {
+namespace {
+
+bool parse_u32(const char* s, uint32_t* out) {
+  char* end = nullptr;
+  const unsigned long long v = std::strtoull(s, &end, 10);
+  if (!*s || *end || v > 0xFFFFFFFFull) return false;
+  *out = static_cast<uint32_t>(v);
+  return true;
+}
+
+}  // namespace
+
+void print_run_usage(const char* command) {
+  std::fprintf(stderr,
+               "usage: embodied %s --model FILE [--source SOURCE] [--task detect] [--mode continuous|multiview]\n"
+               "                    [--out FILE.jsonl|-] [--dump DIR] [--max-frames N] [--every K]\n"
+               "                    [--poses POSES] [--axis-align source|identity|FILE|16 numbers] [--up +z|-y|x,y,z]\n"
+               "                    [--window N] [--voxels N] [--max-boxes N] [--keep-pitch-roll] [--quiet]\n"
+               "  SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
+               "          openni2:[URI], libcamera:ID, synthetic:[?frames=N] (default synthetic:)\n"
+               "  Writes one JSON object per answer (continuous: per frame; multiview: one for the source).\n",
+               command);
+}
+
+Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
+  *help = false;
+  for (int i = 1; i < argc; ++i) {
+    const char* a = argv[i];
+    auto value = [&](const char* name) -> const char* {
+      if (i + 1 >= argc) return nullptr;
+      (void)name;
+      return argv[++i];
+    };
+    auto need = [&](const char* v, const char* name) -> Status {
+      return v ? Status::ok() : Status::error(StatusCode::kInvalidArgument, "%s needs a value", name);
+    };
+    if (!std::strcmp(a, "--help") || !std::strcmp(a, "-h")) {
+      *help = true;
+      return Status::ok();
+    } else if (!std::strcmp(a, "--keep-pitch-roll")) {
+      o->keep_pitch_roll = true;
+    } else if (!std::strcmp(a, "--quiet")) {
+      o->quiet = true;
+    } else {
+      const char* v = value(a);
+      EP_RETURN_IF_ERROR(need(v, a));
+      if (!std::strcmp(a, "--model")) o->model = v;
+      else if (!std::strcmp(a, "--source")) o->source = v;
+      else if (!std::strcmp(a, "--task")) o->task = v;
+      else if (!std::strcmp(a, "--mode")) o->mode = v;
+      else if (!std::strcmp(a, "--out")) o->out = v;
+      else if (!std::strcmp(a, "--dump")) o->dump = v;
+      else if (!std::strcmp(a, "--poses")) o->poses = v;
+      else if (!std::strcmp(a, "--axis-align")) o->axis_align = v;
+      else if (!std::strcmp(a, "--up")) o->up = v;
+      else if (!std::strcmp(a, "--max-frames")) {
+        uint32_t n;
+        if (!parse_u32(v, &n)) return Status::error(StatusCode::kInvalidArgument, "--max-frames: '%s' is not a count", v);
+        o->max_frames = n;
+      } else if (!std::strcmp(a, "--every") || !std::strcmp(a, "--window") || !std::strcmp(a, "--voxels") ||
+                 !std::strcmp(a, "--max-boxes")) {
+        uint32_t n;
+        if (!parse_u32(v, &n) || n == 0) return Status::error(StatusCode::kInvalidArgument, "%s: '%s' is not a positive count", a, v);
+        if (!std::strcmp(a, "--every")) o->every = n;
+        else if (!std::strcmp(a, "--window")) o->window = n;
+        else if (!std::strcmp(a, "--voxels")) o->voxels = n;
+        else o->max_boxes = n;
+      } else {
+        return Status::error(StatusCode::kInvalidArgument, "unknown option '%s'", a);
+      }
+    }
+  }
+  if (o->model.empty()) return Status(StatusCode::kInvalidArgument, "--model FILE is required");
+  if (o->task != "detect") {
+    return Status::error(StatusCode::kUnsupported, "--task %s is not available in this build (detect is)", o->task.c_str());
+  }
+  if (o->mode != "continuous" && o->mode != "multiview") {
+    return Status::error(StatusCode::kInvalidArgument, "--mode must be continuous or multiview, not '%s'", o->mode.c_str());
+  }
+  return Status::ok();
+}
+
+}  // namespace ep::cli

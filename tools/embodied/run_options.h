@@ -1,0 +1,35 @@
+// Options of `embodied run` and `embodied bench`, parsed from the command line.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/status.h"
+
+namespace ep::cli {
+
+struct RunOptions {
+  std::string model;
+  std::string source = "synthetic:";
+  std::string task = "detect";
+  std::string mode = "continuous";  // continuous | multiview
+  std::string out = "-";            // JSON lines ('-' = stdout, '' = none)
+  std::string dump;                 // directory for intermediate tensors
+  std::string poses;                // a pose source URI (tum:FILE, tum:-, matrices:FILE, fixed:...)
+  std::string axis_align;           // source | identity | FILE | 16 numbers
+  std::string up;                   // +z | -y | x,y,z (builds an axis alignment from an up vector)
+  int64_t max_frames = -1;
+  uint32_t every = 1;
+  uint32_t window = 50;
+  uint32_t voxels = 0;              // 0 = the mode's default
+  uint32_t max_boxes = 0xFFFFFFFFu;
+  bool keep_pitch_roll = false;
+  bool quiet = false;
+};
+
+// argv[0] is the subcommand's name. kInvalidArgument with a message on a bad option; `help` set
+// when --help was given.
+Status parse_run_options(int argc, char** argv, RunOptions* out, bool* help);
+void print_run_usage(const char* command);
+
+}  // namespace ep::cli

@@ -5,15 +5,25 @@
       --width full|tiny --seed N --out X.pth
 
 The result is an mmengine-style dict {'meta': {...}, 'state_dict': {...}} with every official
-key and shape (models/<kind>.json, variant 'official' for full or 'tiny'). The values are chosen
-so that tests of the reference and the runtime are meaningful:
-  * batch-norm statistics and affine parameters are random, never identity (a wrong fold shows);
-  * convolutions use He-style scaling per fan-in (sparse 3x3x3 kernels count about 9 present
-    neighbours, the typical surface occupancy), the last conv of every residual branch is
-    scaled down, so activations stay O(1) through the deep networks;
-  * classification biases sit at the official prior -log(99) ~ -4.595 (0.01);
+key and shape (tools/model_defs.py from models/<kind>.json, variant 'official' for full or
+'tiny'). This is the one generator of the project: the converter tests, the reference's tests
+and scripts and the benchmarks all use it (import it, or run it).
+
+The values make tests of the reference and the runtime meaningful:
+  * batch-norm statistics and affine parameters are random, never identity (a wrong fold
+    shows); running_var > 0;
   * LayerNorms and the last regression layers are random (the official init leaves them at
-    identity / zero, which would hide bugs).
+    identity / zero, which would hide bugs);
+  * classification biases sit at the official prior -log(99) ~ -4.595 (0.01);
+  * weights are scaled per fan-in so that activations stay O(1) through every part of each
+    network at any width: std = sqrt(out_var / (fan_in * input_moment)), where fan_in counts
+    the inputs that typically reach one output (for sparse kernels, the present taps: see
+    model_defs.TAPS_*) and input_moment is the second moment of what the layer reads (1 for
+    centred inputs, 1/2 after a ReLU, ~0.64 after an ELU). Batch norms are near-neutral
+    (E[w^2 / var] ~ 1); the last conv and BN of a residual branch are scaled down so the
+    identity path dominates and deep stages do not grow. The prediction layers are scaled so a
+    random detector scores a moderate number of boxes above the 0.01 threshold (see
+    tools/reference/NOTES.md section 7 for the measured figures).
 Each tensor has its own generator seeded from (seed, key), so values do not depend on order.
 """
 
@@ -30,6 +40,45 @@ import model_defs as md  # noqa: E402
 
 PRIOR = -math.log(99.0)  # bias_init_with_prob(0.01)
 
+# Second moment of one input of a layer, by what it reads (model_defs.Conv.init).
+INPUT_MOMENT = {
+    "linear": 1.0,     # centred, unit variance (normalised images, LayerNorm outputs)
+    "block": 0.5,      # a residual block's output (rectified)
+    "fused": 1.0,      # fused image + point features (rectified), plus upsampled ones (ELU)
+    "he": 0.5,         # ReLU of a unit-variance pre-activation
+    "residual": 0.5,
+    # a projection shortcut is the block's output but for the final ReLU, which passes ~60% of
+    # the second moment (not half: the identity and BN offsets are not centred)
+    "shortcut": 0.5,
+    "elu": 0.645,      # ELU of N(0, 1)
+    "center": 0.6,     # prediction layers read ELU (detection) or ReLU (grounding) outputs
+    "cls": 0.6,
+    "reg": 0.6,
+}
+# Mean of one input, by what the layer reads: a batch norm after the layer has its running
+# mean at the layer's expected output mean (input mean times the sum of the channel's weights
+# over the taps that are present) plus noise, as after training. Rectified inputs are not
+# centred, and with a few channels (tiny widths) an uncentred channel is often cut to 0 by
+# the next ReLU for every row, which would hide errors in it.
+INPUT_MEAN = {"linear": 0.0, "block": 0.4, "fused": 0.4, "he": 0.4, "residual": 0.4, "shortcut": 0.5, "elu": 0.16}
+RESIDUAL_STD = 0.5       # last conv of a residual branch: output std relative to a plain layer
+# Output std of the prediction layers. Centerness and class logits set how many boxes a random
+# detector scores above 0.01 (sigmoid(cls) * sigmoid(center), cls around the prior): only the
+# tails pass, so the count is steep in these (doubling both gives 5 to 20 times the boxes).
+# Regression gives distances exp(scale * reg) of about 0.7..1.4 and varied rotations.
+CENTER_STD = 0.12
+CLS_STD = 0.12
+REG_STD = 0.4
+OUTPUT_STD = {"linear": 1.0, "block": 1.0, "fused": 1.0, "he": 1.0, "elu": 1.0, "shortcut": 1.0, "residual": RESIDUAL_STD,
+              "center": CENTER_STD, "cls": CLS_STD, "reg": REG_STD}
+
+# Batch norm: weight U(0.6, 1.4) and running_var U(0.6, 1.6) give E[w^2 / var] ~ 1.03, so a BN
+# neither grows nor shrinks its input on average; mean and bias N(0, 0.1). The BN that ends a
+# residual branch keeps small weights U(0.2, 0.5) (mmdet starts it at 0).
+BN_WEIGHT = (0.6, 1.4)
+BN_WEIGHT_RESIDUAL = (0.2, 0.5)
+BN_VAR = (0.6, 1.6)
+
 
 def generator(seed: int, key: str) -> torch.Generator:
     g = torch.Generator()
@@ -45,7 +94,8 @@ def uniform(g, shape, lo, hi):
     return torch.rand(shape, generator=g, dtype=torch.float32) * (hi - lo) + lo
 
 
-def conv_fan_in(e: md.Conv) -> int:
+def conv_fan_in(e: md.Conv) -> float:
+    """Inputs that typically reach one output of the layer."""
     if e.fan_in is not None:
         return e.fan_in
     s = e.shape
@@ -54,25 +104,37 @@ def conv_fan_in(e: md.Conv) -> int:
     if e.layout == "dense_t":
         return s[0]  # each output sees one kernel tap per input channel (stride = kernel)
     if e.layout == "me":
-        return s[-2]
+        return s[-2] * (s[0] if len(s) == 3 else 1)
     return s[1] * (s[2] if len(s) > 2 else 1)  # linear, conv1d
 
 
-def conv_weight(e: md.Conv, g) -> torch.Tensor:
-    fan = max(1, conv_fan_in(e))
-    std = {"he": math.sqrt(2.0 / fan), "residual": 0.5 * math.sqrt(2.0 / fan), "linear": math.sqrt(1.0 / fan),
-           "small": 0.01, "reg": 0.5 * math.sqrt(1.0 / fan)}[e.init]
-    return normal(g, e.shape, std)
+def conv_std(e: md.Conv) -> float:
+    if e.init not in OUTPUT_STD:
+        raise ValueError(f"{e.key}: unknown init '{e.init}'")
+    fan = max(1.0, float(conv_fan_in(e)))
+    return OUTPUT_STD[e.init] / math.sqrt(fan * INPUT_MOMENT[e.init])
 
 
-def batch_norm(prefix: str, c: int, seed: int, residual: bool) -> dict:
+def expected_mean(e: md.Conv, w: torch.Tensor) -> torch.Tensor:
+    """Expected output of each channel of layer e (weights w) for inputs of mean INPUT_MEAN."""
+    m = INPUT_MEAN.get(e.init, 0.0)
+    out_axis = md.OUT_AXIS[e.layout] % w.dim()
+    sums = w.sum(dim=[d for d in range(w.dim()) if d != out_axis])
+    taps = w.shape[0] if (e.layout == "me" and w.dim() == 3) else 1
+    present = 1.0
+    if e.fan_in is not None and e.layout == "me" and taps > 1:
+        present = min(1.0, e.fan_in / (w.shape[-2] * taps))
+    return sums * (m * present)
+
+
+def batch_norm(prefix: str, c: int, seed: int, residual: bool, mean=None) -> dict:
     g = generator(seed, prefix)
-    lo, hi = (0.2, 0.5) if residual else (0.6, 1.4)  # the last BN of a residual branch stays small
+    lo, hi = BN_WEIGHT_RESIDUAL if residual else BN_WEIGHT
     return {
         prefix + ".weight": uniform(g, (c,), lo, hi),
         prefix + ".bias": normal(g, (c,), 0.1),
-        prefix + ".running_mean": normal(g, (c,), 0.1),
-        prefix + ".running_var": uniform(g, (c,), 0.5, 1.5),
+        prefix + ".running_mean": normal(g, (c,), 0.1) + (0.0 if mean is None else mean),
+        prefix + ".running_var": uniform(g, (c,), *BN_VAR),
         prefix + ".num_batches_tracked": torch.tensor(1000, dtype=torch.int64),
     }
 
@@ -84,19 +146,20 @@ def param_value(e: md.Param, g) -> torch.Tensor:
     if e.init == "ln_bias":
         return normal(g, s, 0.1)
     if e.init == "embedding":
-        return normal(g, s, 0.5)
+        return normal(g, s, 0.5)  # word + position + type: variance 0.75 before the LayerNorm
     if e.init == "scale":
         return uniform(g, s, 0.6, 1.0)
     if e.init == "prior":
         return torch.full(s, PRIOR, dtype=torch.float32)
     if e.init == "bias":
         return normal(g, s, 0.05)
-    if e.init == "linear":
+    if e.init == "linear":  # attention projections reading LayerNorm outputs
         return normal(g, s, math.sqrt(1.0 / max(1, s[-1])))
     return normal(g, s, 0.1)
 
 
 def random_state_dict(kind: str, h: dict, seed: int, log=None) -> dict:
+    """Every official key of `kind` with the widths of the hyper-parameters h, seeded."""
     sd = {}
     entries = md.layout(kind, h)
     for n, e in enumerate(entries):
@@ -109,16 +172,44 @@ def random_state_dict(kind: str, h: dict, seed: int, log=None) -> dict:
             continue
         g = generator(seed, e.key)
         if isinstance(e, md.Conv):
-            sd[e.key] = conv_weight(e, g)
+            w = normal(g, e.shape, conv_std(e))
+            sd[e.key] = w
             if e.bias:
                 shape = e.bias_ckpt_shape()
                 sd[e.bias_key] = (torch.full(shape, PRIOR, dtype=torch.float32) if e.bias_init == "prior"
                                   else normal(g, shape, 0.1))
             if e.bn:
-                sd.update(batch_norm(e.bn, e.out_channels, seed, e.init == "residual"))
+                sd.update(batch_norm(e.bn, e.out_channels, seed, e.init == "residual", expected_mean(e, w)))
         else:
             sd[e.key] = param_value(e, g)
     return sd
+
+
+def variant_of(width: str) -> str:
+    if width not in ("full", "tiny"):
+        raise ValueError(f"unknown width '{width}' (expected full or tiny)")
+    return "official" if width == "full" else "tiny"
+
+
+def make_checkpoint(kind: str, width: str, seed: int = 0, log=None) -> dict:
+    """The mmengine-style checkpoint dict: meta (with the class names) and state_dict."""
+    variant = variant_of(width)
+    h = md.variant_hyper(kind, variant)
+    defn = md.load_definition(kind)
+    sd = random_state_dict(kind, h, seed, log)
+    classes = defn["class_names"][1:] if kind == "occupancy" else defn["class_names"]
+    return {"meta": {"note": "seeded random weights in the official layout, for tests",
+                     "kind": kind, "variant": variant, "seed": seed,
+                     "dataset_meta": {"classes": classes}},
+            "state_dict": sd}
+
+
+def write_checkpoint(kind: str, width: str, seed: int, out: str, log=None) -> dict:
+    """make_checkpoint saved with torch.save to `out` (folders created); returns the dict."""
+    ckpt = make_checkpoint(kind, width, seed, log)
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    torch.save(ckpt, out)
+    return ckpt
 
 
 def main(argv=None) -> int:
@@ -128,20 +219,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
-    variant = "official" if args.width == "full" else "tiny"
-    h = md.variant_hyper(args.kind, variant)
-    defn = md.load_definition(args.kind)
     log = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
-    log(f"make_random_checkpoint: {args.kind}/{variant}, seed {args.seed}")
-    sd = random_state_dict(args.kind, h, args.seed, log)
+    log(f"make_random_checkpoint: {args.kind}/{variant_of(args.width)}, seed {args.seed}")
+    sd = write_checkpoint(args.kind, args.width, args.seed, args.out, log)["state_dict"]
     n_params = sum(v.numel() for k, v in sd.items() if v.is_floating_point())
-    classes = defn["class_names"][1:] if args.kind == "occupancy" else defn["class_names"]
-    ckpt = {"meta": {"note": "seeded random weights in the official layout, for tests",
-                     "kind": args.kind, "variant": variant, "seed": args.seed,
-                     "dataset_meta": {"classes": classes}},
-            "state_dict": sd}
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    torch.save(ckpt, args.out)
     log(f"make_random_checkpoint: wrote {args.out}: {len(sd)} keys, {n_params / 1e6:.2f} M parameters")
     return 0
 

@@ -80,7 +80,17 @@ class Conv:
     bias: the layer has its own bias (ME biases are stored [1, O] in checkpoints).
     bn: prefix of the following batch norm (its .weight/.bias/.running_mean/...), or None.
     used: False for weights the inference path never reads (checked, not stored).
-    fan_in: inputs that typically reach one output (random initialisation only).
+    fan_in, init, bias_init: for random checkpoints only (tools/make_random_checkpoint.py).
+    fan_in: inputs that typically reach one output: input channels times the kernel taps that
+            are present (None: every tap of a dense kernel; see the TAPS_* constants).
+    init: what the layer reads and its role, which sets the weight scale:
+            linear  (input centred, second moment ~1: images, LayerNorm outputs),
+            block   (a residual block output: rectified, second moment ~1/2),
+            fused   (fused image + point features or their sum with upsampled ones, ~1),
+            he      (input after a ReLU), elu (input after batch norm + ELU),
+            residual (the last conv of a residual branch, input after a ReLU),
+            shortcut (a stage's projection shortcut: its block output is rectified again),
+            center / cls / reg (prediction layers of a head, input after an activation).
     """
     key: str
     shape: Tuple[int, ...]
@@ -89,8 +99,8 @@ class Conv:
     bn: Optional[str] = None
     used: bool = True
     optional: bool = False
-    fan_in: Optional[int] = None
-    init: str = "he"          # he (ReLU-like), linear, small (std 0.01), reg (last regression)
+    fan_in: Optional[float] = None
+    init: str = "he"
     bias_init: str = "normal"  # normal, prior (the 0.01 classification prior)
 
     @property
@@ -135,53 +145,74 @@ def bn_keys(prefix: str, c: int):
 # --------------------------------------------------------------------------------------------
 # Building blocks
 
+# Present taps of a 3x3x3 sparse kernel (of 27), as counted on indoor RGB-D scans (random
+# initialisation only): a submanifold conv on a backbone level sees a surface, a stage's
+# stride-2 conv a little less; after generative upsampling all 8 children of every kept voxel
+# exist, so a conv there sees a nearly full neighbourhood. A 1x1 stride-2 downsample reads one
+# input when the output's corner child exists (about half the outputs; the others get 0).
+TAPS_SURFACE = 14
+TAPS_STRIDED = 10
+TAPS_GENERATED = 22
+
 
 def resnet50_2d(prefix: str, stem: int, planes: List[int], blocks: List[int]) -> list:
     """mmdet ResNet (pytorch style, Bottleneck, expansion 4), every conv followed by BN."""
-    out = [Conv(prefix + "conv1.weight", (stem, 3, 7, 7), "dense", bn=prefix + "bn1")]
+    out = [Conv(prefix + "conv1.weight", (stem, 3, 7, 7), "dense", bn=prefix + "bn1", init="linear")]
     cin = stem
     for s, (p, nb) in enumerate(zip(planes, blocks), start=1):
         stride = 1 if s == 1 else 2
         for b in range(nb):
             lp = f"{prefix}layer{s}.{b}."
-            out.append(Conv(lp + "conv1.weight", (p, cin, 1, 1), "dense", bn=lp + "bn1"))
+            # conv1 and the shortcut read a block output
+            out.append(Conv(lp + "conv1.weight", (p, cin, 1, 1), "dense", bn=lp + "bn1", init="block"))
             out.append(Conv(lp + "conv2.weight", (p, p, 3, 3), "dense", bn=lp + "bn2"))
             out.append(Conv(lp + "conv3.weight", (4 * p, p, 1, 1), "dense", bn=lp + "bn3", init="residual"))
             if b == 0 and (stride != 1 or cin != 4 * p):
-                out.append(Conv(lp + "downsample.0.weight", (4 * p, cin, 1, 1), "dense", bn=lp + "downsample.1"))
+                out.append(Conv(lp + "downsample.0.weight", (4 * p, cin, 1, 1), "dense", bn=lp + "downsample.1",
+                                init="shortcut"))
             cin = 4 * p
     return out
 
 
 def mink_resnet34(prefix: str, cin: int, stem: int, chans: List[int], blocks: List[int]) -> list:
     """EmbodiedScan MinkResNet (BasicBlock), conv1 + instance norm + max pool, stride-2 stages."""
-    out = [Conv(prefix + "conv1.kernel", (27, cin, stem), "me", fan_in=cin * 9),
+    out = [Conv(prefix + "conv1.kernel", (27, cin, stem), "me", init="linear"),  # instance-normed
            Param(prefix + "norm1.weight", (1, stem), (stem,), init="ln_weight"),
            Param(prefix + "norm1.bias", (1, stem), (stem,), init="ln_bias")]
     c = stem
     for s, (p, nb) in enumerate(zip(chans, blocks), start=1):
         for b in range(nb):
             lp = f"{prefix}layer{s}.{b}."
-            out.append(Conv(lp + "conv1.kernel", (27, c, p), "me", bn=lp + "norm1.bn", fan_in=c * 9))
-            out.append(Conv(lp + "conv2.kernel", (27, p, p), "me", bn=lp + "norm2.bn", fan_in=p * 9,
-                            init="residual"))
-            if b == 0:  # every stage starts with stride 2
+            # conv1 reads a block output (second moment ~1). Every stage starts with a stride-2
+            # block whose 1x1 stride-2 shortcut reaches only about half of its rows: its branch
+            # is not scaled down like the others but carries half the variance (doubled fan-in).
+            taps = TAPS_STRIDED if b == 0 else TAPS_SURFACE
+            out.append(Conv(lp + "conv1.kernel", (27, c, p), "me", bn=lp + "norm1.bn", fan_in=c * taps,
+                            init="block"))
+            out.append(Conv(lp + "conv2.kernel", (27, p, p), "me", bn=lp + "norm2.bn",
+                            fan_in=p * TAPS_SURFACE * (2 if b == 0 else 1), init="he" if b == 0 else "residual"))
+            if b == 0:
                 out.append(Conv(lp + "downsample.0.kernel", (1, c, p), "me", bn=lp + "downsample.1.bn", fan_in=c))
             c = p
     return out
 
 
 def mink_top_down(prefix: str, in_chans: List[int], out_c: int) -> list:
-    """FCAF3D-style top-down blocks (detection head, grounding neck)."""
+    """FCAF3D-style top-down blocks (detection head, grounding neck), ELU after every BN.
+
+    out_block_i and up_block_i.0 read the level's (fused or united) features, up_block_i.3 an
+    ELU output; the generative transpose gives every child its one parent.
+    """
     out = []
     for i, c in enumerate(in_chans):
         if i > 0:
             cp = in_chans[i - 1]
-            out.append(Conv(f"{prefix}up_block_{i}.0.kernel", (8, c, cp), "me", bn=f"{prefix}up_block_{i}.1.bn", fan_in=c))
+            out.append(Conv(f"{prefix}up_block_{i}.0.kernel", (8, c, cp), "me", bn=f"{prefix}up_block_{i}.1.bn",
+                            fan_in=c, init="fused"))
             out.append(Conv(f"{prefix}up_block_{i}.3.kernel", (27, cp, cp), "me", bn=f"{prefix}up_block_{i}.4.bn",
-                            fan_in=cp * 9))
+                            fan_in=cp * TAPS_GENERATED, init="elu"))
         out.append(Conv(f"{prefix}out_block_{i}.0.kernel", (27, c, out_c), "me", bn=f"{prefix}out_block_{i}.1.bn",
-                        fan_in=c * 9))
+                        fan_in=c * TAPS_GENERATED, init="fused"))
     return out
 
 
@@ -199,9 +230,9 @@ def detection_layout(h: dict) -> list:
                          h["sparse.stage_channels"], h["sparse.stage_blocks"])
     hin, hout = h["head.in_channels"], h["head.out_channels"]
     out += mink_top_down("bbox_head.", hin, hout)
-    out.append(Conv("bbox_head.conv_center.kernel", (hout, 1), "me", init="linear"))
+    out.append(Conv("bbox_head.conv_center.kernel", (hout, 1), "me", init="center"))
     out.append(Conv("bbox_head.conv_reg.kernel", (hout, h["head.num_reg_outs"]), "me", init="reg"))
-    out.append(Conv("bbox_head.conv_cls.kernel", (hout, h["num_classes"]), "me", bias=True, init="small",
+    out.append(Conv("bbox_head.conv_cls.kernel", (hout, h["num_classes"]), "me", bias=True, init="cls",
                     bias_init="prior"))
     for i in range(len(hin)):
         out.append(Param(f"bbox_head.scales.{i}.scale", (), init="scale"))
@@ -210,9 +241,11 @@ def detection_layout(h: dict) -> list:
 
 def occupancy_layout(h: dict) -> list:
     out = resnet50_2d("backbone.", h["image.stem_channels"], h["image.stage_planes"], h["image.stage_blocks"])
-    f = h["fpn.out_channels"]
+    f, levels = h["fpn.out_channels"], len(_stage_out(h))
     for i, c in enumerate(_stage_out(h)):
-        out.append(Conv(f"neck.lateral_convs.{i}.conv.weight", (f, c, 1, 1), "dense", bias=True, init="linear"))
+        # P2 sums the four laterals (top-down pathway): each gets a quarter of the variance
+        out.append(Conv(f"neck.lateral_convs.{i}.conv.weight", (f, c, 1, 1), "dense", bias=True, init="he",
+                        fan_in=c * levels))
     for i in range(len(_stage_out(h))):
         out.append(Conv(f"neck.fpn_convs.{i}.conv.weight", (f, f, 3, 3), "dense", bias=True, init="linear",
                         used=(i == 0)))
@@ -225,7 +258,8 @@ def occupancy_layout(h: dict) -> list:
         for b in range(nb):
             lp = f"neck_3d.down_layer_{i}.{b}."
             cin = chans[i - 1] if (i > 0 and b == 0) else c
-            out.append(Conv(lp + "conv1.weight", (c, cin, 3, 3, 3), "dense", bn=lp + "norm1"))
+            out.append(Conv(lp + "conv1.weight", (c, cin, 3, 3, 3), "dense", bn=lp + "norm1", init="fused"
+                            if i == 0 else "he"))  # the first reads the fused volume
             out.append(Conv(lp + "conv2.weight", (c, c, 3, 3, 3), "dense", bn=lp + "norm2", init="residual"))
             if i > 0 and b == 0:
                 out.append(Conv(lp + "downsample.0.weight", (c, cin, 1, 1, 1), "dense", bn=lp + "downsample.1"))
@@ -237,16 +271,15 @@ def occupancy_layout(h: dict) -> list:
         out.append(Conv(f"neck_3d.out_block_{i}.0.weight", (oc, c, 3, 3, 3), "dense", bn=f"neck_3d.out_block_{i}.1",
                         used=(i == 0)))
     for i in range(len(nblocks)):
-        out.append(Conv(f"bbox_head.occ.{i}.weight", (h["num_classes"], oc, 1, 1, 1), "dense", init="linear",
+        out.append(Conv(f"bbox_head.occ.{i}.weight", (h["num_classes"], oc, 1, 1, 1), "dense", init="he",
                         used=(i == 0)))
     return out
 
 
 def _posembed(prefix: str, cin: int, d: int, used: bool = True) -> list:
     return [Conv(prefix + "position_embedding_head.0.weight", (d, cin, 1), "conv1d", bias=True,
-                 bn=prefix + "position_embedding_head.1", used=used),
-            Conv(prefix + "position_embedding_head.3.weight", (d, d, 1), "conv1d", bias=True, init="linear",
-                 used=used)]
+                 bn=prefix + "position_embedding_head.1", used=used, init="linear"),  # reads boxes / xyz
+            Conv(prefix + "position_embedding_head.3.weight", (d, d, 1), "conv1d", bias=True, used=used)]
 
 
 def grounding_layout(h: dict) -> list:
@@ -255,7 +288,7 @@ def grounding_layout(h: dict) -> list:
                          h["sparse.stage_channels"], h["sparse.stage_blocks"])
     nin, nout = h["neck.in_channels"], h["neck.out_channels"]
     out += mink_top_down("neck_3d.", nin, nout)
-    out.append(Conv("neck_3d.conv_cls.kernel", (nout, h["neck.num_classes"]), "me", bias=True, init="small",
+    out.append(Conv("neck_3d.conv_cls.kernel", (nout, h["neck.num_classes"]), "me", bias=True, init="cls",
                     bias_init="prior"))
     # RoBERTa (transformers RobertaModel)
     H, I, V = h["text.hidden_size"], h["text.intermediate_size"], h["text.vocab_size"]
@@ -274,7 +307,7 @@ def grounding_layout(h: dict) -> list:
         out += [Param(lp + "attention.output.LayerNorm.weight", (H,), init="ln_weight"),
                 Param(lp + "attention.output.LayerNorm.bias", (H,), init="ln_bias")]
         out.append(Conv(lp + "intermediate.dense.weight", (I, H), "linear", bias=True, init="linear"))
-        out.append(Conv(lp + "output.dense.weight", (H, I), "linear", bias=True, init="linear"))
+        out.append(Conv(lp + "output.dense.weight", (H, I), "linear", bias=True))  # reads GELU outputs
         out += [Param(lp + "output.LayerNorm.weight", (H,), init="ln_weight"),
                 Param(lp + "output.LayerNorm.bias", (H,), init="ln_bias")]
     out.append(Conv(t + "pooler.dense.weight", (H, H), "linear", bias=True, init="linear", used=False, optional=True))
@@ -286,8 +319,8 @@ def grounding_layout(h: dict) -> list:
             out += [Param(lp + f"{a}.attn.in_proj_weight", (3 * D, D), init="linear"),
                     Param(lp + f"{a}.attn.in_proj_bias", (3 * D,), init="bias")]
             out.append(Conv(lp + f"{a}.attn.out_proj.weight", (D, D), "linear", bias=True, init="linear"))
-        out.append(Conv(lp + "ffn.layers.0.0.weight", (F, D), "linear", bias=True))
-        out.append(Conv(lp + "ffn.layers.1.weight", (D, F), "linear", bias=True, init="linear"))
+        out.append(Conv(lp + "ffn.layers.0.0.weight", (F, D), "linear", bias=True, init="linear"))
+        out.append(Conv(lp + "ffn.layers.1.weight", (D, F), "linear", bias=True))  # reads ReLU outputs
         for n in range(4):
             out += [Param(lp + f"norms.{n}.weight", (D,), init="ln_weight"),
                     Param(lp + f"norms.{n}.bias", (D,), init="ln_bias")]
@@ -301,7 +334,7 @@ def grounding_layout(h: dict) -> list:
         alias = None if j == 0 else "bbox_head.cls_branches.0.bias"
         out.append(Param(f"bbox_head.cls_branches.{j}.bias", (1,), init="prior", alias_of=alias))
     for j in range(h["head.num_pred_layers"]):
-        for n, shp, init in ((0, (D, D), "he"), (2, (D, D), "he"), (4, (R, D), "reg")):
+        for n, shp, init in ((0, (D, D), "linear"), (2, (D, D), "he"), (4, (R, D), "reg")):
             wk, bk = f"bbox_head.reg_branches.{j}.{n}.weight", f"bbox_head.reg_branches.{j}.{n}.bias"
             if j == 0:
                 out.append(Conv(wk, shp, "linear", bias=True, init=init))

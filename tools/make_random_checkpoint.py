@@ -158,10 +158,16 @@ def param_value(e: md.Param, g) -> torch.Tensor:
     return normal(g, s, 0.1)
 
 
-def random_state_dict(kind: str, h: dict, seed: int, log=None) -> dict:
-    """Every official key of `kind` with the widths of the hyper-parameters h, seeded."""
+def random_state_dict(kind: str, h: dict, seed: int, log=None, prefixes=None) -> dict:
+    """Every official key of `kind` with the widths of the hyper-parameters h, seeded.
+
+    prefixes: only the keys that start with one of these (e.g. ("backbone.",) for the 2D
+    backbone alone); the values do not depend on it.
+    """
     sd = {}
     entries = md.layout(kind, h)
+    if prefixes is not None:
+        entries = [e for e in entries if e.key.startswith(tuple(prefixes))]
     for n, e in enumerate(entries):
         if log and n % 50 == 0:
             log(f"  {n}/{len(entries)} layers")

@@ -6,6 +6,7 @@ import unittest
 SOURCE_DIR = os.environ.get("EP_SOURCE_DIR",
                             os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 sys.path.insert(0, os.path.join(SOURCE_DIR, "tools", "reference"))
+sys.path.insert(0, os.path.join(SOURCE_DIR, "tools"))      # make_random_checkpoint, model_defs
 DATA_DIR = os.path.join(SOURCE_DIR, "..", "shared", "data")
 
 
@@ -27,13 +28,17 @@ def main():
     sys.exit(0)
 
 
+def tiny_state_dict(seed=0):
+    """A tiny-width random detection state_dict (tools/make_random_checkpoint.py)."""
+    import make_random_checkpoint as mrc
+    return mrc.make_checkpoint("detection", "tiny", seed)["state_dict"]
+
+
 def tiny_checkpoint(folder, seed=0):
     """A tiny-width random detection checkpoint (official layout) saved under folder."""
-    import torch
-    from epref.random_checkpoint import detection_state_dict
+    import make_random_checkpoint as mrc
     path = os.path.join(folder, f"tiny_{seed}.pth")
-    torch.save({"meta": {"dataset_meta": {"classes": [f"c{i}" for i in range(284)]}},
-                "state_dict": detection_state_dict(seed, "tiny")}, path)
+    mrc.write_checkpoint("detection", "tiny", seed, path)
     return path
 
 

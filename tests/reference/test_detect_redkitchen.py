@@ -6,6 +6,7 @@ import tempfile
 import unittest
 
 import numpy as np
+import torch
 
 import refcase
 
@@ -25,6 +26,7 @@ class Redkitchen(unittest.TestCase):
         cls.dump = os.path.join(cls.tmp.name, "dump")
         cls.out = os.path.join(cls.tmp.name, "out.jsonl")
         ckpt = refcase.tiny_checkpoint(cls.tmp.name)
+        cls.names = torch.load(ckpt)["meta"]["dataset_meta"]["classes"]
         cls.proc = refcase.run_tool("detect.py", "--checkpoint", ckpt, "--source", "frames:" + SCENE,
                                     "--mode", "multiview", "--every", "10", "--max-frames", "10",
                                     "--dump", cls.dump, "--out", cls.out)
@@ -46,7 +48,8 @@ class Redkitchen(unittest.TestCase):
         self.assertEqual(len(a["boxes"]), len(labels))
         b = a["boxes"][0]
         self.assertEqual(set(b), {"center", "size", "euler_zxy", "label", "label_id", "score"})
-        self.assertEqual(b["label"], f"c{b['label_id']}")
+        self.assertEqual(len(self.names), 284)
+        self.assertTrue(all(box["label"] == self.names[box["label_id"]] for box in a["boxes"]))
         self.assertTrue(all(box["euler_zxy"][1:] == [0.0, 0.0] for box in a["boxes"]))
 
     def test_views_dumped_once(self):
@@ -123,6 +126,20 @@ class Redkitchen(unittest.TestCase):
         self.assertTrue(np.all(load(d, "scores") > np.float32(0.01)))
         self.assertTrue(np.all(np.diff(labels) >= 0))                      # by class
         self.assertTrue(np.isfinite(final).all())
+
+    def test_random_checkpoint_keeps_activations_order_one(self):
+        # tools/make_random_checkpoint.py: O(1) activations through the 2D and sparse
+        # backbones, the fusion and the head; a moderate number of boxes, all finite
+        from dump_stats import dump_stats
+        s = dump_stats(self.dump)
+        self.assertTrue(s["finite"])
+        for name, v in s["rms"].items():
+            if name.endswith(("_center", "_cls_dev")):
+                self.assertTrue(0.02 < v < 1.0, f"{name} rms {v}")
+            else:
+                self.assertTrue(0.2 < v < 4.0, f"{name} rms {v}")
+        self.assertTrue(200 <= s["boxes"] <= 20000, s["boxes"])
+        self.assertLess(s["pairs_above_threshold"], 0.1 * 284 * s["candidates"])
 
 
 if __name__ == "__main__":

@@ -6,10 +6,9 @@ import unittest
 import numpy as np
 import torch
 
-import refcase  # noqa: F401
+import refcase
 from epref.detector import Detector, DetectorConfig
 from epref.dump import Dumper
-from epref.random_checkpoint import detection_state_dict
 
 
 class Repeatable(unittest.TestCase):
@@ -28,7 +27,7 @@ class Repeatable(unittest.TestCase):
         proj[:, 0, 2] = proj[:, 1, 2] = 240.0
         proj[:, 0, 0] = proj[:, 1, 1] = 300.0
         scale = torch.ones(2, 1, 2)
-        det = Detector(detection_state_dict(2, "tiny"), DetectorConfig(mode="continuous"))
+        det = Detector(refcase.tiny_state_dict(2), DetectorConfig(mode="continuous"))
         with tempfile.TemporaryDirectory() as tmp, torch.no_grad():
             da, db = os.path.join(tmp, "a"), os.path.join(tmp, "b")
             det.run(pts, maps, proj, scale, Dumper(da))

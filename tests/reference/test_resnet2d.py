@@ -6,9 +6,8 @@ import numpy as np
 import torch
 from torch import nn
 
-import refcase  # noqa: F401
+import refcase
 from epref.checkpoint import Params
-from epref.random_checkpoint import detection_state_dict
 from epref.resnet2d import resnet_forward
 
 
@@ -44,7 +43,7 @@ class Block(nn.Module):
 
 class ResNet(unittest.TestCase):
     def test_matches_modules(self):
-        sd = detection_state_dict(3, "tiny")
+        sd = refcase.tiny_state_dict(3)
         x = torch.randn(2, 3, 96, 64)
         got = resnet_forward(x, Params(sd))
         y = nn.Sequential(conv(sd, "backbone.conv1.weight", 2, 3), bn(sd, "backbone.bn1"),

@@ -5,7 +5,8 @@ MinkResNet34 on ~100 000 voxels, per layer and total, median of --repeat runs.
   /usr/bin/python3 tools/reference/bench_encoders.py [--threads N] [--repeat R]
       [--voxels 100000] [--source frames:DIR] [--only resnet|mink] [--json FILE]
 
-Weights are seeded random in the official layout (the timing does not depend on values).
+Weights are seeded random in the official layout (tools/make_random_checkpoint.py: base 16 is
+the detection backbone, base 64 the occupancy one; the timing does not depend on values).
 The voxels are real: the views of SOURCE (default ../shared/data/7scenes-redkitchen) are
 added, every 5th, until their 1 cm voxels number at least --voxels; the first --voxels are used.
 """
@@ -17,6 +18,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
@@ -24,10 +26,17 @@ import torch  # noqa: E402
 from epref.checkpoint import Params  # noqa: E402
 from epref.minkresnet import minkresnet_forward  # noqa: E402
 from epref.pipeline import depth_points  # noqa: E402
-from epref.random_checkpoint import detection_state_dict, resnet_keys  # noqa: E402
-from epref.random_checkpoint import _Gen  # noqa: E402
 from epref.sources import open_source  # noqa: E402
 from epref.sparse import SparseTensor, voxelize  # noqa: E402
+import make_random_checkpoint as mrc  # noqa: E402
+import model_defs as md  # noqa: E402
+
+RESNET_KIND = {16: "detection", 64: "occupancy"}   # official ResNet50 base widths
+
+
+def official_weights(kind: str, prefix: str) -> Params:
+    """Seeded random weights of one part (keys starting with prefix) of an official network."""
+    return Params(mrc.random_state_dict(kind, md.variant_hyper(kind, "official"), 0, prefixes=(prefix,)))
 
 
 class LayerTimer:
@@ -60,9 +69,7 @@ def timed(fn, repeat):
 
 def bench_resnet(base, size, repeat):
     from epref.resnet2d import resnet_forward
-    sd = {}
-    resnet_keys(sd, _Gen(0), base)
-    p = Params(sd)
+    p = official_weights(RESNET_KIND[base], "backbone.")
     x = torch.randn(1, 3, size, size, generator=torch.Generator().manual_seed(0))
     return timed(lambda hook: resnet_forward(x, p, hook=hook), repeat)
 
@@ -79,7 +86,7 @@ def real_voxels(source, count):
 
 
 def bench_mink(x, repeat):
-    p = Params(detection_state_dict(0, "full"))
+    p = official_weights("detection", "backbone_3d.")
     return timed(lambda hook: minkresnet_forward(x, p, hook=hook), repeat)
 
 

@@ -279,6 +279,41 @@ class RandomCheckpoints(unittest.TestCase):
         self.assertGreater(g["bbox_head.reg_branches.0.4.weight"].abs().max().item(), 0.05)
         self.assertAlmostEqual(g["bbox_head.cls_branches.0.bias"].item(), -4.59512, places=4)
 
+    def test_every_kind_meaningful(self):
+        # issue 3 and CONFIRMED.md 8/16: BN statistics and affine random (running_var > 0), every
+        # LayerNorm and regression layer random, classification biases at the prior, all finite
+        for kind in md.KINDS:
+            sd = sd_of(kind)
+            entries = md.layout(kind, md.variant_hyper(kind, "tiny"))
+            self.assertTrue(all(torch.isfinite(v).all() for v in sd.values() if v.is_floating_point()), kind)
+            bns = [e.bn for e in entries if isinstance(e, md.Conv) and e.bn]
+            self.assertGreater(len(bns), 10, kind)
+            for b in bns:
+                w, bias, mean, var = (sd[f"{b}.{n}"] for n in ("weight", "bias", "running_mean", "running_var"))
+                self.assertTrue(bool((var > 0).all()), b)
+                for t, ident in ((w, 1.0), (bias, 0.0), (mean, 0.0), (var, 1.0)):
+                    self.assertGreater((t - ident).abs().mean().item(), 0.02, b)
+            norms = [e.key for e in entries if isinstance(e, md.Param) and e.init == "ln_weight"]
+            for k in norms:
+                self.assertGreater((sd[k] - 1).abs().mean().item(), 0.05, k)
+                self.assertGreater(sd[k.replace("weight", "bias")].abs().mean().item(), 0.02, k)
+            for e in entries:
+                if isinstance(e, md.Conv) and e.bias_init == "prior":
+                    self.assertTrue(torch.allclose(sd[e.bias_key], torch.tensor(mrc.PRIOR)), e.key)
+                if isinstance(e, md.Conv) and e.init == "reg":
+                    self.assertGreater(sd[e.key].std().item(), 0.02, e.key)
+
+    def test_scale_per_fan_in(self):
+        # every layer has a known init, and std^2 * fan_in is the same at both widths: the
+        # variance a layer passes on does not depend on the width
+        for kind in md.KINDS:
+            per_width = [{e.key: mrc.conv_std(e) ** 2 * mrc.conv_fan_in(e)
+                          for e in md.layout(kind, md.variant_hyper(kind, v)) if isinstance(e, md.Conv)}
+                         for v in ("tiny", "official")]
+            self.assertEqual(per_width[0].keys(), per_width[1].keys())
+            for k, v in per_width[0].items():
+                self.assertAlmostEqual(v, per_width[1][k], places=5, msg=k)
+
     def test_official_key_counts(self):
         # The spec's key counts for the official checkpoints (D1: 646, D2: 1067).
         for kind, n in (("occupancy", 646), ("grounding", 1067), ("detection", 605)):

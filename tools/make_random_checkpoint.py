@@ -16,14 +16,15 @@ The values make tests of the reference and the runtime meaningful:
     identity / zero, which would hide bugs);
   * classification biases sit at the official prior -log(99) ~ -4.595 (0.01);
   * weights are scaled per fan-in so that activations stay O(1) through every part of each
-    network at any width: std = sqrt(out_var / (fan_in * input_moment)), where fan_in counts
+    network at any width: std = out_std / sqrt(fan_in * input_moment), where fan_in counts
     the inputs that typically reach one output (for sparse kernels, the present taps: see
     model_defs.TAPS_*) and input_moment is the second moment of what the layer reads (1 for
     centred inputs, 1/2 after a ReLU, ~0.64 after an ELU). Batch norms are near-neutral
-    (E[w^2 / var] ~ 1); the last conv and BN of a residual branch are scaled down so the
-    identity path dominates and deep stages do not grow. The prediction layers are scaled so a
-    random detector scores a moderate number of boxes above the 0.01 threshold (see
-    tools/reference/NOTES.md section 7 for the measured figures).
+    (E[w^2 / var] ~ 1) and centred (running_mean at the expected mean of the layer's output);
+    the last conv and BN of a residual branch, and attention output projections, are scaled
+    down so the identity path dominates: deep stages do not grow and tokens stay distinct.
+    The prediction layers are scaled so a random detector scores a moderate number of boxes
+    above the 0.01 threshold (tools/reference/NOTES.md section 7 has the measured figures).
 Each tensor has its own generator seeded from (seed, key), so values do not depend on order.
 """
 
@@ -43,33 +44,38 @@ PRIOR = -math.log(99.0)  # bias_init_with_prob(0.01)
 # Second moment of one input of a layer, by what it reads (model_defs.Conv.init).
 INPUT_MOMENT = {
     "linear": 1.0,     # centred, unit variance (normalised images, LayerNorm outputs)
+    "he": 0.5,         # ReLU of a centred unit-variance pre-activation
     "block": 0.5,      # a residual block's output (rectified)
-    "fused": 1.0,      # fused image + point features (rectified), plus upsampled ones (ELU)
-    "he": 0.5,         # ReLU of a unit-variance pre-activation
     "residual": 0.5,
-    # a projection shortcut is the block's output but for the final ReLU, which passes ~60% of
-    # the second moment (not half: the identity and BN offsets are not centred)
-    "shortcut": 0.5,
+    "fused": 1.0,      # fused image + point features (rectified), plus upsampled ones (ELU)
     "elu": 0.645,      # ELU of N(0, 1)
+    "branch": 1.0,
     "center": 0.6,     # prediction layers read ELU (detection) or ReLU (grounding) outputs
     "cls": 0.6,
     "reg": 0.6,
 }
-# Mean of one input, by what the layer reads: a batch norm after the layer has its running
-# mean at the layer's expected output mean (input mean times the sum of the channel's weights
-# over the taps that are present) plus noise, as after training. Rectified inputs are not
-# centred, and with a few channels (tiny widths) an uncentred channel is often cut to 0 by
-# the next ReLU for every row, which would hide errors in it.
-INPUT_MEAN = {"linear": 0.0, "block": 0.4, "fused": 0.4, "he": 0.4, "residual": 0.4, "shortcut": 0.5, "elu": 0.16}
-RESIDUAL_STD = 0.5       # last conv of a residual branch: output std relative to a plain layer
+# Mean of one input, by what the layer reads. A batch norm after the layer has its running
+# mean at the layer's expected output mean (this times the sum of the channel's weights over
+# the present taps) plus noise, as after training, so its channels are centred. Otherwise a
+# rectified input gives every output channel an offset of random sign, and with few channels
+# (tiny widths) many channels are cut to 0 by the next ReLU on every row, hiding errors there.
+INPUT_MEAN = {"he": 0.4, "block": 0.4, "residual": 0.4, "fused": 0.4, "elu": 0.16}
+# Last conv of a residual branch: output std relative to a plain layer (with its small BN).
+RESIDUAL_STD = 0.5
+# Attention output projections (text encoder, decoder): random attention mostly averages the
+# values, which is the same for every token; at full scale it would make all tokens (queries)
+# alike after a few post-LayerNorm layers (rank collapse), so that a wrong position or mask
+# would hardly show. At 0.3 the text tokens keep ~40% of their own signal after 12 layers.
+BRANCH_STD = 0.3
 # Output std of the prediction layers. Centerness and class logits set how many boxes a random
 # detector scores above 0.01 (sigmoid(cls) * sigmoid(center), cls around the prior): only the
 # tails pass, so the count is steep in these (doubling both gives 5 to 20 times the boxes).
 # Regression gives distances exp(scale * reg) of about 0.7..1.4 and varied rotations.
-CENTER_STD = 0.12
-CLS_STD = 0.12
+CENTER_STD = 0.11
+CLS_STD = 0.11
 REG_STD = 0.4
-OUTPUT_STD = {"linear": 1.0, "block": 1.0, "fused": 1.0, "he": 1.0, "elu": 1.0, "shortcut": 1.0, "residual": RESIDUAL_STD,
+OUTPUT_STD = {"linear": 1.0, "he": 1.0, "block": 1.0, "fused": 1.0, "elu": 1.0,
+              "residual": RESIDUAL_STD, "branch": BRANCH_STD,
               "center": CENTER_STD, "cls": CLS_STD, "reg": REG_STD}
 
 # Batch norm: weight U(0.6, 1.4) and running_var U(0.6, 1.6) give E[w^2 / var] ~ 1.03, so a BN
@@ -112,18 +118,19 @@ def conv_std(e: md.Conv) -> float:
     if e.init not in OUTPUT_STD:
         raise ValueError(f"{e.key}: unknown init '{e.init}'")
     fan = max(1.0, float(conv_fan_in(e)))
-    return OUTPUT_STD[e.init] / math.sqrt(fan * INPUT_MOMENT[e.init])
+    return e.scale * OUTPUT_STD[e.init] / math.sqrt(fan * INPUT_MOMENT[e.init])
 
 
 def expected_mean(e: md.Conv, w: torch.Tensor) -> torch.Tensor:
-    """Expected output of each channel of layer e (weights w) for inputs of mean INPUT_MEAN."""
+    """Expected output of each channel of layer e (weights w) for inputs of mean INPUT_MEAN.
+
+    The sum of a channel's weights times the share of them that typically reaches an output
+    (fan-in over all inputs: the present taps of a sparse kernel, 1/8 for stride-2 transposes).
+    """
     m = INPUT_MEAN.get(e.init, 0.0)
     out_axis = md.OUT_AXIS[e.layout] % w.dim()
     sums = w.sum(dim=[d for d in range(w.dim()) if d != out_axis])
-    taps = w.shape[0] if (e.layout == "me" and w.dim() == 3) else 1
-    present = 1.0
-    if e.fan_in is not None and e.layout == "me" and taps > 1:
-        present = min(1.0, e.fan_in / (w.shape[-2] * taps))
+    present = min(1.0, conv_fan_in(e) * w.shape[out_axis] / w.numel())
     return sums * (m * present)
 
 

@@ -89,8 +89,9 @@ class Conv:
             fused   (fused image + point features or their sum with upsampled ones, ~1),
             he      (input after a ReLU), elu (input after batch norm + ELU),
             residual (the last conv of a residual branch, input after a ReLU),
-            shortcut (a stage's projection shortcut: its block output is rectified again),
+            branch  (the output projection of an attention block, input centred),
             center / cls / reg (prediction layers of a head, input after an activation).
+    scale: an extra factor on the weight std.
     """
     key: str
     shape: Tuple[int, ...]
@@ -101,6 +102,7 @@ class Conv:
     optional: bool = False
     fan_in: Optional[float] = None
     init: str = "he"
+    scale: float = 1.0         # extra factor on the weight std
     bias_init: str = "normal"  # normal, prior (the 0.01 classification prior)
 
     @property
@@ -127,7 +129,7 @@ class Param:
     file_shape: Optional[Tuple[int, ...]] = None  # None: same as shape
     used: bool = True
     optional: bool = False
-    init: str = "normal"  # normal, ln_weight, ln_bias, embedding, scale, prior
+    init: str = "normal"  # normal, ln_weight, ln_bias, embedding, scale, prior, bias, linear
     alias_of: Optional[str] = None  # must equal that key's tensor; only the original is stored
 
 
@@ -169,7 +171,7 @@ def resnet50_2d(prefix: str, stem: int, planes: List[int], blocks: List[int]) ->
             out.append(Conv(lp + "conv3.weight", (4 * p, p, 1, 1), "dense", bn=lp + "bn3", init="residual"))
             if b == 0 and (stride != 1 or cin != 4 * p):
                 out.append(Conv(lp + "downsample.0.weight", (4 * p, cin, 1, 1), "dense", bn=lp + "downsample.1",
-                                init="shortcut"))
+                                init="block"))
             cin = 4 * p
     return out
 
@@ -183,16 +185,17 @@ def mink_resnet34(prefix: str, cin: int, stem: int, chans: List[int], blocks: Li
     for s, (p, nb) in enumerate(zip(chans, blocks), start=1):
         for b in range(nb):
             lp = f"{prefix}layer{s}.{b}."
-            # conv1 reads a block output (second moment ~1). Every stage starts with a stride-2
+            # conv1 and the shortcut read a block output. Every stage starts with a stride-2
             # block whose 1x1 stride-2 shortcut reaches only about half of its rows: its branch
-            # is not scaled down like the others but carries half the variance (doubled fan-in).
+            # is not scaled down like the others but carries half the variance.
             taps = TAPS_STRIDED if b == 0 else TAPS_SURFACE
             out.append(Conv(lp + "conv1.kernel", (27, c, p), "me", bn=lp + "norm1.bn", fan_in=c * taps,
                             init="block"))
-            out.append(Conv(lp + "conv2.kernel", (27, p, p), "me", bn=lp + "norm2.bn",
-                            fan_in=p * TAPS_SURFACE * (2 if b == 0 else 1), init="he" if b == 0 else "residual"))
+            out.append(Conv(lp + "conv2.kernel", (27, p, p), "me", bn=lp + "norm2.bn", fan_in=p * TAPS_SURFACE,
+                            init="he" if b == 0 else "residual", scale=0.5 ** 0.5 if b == 0 else 1.0))
             if b == 0:
-                out.append(Conv(lp + "downsample.0.kernel", (1, c, p), "me", bn=lp + "downsample.1.bn", fan_in=c))
+                out.append(Conv(lp + "downsample.0.kernel", (1, c, p), "me", bn=lp + "downsample.1.bn", fan_in=c,
+                                init="block"))
             c = p
     return out
 
@@ -303,11 +306,11 @@ def grounding_layout(h: dict) -> list:
         lp = f"{t}encoder.layer.{i}."
         for n in ("query", "key", "value"):
             out.append(Conv(lp + f"attention.self.{n}.weight", (H, H), "linear", bias=True, init="linear"))
-        out.append(Conv(lp + "attention.output.dense.weight", (H, H), "linear", bias=True, init="linear"))
+        out.append(Conv(lp + "attention.output.dense.weight", (H, H), "linear", bias=True, init="branch"))
         out += [Param(lp + "attention.output.LayerNorm.weight", (H,), init="ln_weight"),
                 Param(lp + "attention.output.LayerNorm.bias", (H,), init="ln_bias")]
         out.append(Conv(lp + "intermediate.dense.weight", (I, H), "linear", bias=True, init="linear"))
-        out.append(Conv(lp + "output.dense.weight", (H, I), "linear", bias=True))  # reads GELU outputs
+        out.append(Conv(lp + "output.dense.weight", (H, I), "linear", bias=True, init="residual"))  # reads GELU
         out += [Param(lp + "output.LayerNorm.weight", (H,), init="ln_weight"),
                 Param(lp + "output.LayerNorm.bias", (H,), init="ln_bias")]
     out.append(Conv(t + "pooler.dense.weight", (H, H), "linear", bias=True, init="linear", used=False, optional=True))
@@ -318,9 +321,9 @@ def grounding_layout(h: dict) -> list:
         for a in ("self_attn", "cross_attn_text", "cross_attn"):
             out += [Param(lp + f"{a}.attn.in_proj_weight", (3 * D, D), init="linear"),
                     Param(lp + f"{a}.attn.in_proj_bias", (3 * D,), init="bias")]
-            out.append(Conv(lp + f"{a}.attn.out_proj.weight", (D, D), "linear", bias=True, init="linear"))
+            out.append(Conv(lp + f"{a}.attn.out_proj.weight", (D, D), "linear", bias=True, init="branch"))
         out.append(Conv(lp + "ffn.layers.0.0.weight", (F, D), "linear", bias=True, init="linear"))
-        out.append(Conv(lp + "ffn.layers.1.weight", (D, F), "linear", bias=True))  # reads ReLU outputs
+        out.append(Conv(lp + "ffn.layers.1.weight", (D, F), "linear", bias=True, init="residual"))  # reads ReLU
         for n in range(4):
             out += [Param(lp + f"norms.{n}.weight", (D,), init="ln_weight"),
                     Param(lp + f"norms.{n}.bias", (D,), init="ln_bias")]

@@ -8,8 +8,8 @@
 //
 // One dispatch per window slot (the slot's maps are one binding). Per-frame parameters come
 // from a block the host writes before each submit (params[]): the new view's slot, the evicted
-// slot, and per slot an active flag, its projection and scale factors. Rows below the
-// counts[old_rows] existed before this frame.
+// slot, the entry holding the evicted view's projection, and per slot an active flag, its
+// projection and scale factors. Rows below counts[old_rows] existed before this frame.
 //   MODE 0: subtract the evicted view's samples from the old rows (before its slot is reused)
 //   MODE 1: add the new view to the old rows, and every active view to the new rows
 //   MODE 2: fused[r] = [sparse[r], count > 0 ? sum / count : 0] (channel concatenation)
@@ -51,9 +51,11 @@ float div(float a, float b) {
 #endif
 }
 
-// Adds (sign = 1) or subtracts (sign = -1) slot `slot`'s sample of row r.
-void accumulate(uint r, float sign) {
-  const uint base = kHeader + p.slot * kSlotWords;
+// Adds (sign = 1) or subtracts (sign = -1) the sample of row r in this slot's map, projected
+// with parameter entry `entry` (the slot's own, or the evicted view's: its slot already holds
+// the new view's parameters when the frame is submitted).
+void accumulate(uint r, float sign, uint entry) {
+  const uint base = kHeader + entry * kSlotWords;
   const ivec3 c = coords[r].xyz;
   precise vec3 pt = vec3(c) * p.voxel_size;
   float proj[3];
@@ -95,9 +97,9 @@ void main() {
   const bool slot_active = params[kHeader + p.slot * kSlotWords] != 0u;
   if (MODE == 0) {
     if (params[1] != p.slot || r >= old_rows) return;
-    accumulate(r, -1.0);
+    accumulate(r, -1.0, params[2]);
   } else {
     const bool is_new_view = params[0] == p.slot;
-    if (r < old_rows ? is_new_view : slot_active) accumulate(r, 1.0);
+    if (r < old_rows ? is_new_view : slot_active) accumulate(r, 1.0, p.slot);
   }
 }

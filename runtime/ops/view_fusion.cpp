@@ -49,10 +49,12 @@ Status dispatch(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t mode, ui
 
 }  // namespace
 
-void write_view_params_header(std::span<uint32_t> params, uint32_t new_slot, uint32_t evict_slot) {
+void write_view_params_header(std::span<uint32_t> params, uint32_t new_slot, uint32_t evict_slot,
+                              uint32_t evicted_entry) {
   params[0] = new_slot;
   params[1] = evict_slot;
-  params[2] = params[3] = 0;
+  params[2] = evicted_entry;
+  params[3] = 0;
 }
 
 void write_view_params_slot(std::span<uint32_t> params, uint32_t slot, const ViewSlotParams& v) {

@@ -4,9 +4,11 @@
 // subtracted exactly the way it was added; the fused row is [sparse, sum / count].
 //
 // The per-frame parameter block (host-written, uint32 words): word 0 the new view's slot, word
-// 1 the evicted slot (kNoSlot for none), words 2..3 reserved; then per slot 20 words: active
-// flag, the 4x4 projection K_c inv(A T_v) row-major (float bits), the x and y scale factors
-// (480 / image width, 480 / image height), one reserved word.
+// 1 the evicted slot (kNoSlot for none), word 2 the entry with the evicted view's parameters,
+// word 3 reserved; then per entry 20 words: active flag, the 4x4 projection K_c inv(A T_v)
+// row-major (float bits), the x and y scale factors (480 / image width, 480 / image height),
+// one reserved word. There are slots + 1 entries: entry `slots` holds the evicted view, whose
+// slot entry already describes the new view.
 #pragma once
 
 #include <array>
@@ -22,14 +24,18 @@ namespace ep::ops {
 
 constexpr uint32_t kNoSlot = 0xFFFFFFFFu;
 constexpr uint32_t kViewParamsHeader = 4, kViewParamsSlotWords = 20;
-inline uint64_t view_params_bytes(uint32_t slots) { return uint64_t(kViewParamsHeader + slots * kViewParamsSlotWords) * 4; }
+inline uint64_t view_params_bytes(uint32_t slots) {
+  return uint64_t(kViewParamsHeader + (slots + 1) * kViewParamsSlotWords) * 4;
+}
 
 struct ViewSlotParams {
   bool active = false;
   std::array<float, 16> projection{};  // row-major
   float scale_x = 1.f, scale_y = 1.f;
 };
-void write_view_params_header(std::span<uint32_t> params, uint32_t new_slot, uint32_t evict_slot);
+// `evicted_entry`: the entry holding the evicted view's parameters (normally `slots`).
+void write_view_params_header(std::span<uint32_t> params, uint32_t new_slot, uint32_t evict_slot,
+                              uint32_t evicted_entry = kNoSlot);
 void write_view_params_slot(std::span<uint32_t> params, uint32_t slot, const ViewSlotParams& v);
 
 struct ViewFusionLevel {

@@ -261,7 +261,7 @@ Status Detector::Impl::build(const model::ModelFile& model) {
   if (!continuous) {
     EP_ASSIGN_OR_RETURN(host_points, take<float>(arena, size_t(cap.window_views) * cap.points_per_frame * 3, "view points"));
   }
-  slot_params.assign(N, ops::ViewSlotParams{});
+  slot_params.assign(N + 1, ops::ViewSlotParams{});  // + the evicted view's entry
   slot_frame.assign(N, -1);
 
   // Start-up work: the empty voxel table; pipelines compile on first use, so run once now.

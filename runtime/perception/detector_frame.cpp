@@ -91,8 +91,11 @@ Status Detector::Impl::stage_frame(const FrameInput& f, uint32_t slot, uint32_t 
     EP_RETURN_IF_ERROR(graph->write(depth_words, f.depth, uint64_t(f.depth_width) * f.depth_height * 2));
   }
 
-  // The view in the window: projection into the original colour image, then the resize.
+  // The view in the window: projection into the original colour image, then the resize. The
+  // evicted view's parameters move to the extra entry: its subtraction still needs them.
   EP_ASSIGN_OR_RETURN(Mat4f proj, projection_matrix(f.cam2img, f.axis_align, f.cam2global));
+  const uint32_t N = cap.window_views;
+  if (evict != ops::kNoSlot) slot_params[N] = slot_params[evict];
   ops::ViewSlotParams& sp = slot_params[slot];
   sp.active = true;
   sp.projection = proj;
@@ -101,9 +104,9 @@ Status Detector::Impl::stage_frame(const FrameInput& f, uint32_t slot, uint32_t 
   slot_frame[slot] = f.index;
   auto* words = static_cast<uint32_t*>(graph->host_pointer(view_params));
   if (!words) return Status(StatusCode::kInternal, "view parameters are not host-visible");
-  std::span<uint32_t> params(words, ops::view_params_bytes(cap.window_views) / 4);
-  ops::write_view_params_header(params, slot, evict);
-  for (uint32_t s = 0; s < cap.window_views; ++s) ops::write_view_params_slot(params, s, slot_params[s]);
+  std::span<uint32_t> params(words, ops::view_params_bytes(N) / 4);
+  ops::write_view_params_header(params, slot, evict, evict != ops::kNoSlot ? N : ops::kNoSlot);
+  for (uint32_t s = 0; s <= N; ++s) ops::write_view_params_slot(params, s, slot_params[s]);
   return Status::ok();
 }
 

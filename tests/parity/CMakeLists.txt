@@ -12,3 +12,10 @@ target_link_libraries(test_detection_parity PRIVATE ep_test_support ep_alloc_acc
 add_test(NAME parity_detection COMMAND test_detection_parity)
 set_tests_properties(parity_detection PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900
   ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};EP_PARITY_DIR=${EP_PARITY_DIR}")
+
+# The whole `embodied run` (depth -> points, both encoders, fusion, head, NMS) against the
+# reference's answers: multi-view, and continuous with a 2-view window (evictions included).
+add_test(NAME parity_embodied_run
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_detection_run.py $<TARGET_FILE:embodied> ${EP_PARITY_DIR})
+set_tests_properties(parity_embodied_run PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

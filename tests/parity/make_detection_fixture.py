@@ -42,6 +42,11 @@ def main():
     run([py, os.path.join(ROOT, "tools", "reference", "detect.py"), "--checkpoint", ckpt, "--source", "frames:" + data,
          "--mode", args.mode, "--every", str(args.every), "--max-frames", str(args.views),
          "--dump", os.path.join(args.out, "dump"), "--out", os.path.join(args.out, "reference.jsonl")])
+    # Continuous mode with a 2-view window over 5 frames: three evictions, so the runtime's
+    # incremental volume is checked against the batch computation over each window.
+    run([py, os.path.join(ROOT, "tools", "reference", "detect.py"), "--checkpoint", ckpt, "--source", "frames:" + data,
+         "--mode", "continuous", "--every", "10", "--max-frames", "5", "--window", "2",
+         "--dump", os.path.join(args.out, "dump_continuous"), "--out", os.path.join(args.out, "reference_continuous.jsonl")])
     return 0
 
 

@@ -31,6 +31,7 @@ def main(argv=None) -> int:
     ap.add_argument("--max-frames", type=int, help="use at most N views (after --every)")
     ap.add_argument("--every", type=int, default=1, help="use every K-th view")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (1 = deterministic)")
+    ap.add_argument("--window", type=int, help="continuous: fuse only the last N views (default: all)")
     ap.add_argument("--keep-pitch-roll", action="store_true",
                     help="output the decoded pitch and roll instead of the official zeros")
     args = ap.parse_args(argv)
@@ -53,7 +54,7 @@ def main(argv=None) -> int:
         out = open(args.out, "w", encoding="utf-8")
     try:
         with torch.no_grad():
-            for answer in run_source(scene, detector, args.dump, log):
+            for answer in run_source(scene, detector, args.dump, log, window=args.window):
                 if out:
                     write_line(out, answer_record(answer, names, args.keep_pitch_roll))
     except (OSError, ValueError) as e:

@@ -84,11 +84,14 @@ def prepare_views(scene: Scene, detector: Detector, dump: Dumper):
 
 
 def run_source(scene: Scene, detector: Detector, dump_root: Optional[str] = None,
-               log: Callable[[str], None] = None, answer_at=None) -> Iterator[Answer]:
+               log: Callable[[str], None] = None, answer_at=None, window: Optional[int] = None) -> Iterator[Answer]:
     """Yields one Answer (multi-view) or one per view (continuous), in order.
 
     answer_at (continuous): the positions k in the selected views to answer at; the others
     only add their points (an answer depends on views 0..k alone, so skipping is exact).
+    window (continuous): fuse only the last `window` views (k - window + 1 .. k) with the points
+    of views 0..k, the batch computation the runtime's windowed incremental volume must equal;
+    None fuses all views 0..k (the official behaviour).
     """
     dump = Dumper(dump_root)
     maps, proj, scale, image_ms = prepare_views(scene, detector, dump)
@@ -107,8 +110,9 @@ def run_source(scene: Scene, detector: Detector, dump_root: Optional[str] = None
         if answer_at is not None and k not in answer_at:
             continue
         pts = np.concatenate(clouds)
-        det = detector.run(torch.from_numpy(pts), [m[:k + 1] for m in maps], proj[:k + 1],
-                           scale[:k + 1], dump.sub(frame_name(v)) if dump else None)
+        lo = 0 if window is None else max(0, k - window + 1)
+        det = detector.run(torch.from_numpy(pts), [m[lo:k + 1] for m in maps], proj[lo:k + 1],
+                           scale[lo:k + 1], dump.sub(frame_name(v)) if dump else None)
         det.latency_ms["image"] = image_ms[k]
         det.latency_ms["image_views_0_to_k"] = float(sum(image_ms[:k + 1]))
         if log:

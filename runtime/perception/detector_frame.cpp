@@ -218,9 +218,10 @@ Status Detector::Impl::post_process(int64_t frame, const FrameInput* f) {
       rb.key[i] = sigmoid(m) * sigmoid(row[nets::kPredCenter]);
       rb.order[i] = i;
     }
-    if (rows > nms_pre) {
-      std::stable_sort(rb.order.begin(), rb.order.begin() + n,
-                       [&](uint32_t a, uint32_t b) { return rb.key[a] > rb.key[b]; });
+    if (rows > nms_pre) {  // best first, ties to the lower row (std::sort: no scratch buffer)
+      std::sort(rb.order.begin(), rb.order.begin() + n, [&](uint32_t a, uint32_t b) {
+        return rb.key[a] != rb.key[b] ? rb.key[a] > rb.key[b] : rb.source[a] < rb.source[b];
+      });
     }
     for (uint32_t j = 0; j < n; ++j) {
       const uint32_t i = rb.order[j];

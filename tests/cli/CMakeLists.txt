@@ -1,0 +1,27 @@
+# The embodied tool end to end: answers for every frame of real and generated sources, the
+# documented JSON keys, and clear failures on bad arguments.
+set(EP_TINY_MODEL_DIR ${CMAKE_CURRENT_BINARY_DIR}/tiny_model)
+set(EP_TINY_MODEL ${EP_TINY_MODEL_DIR}/tiny-detection.epm)
+add_test(NAME cli_tiny_model COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_tiny_model.py ${EP_TINY_MODEL_DIR})
+set_tests_properties(cli_tiny_model PROPERTIES FIXTURES_SETUP tiny_model TIMEOUT 300)
+
+set(EP_DATA ${CMAKE_SOURCE_DIR}/../shared/data)
+function(ep_cli_run name source answers)
+  add_test(NAME cli_run_${name}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_run.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL}
+                   ${source} ${answers} ${ARGN})
+  set_tests_properties(cli_run_${name} PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600 SKIP_RETURN_CODE 77
+                       ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+endfunction()
+ep_cli_run(synthetic "synthetic:?frames=4&width=160&height=120" 4)
+ep_cli_run(synthetic_multiview "synthetic:?frames=3&width=160&height=120" 1 --mode multiview)
+ep_cli_run(sun3d frames:${EP_DATA}/sun3d-mit_76_studyroom 5)
+ep_cli_run(redkitchen frames:${EP_DATA}/7scenes-redkitchen 10 --every 10)
+
+# Bad input: a one-line reason on stderr and a non-zero exit.
+add_test(NAME cli_run_refuses_missing_model COMMAND embodied run --model /nonexistent.epm --source synthetic:)
+set_tests_properties(cli_run_refuses_missing_model PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli_run_refuses_bad_source COMMAND embodied run --model ${EP_TINY_MODEL} --source nonsense:xyz)
+set_tests_properties(cli_run_refuses_bad_source PROPERTIES WILL_FAIL TRUE FIXTURES_REQUIRED tiny_model)
+add_test(NAME cli_run_refuses_bad_mode COMMAND embodied run --model ${EP_TINY_MODEL} --mode sideways)
+set_tests_properties(cli_run_refuses_bad_mode PROPERTIES WILL_FAIL TRUE FIXTURES_REQUIRED tiny_model)

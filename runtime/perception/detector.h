@@ -121,6 +121,9 @@ class Detector {
   // Bytes planned on the device (per category) and on the host.
   const vk::Footprint& device_footprint() const;
   uint64_t host_bytes() const;
+  // Copies the xyz of the voxel set's representatives (the points the network sees) into `out`
+  // (3 floats per voxel); returns how many were copied.
+  Expected<uint32_t> copy_voxel_points(std::span<float> out) const;
   // Writes the last answer's intermediate tensors (docs/dump-names.md) under `dir` (options.dump).
   Status write_dump(const std::string& dir) const;
 

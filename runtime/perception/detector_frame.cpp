@@ -197,6 +197,15 @@ Status Detector::finish() {
   return d.post_process(last, nullptr);
 }
 
+Expected<uint32_t> Detector::copy_voxel_points(std::span<float> out) const {
+  const Impl& d = *impl_;
+  const uint32_t n = std::min<uint32_t>(d.answer.voxels, static_cast<uint32_t>(out.size() / 3));
+  const auto* feats = static_cast<const float*>(d.graph->host_pointer(d.l0.feats.tensor));
+  if (!feats) return Status(StatusCode::kUnsupported, "voxel features are not host-visible on this device");
+  for (uint32_t i = 0; i < n; ++i) std::memcpy(&out[size_t(i) * 3], feats + size_t(i) * 4, 12);
+  return n;
+}
+
 Status Detector::Impl::post_process(int64_t frame, const FrameInput* f) {
   const auto t0 = Clock::now();
   EP_RETURN_IF_ERROR(graph->read(counts, counts_host.data(), kCountWords * 4));

@@ -18,6 +18,7 @@
 #include "perception/detection_json.h"
 #include "perception/detector.h"
 #include "source_factory.h"
+#include "tools/embodied/box_outputs.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/run_options.h"
 #include "vk/context.h"
@@ -206,6 +207,20 @@ int cmd_run(int argc, char** argv) {
   if (!det) return fail("detector", det.status());
   AnswerWriter writer;
   if (Status s = writer.open(o.out, **det); !s.is_ok()) return fail("output", s);
+  BoxOutputs box_outputs;
+  if (Status s = box_outputs.open(o.overlay, o.ply, cap.image_width, cap.image_height, cap.voxels, cap.max_boxes); !s.is_ok()) {
+    return fail("outputs", s);
+  }
+  auto write_box_outputs = [&](int64_t frame, const perception::FrameInput* colour) -> Status {
+    if (!box_outputs.enabled()) return Status::ok();
+    std::span<const float> pts;
+    if (box_outputs.wants_points()) {
+      auto n = (*det)->copy_voxel_points(box_outputs.point_buffer());
+      if (!n) return n.status();
+      pts = box_outputs.point_buffer().subspan(0, size_t(*n) * 3);
+    }
+    return box_outputs.write(frame, colour, (*det)->answer(), (*det)->class_names(), pts);
+  };
 
   auto queue = drivers::FrameQueue::create(4, info.capacities(),
                                            info.live ? drivers::QueuePolicy::kDropOldest : drivers::QueuePolicy::kWait);
@@ -232,8 +247,16 @@ int cmd_run(int argc, char** argv) {
       continue;
     }
     ++frames;
-    Status s = (*det)->push_frame(to_input(*f));
+    const perception::FrameInput input = to_input(*f);
+    Status s = (*det)->push_frame(input);
     const int64_t index = static_cast<int64_t>(f->index);
+    if (s.is_ok() && !multiview) {
+      if (Status b = write_box_outputs(index, &input); !b.is_ok()) {
+        (*queue)->end_read();
+        exit_code = fail("overlay/ply", b);
+        break;
+      }
+    }
     (*queue)->end_read();
     if (!s.is_ok()) {
       if (s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kCapacityExceeded) {
@@ -275,6 +298,7 @@ int cmd_run(int argc, char** argv) {
       if (!o.dump.empty()) {
         if (Status d = (*det)->write_dump(o.dump); !d.is_ok()) exit_code = fail("dump", d);
       }
+      if (Status b = write_box_outputs((*det)->answer().frame, nullptr); !b.is_ok()) exit_code = fail("ply", b);
     }
   }
   if (exit_code == 0 && capture.end_status().code() != StatusCode::kOk &&

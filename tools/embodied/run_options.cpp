@@ -23,6 +23,7 @@ void print_run_usage(const char* command) {
                "                    [--out FILE.jsonl|-] [--dump DIR] [--max-frames N] [--every K]\n"
                "                    [--poses POSES] [--axis-align source|identity|FILE|16 numbers] [--up +z|-y|x,y,z]\n"
                "                    [--window N] [--voxels N] [--max-boxes N] [--keep-pitch-roll] [--quiet]\n"
+               "                    [--overlay DIR] [--ply DIR]\n"
                "  SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
                "          openni2:[URI], libcamera:ID, synthetic:[?frames=N] (default synthetic:)\n"
                "  Writes one JSON object per answer (continuous: per frame; multiview: one for the source).\n",
@@ -57,6 +58,8 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       else if (!std::strcmp(a, "--mode")) o->mode = v;
       else if (!std::strcmp(a, "--out")) o->out = v;
       else if (!std::strcmp(a, "--dump")) o->dump = v;
+      else if (!std::strcmp(a, "--overlay")) o->overlay = v;
+      else if (!std::strcmp(a, "--ply")) o->ply = v;
       else if (!std::strcmp(a, "--poses")) o->poses = v;
       else if (!std::strcmp(a, "--axis-align")) o->axis_align = v;
       else if (!std::strcmp(a, "--up")) o->up = v;

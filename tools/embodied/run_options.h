@@ -15,6 +15,8 @@ struct RunOptions {
   std::string mode = "continuous";  // continuous | multiview
   std::string out = "-";            // JSON lines ('-' = stdout, '' = none)
   std::string dump;                 // directory for intermediate tensors
+  std::string overlay;              // directory for overlay PNGs (boxes projected into the image)
+  std::string ply;                  // directory for PLY files (voxel points and box wireframes)
   std::string poses;                // a pose source URI (tum:FILE, tum:-, matrices:FILE, fixed:...)
   std::string axis_align;           // source | identity | FILE | 16 numbers
   std::string up;                   // +z | -y | x,y,z (builds an axis alignment from an up vector)

@@ -17,20 +17,6 @@ vk::View act(vk::GraphBuilder& g, const char* name, uint64_t bytes) {
   return g.tensor(name, bytes, vk::MemoryCategory::kActivations);
 }
 
-SparseTensor make_set(vk::GraphBuilder& g, const char* name, uint32_t channels, uint32_t capacity, int32_t stride,
-                      CountSlots& counts, bool with_table) {
-  SparseTensor t;
-  t.channels = channels;
-  t.capacity = capacity;
-  t.stride = stride;
-  t.count_index = counts.take();
-  const std::string n(name);
-  t.coords = act(g, (n + " coords").c_str(), uint64_t(capacity) * 16);
-  t.feats = act(g, (n + " feats").c_str(), ops::sparse_feature_bytes(capacity, channels));
-  if (with_table) t.table = make_voxel_table(g, name, ops::voxel_table_slots(capacity, capacity), vk::MemoryCategory::kActivations);
-  return t;
-}
-
 // Copies `bytes` of an activation into a new state tensor for --dump (debug builds of the graph).
 vk::TensorId dump_copy(vk::GraphBuilder& g, const char* name, vk::View src, uint64_t bytes) {
   vk::TensorId t = g.tensor(name, bytes, vk::MemoryCategory::kState);
@@ -122,9 +108,9 @@ Expected<Fcaf3dHead> Fcaf3dHead::load(vk::GraphBuilder& g, WeightStore& store, c
       L.up_bias = store.add(g, up + ".bias", std::move(pb));
       EP_ASSIGN_OR_RETURN(L.up_conv, load_sparse_conv(g, store, src, key(spec.prefix, "up_block_", l + 1, ".3"), 27, c, c,
                                                       ops::Activation::kElu, false, children));
-      L.children = make_set(g, "head children", c, children, in[l].stride, counts, true);
-      L.united = make_set(g, "head union", c, united, in[l].stride, counts, false);
-      L.kept = make_set(g, "head kept", c, rows_capacity, in[l].stride, counts, true);
+      L.children = make_sparse_tensor(g, "head children", c, children, in[l].stride, counts, true);
+      L.united = make_sparse_tensor(g, "head union", c, united, in[l].stride, counts, false);
+      L.kept = make_sparse_tensor(g, "head kept", c, rows_capacity, in[l].stride, counts, true);
       L.new_total = counts.take();
       L.kept_total = counts.take();
       L.equal_total = counts.take();

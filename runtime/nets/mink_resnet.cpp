@@ -10,20 +10,6 @@ std::string block_name(const std::string& prefix, int stage, uint32_t block, con
   return prefix + ".layer" + std::to_string(stage + 1) + "." + std::to_string(block) + "." + what;
 }
 
-SparseTensor make_level(vk::GraphBuilder& g, const char* name, uint32_t channels, uint32_t capacity, int32_t stride,
-                        CountSlots& counts) {
-  SparseTensor t;
-  t.channels = channels;
-  t.capacity = capacity;
-  t.stride = stride;
-  t.count_index = counts.take();
-  const std::string n(name);
-  t.coords = g.tensor(n + " coords", uint64_t(capacity) * 16, vk::MemoryCategory::kActivations);
-  t.feats = g.tensor(n + " feats", ops::sparse_feature_bytes(capacity, channels), vk::MemoryCategory::kActivations);
-  t.table = make_voxel_table(g, name, ops::voxel_table_slots(capacity, capacity), vk::MemoryCategory::kActivations);
-  return t;
-}
-
 vk::View scratch_feats(vk::GraphBuilder& g, const SparseTensor& t, const char* name) {
   return g.tensor(name, ops::sparse_feature_bytes(t.capacity, t.channels), vk::MemoryCategory::kActivations);
 }
@@ -88,15 +74,15 @@ Expected<MinkResNet> MinkResNet::load(vk::GraphBuilder& g, WeightStore& store, c
     for (int j = 0; j < i; ++j) if (spec.level_capacity[j]) c = std::min(c, spec.level_capacity[j]);
     return c;
   };
-  net.s2_ = make_level(g, "sparse s2", spec.stem_channels, level_cap(0), 2, counts);
-  net.s4_ = make_level(g, "sparse s4", spec.stem_channels, level_cap(1), 4, counts);
+  net.s2_ = make_sparse_tensor(g, "sparse s2", spec.stem_channels, level_cap(0), 2, counts);
+  net.s4_ = make_sparse_tensor(g, "sparse s4", spec.stem_channels, level_cap(1), 4, counts);
   net.norm_.count_index = net.s2_.count_index;
   net.norm_.capacity = net.s2_.capacity;
   net.stem_.params.out_capacity = net.s2_.capacity;
   uint32_t cin = spec.stem_channels;
   for (int s = 0; s < 4; ++s) {
     const uint32_t c = spec.channels[s];
-    net.levels_[s] = make_level(g, "sparse level", c, level_cap(2 + s), 8 << s, counts);
+    net.levels_[s] = make_sparse_tensor(g, "sparse level", c, level_cap(2 + s), 8 << s, counts);
     const uint32_t lcap = net.levels_[s].capacity;
     for (uint32_t b = 0; b < spec.blocks[s]; ++b) {
       Block blk;

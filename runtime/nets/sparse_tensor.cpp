@@ -2,7 +2,25 @@
 
 #include <string>
 
+#include "ops/sparse_conv.h"
+
 namespace ep::nets {
+
+SparseTensor make_sparse_tensor(vk::GraphBuilder& g, const char* name, uint32_t channels, uint32_t capacity,
+                                int32_t stride, CountSlots& counts, bool with_table) {
+  SparseTensor t;
+  t.channels = channels;
+  t.capacity = capacity;
+  t.stride = stride;
+  t.count_index = counts.take();
+  const std::string n(name);
+  t.coords = g.tensor(n + " coords", uint64_t(capacity) * 16, vk::MemoryCategory::kActivations);
+  t.feats = g.tensor(n + " feats", ops::sparse_feature_bytes(capacity, channels), vk::MemoryCategory::kActivations);
+  if (with_table) {
+    t.table = make_voxel_table(g, name, ops::voxel_table_slots(capacity, capacity), vk::MemoryCategory::kActivations);
+  }
+  return t;
+}
 
 ops::VoxelTable make_voxel_table(vk::GraphBuilder& g, const char* name, uint32_t slots, vk::MemoryCategory category) {
   ops::VoxelTable t;

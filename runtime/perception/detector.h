@@ -44,7 +44,9 @@ struct DetectorCapacities {
   uint32_t voxels = 500000;           // rows of the 1 cm voxel set (continuous: accumulated)
   float surface_m2 = 100.f;           // sizes the coarser sparse levels (nets::level_capacities)
   uint32_t head_rows = 200000;        // cap on the head's generated and united rows per level
-  uint32_t max_boxes = 20000;         // boxes one answer can hold
+  // Boxes one answer can hold; 0 = the worst case, every class of every nms_pre candidate
+  // (4 levels x nms_pre x classes). Beyond it the best are kept and the rest counted.
+  uint32_t max_boxes = 0;
 };
 
 struct DetectorOptions {

@@ -230,6 +230,7 @@ Status Detector::Impl::build(const model::ModelFile& model) {
   // --- host memory: one arena --------------------------------------------------------------
   const uint32_t P = nets::pred_row_floats(classes);
   const uint32_t max_candidates = 4 * nms_pre;
+  if (cap.max_boxes == 0) cap.max_boxes = max_candidates * classes;
   nms_capacity = {max_candidates, classes, 250000};
   const size_t nms_bytes = rotated_nms_workspace_bytes(nms_capacity);
   size_t host = nms_bytes + 4096;

@@ -62,7 +62,7 @@ perception::FrameInput to_input(const Frame& f) {
 
 class AnswerWriter {
  public:
-  Status open(const std::string& path, const perception::Detector& det) {
+  Status open(const std::string& path, const perception::Detector& det, uint32_t max_boxes) {
     if (path.empty()) return Status::ok();
     file_ = path == "-" ? stdout : std::fopen(path.c_str(), "w");
     if (!file_) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
@@ -70,10 +70,10 @@ class AnswerWriter {
     for (const std::string& n : det.class_names()) names_.push_back(n);
     size_t longest = 8;
     for (const std::string& n : det.class_names()) longest = std::max(longest, n.size());
-    buffer_.resize(64 * 1024 + perception::detection_json_bytes_per_box(longest) * 20000);
-    boxes_.reserve(20000 * 9);
-    labels_.reserve(20000);
-    scores_.reserve(20000);
+    buffer_.resize(64 * 1024 + perception::detection_json_bytes_per_box(longest) * max_boxes);
+    boxes_.reserve(size_t(max_boxes) * 9);
+    labels_.reserve(max_boxes);
+    scores_.reserve(max_boxes);
     return Status::ok();
   }
   Status write(const perception::Detector& det, uint64_t dropped_frames) {
@@ -206,7 +206,7 @@ int cmd_run(int argc, char** argv) {
                                           cap, dopt);
   if (!det) return fail("detector", det.status());
   AnswerWriter writer;
-  if (Status s = writer.open(o.out, **det); !s.is_ok()) return fail("output", s);
+  if (Status s = writer.open(o.out, **det, o.max_boxes); !s.is_ok()) return fail("output", s);
   BoxOutputs box_outputs;
   if (Status s = box_outputs.open(o.overlay, o.ply, cap.image_width, cap.image_height, cap.voxels, cap.max_boxes); !s.is_ok()) {
     return fail("outputs", s);

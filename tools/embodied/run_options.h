@@ -24,7 +24,7 @@ struct RunOptions {
   uint32_t every = 1;
   uint32_t window = 50;
   uint32_t voxels = 0;              // 0 = the mode's default
-  uint32_t max_boxes = 0xFFFFFFFFu;
+  uint32_t max_boxes = 100000;      // boxes written per answer (the best; the rest are counted)
   bool keep_pitch_roll = false;
   bool quiet = false;
 };

@@ -18,3 +18,10 @@ target_link_libraries(bench_rotated_nms PRIVATE ep_runtime benchmark::benchmark)
 # Depth to points on the device.
 add_executable(bench_depth_points bench_depth_points.cpp)
 target_link_libraries(bench_depth_points PRIVATE ep_bench_support)
+
+# The encoders (ResNet50, MinkResNet34) per block with seeded random weights from the test
+# networks' generators; bench/run_encoders.sh runs it beside the PyTorch reference.
+add_executable(bench_encoders bench_encoders.cpp ${CMAKE_SOURCE_DIR}/tests/nets/resnet_cpu.cpp
+                              ${CMAKE_SOURCE_DIR}/tests/nets/mink_cpu.cpp)
+target_include_directories(bench_encoders PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_link_libraries(bench_encoders PRIVATE ep_bench_support)

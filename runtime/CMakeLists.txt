@@ -8,6 +8,7 @@ add_library(ep_core STATIC
   core/host_arena.cpp
   core/alloc_stats.cpp
   core/log.cpp
+  core/process_memory.cpp
 )
 target_include_directories(ep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ep_core PUBLIC Threads::Threads)

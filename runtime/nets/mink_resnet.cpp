@@ -127,6 +127,7 @@ Expected<MinkResNet> MinkResNet::load(vk::GraphBuilder& g, WeightStore& store, c
 Status MinkResNet::record(vk::GraphBuilder& g, const SparseTensor& input, vk::View counts) const {
   if (input.capacity > spec_.capacity) return Status(StatusCode::kInvalidArgument, "MinkResNet: input larger than planned");
   // Stem: conv1 (stride 2) -> instance norm + ReLU -> max pool (stride 2).
+  if (block_stages_) g.begin_stage("stem");
   EP_RETURN_IF_ERROR(record_downsampled_set(g, input, s2_, scratch_, counts, scratch_counts_));
   vk::View nbr = nbr_tensor(g, s2_, 27);
   EP_RETURN_IF_ERROR(record_map(g, s2_, input, 3, nbr, counts));
@@ -142,6 +143,7 @@ Status MinkResNet::record(vk::GraphBuilder& g, const SparseTensor& input, vk::Vi
   const SparseTensor* prev = &s4_;
   for (int s = 0; s < 4; ++s) {
     const SparseTensor& lvl = levels_[s];
+    if (block_stages_) g.begin_stage("layer" + std::to_string(s + 1) + ".0");
     EP_RETURN_IF_ERROR(record_downsampled_set(g, *prev, lvl, scratch_, counts, scratch_counts_));
     vk::View down_nbr = nbr_tensor(g, lvl, 27);
     EP_RETURN_IF_ERROR(record_map(g, lvl, *prev, 3, down_nbr, counts));
@@ -153,6 +155,7 @@ Status MinkResNet::record(vk::GraphBuilder& g, const SparseTensor& input, vk::Vi
     for (size_t b = 0; b < stages_[s].size(); ++b) {
       const Block& blk = stages_[s][b];
       const bool first = b == 0;
+      if (block_stages_ && !first) g.begin_stage("layer" + std::to_string(s + 1) + "." + std::to_string(b));
       vk::View t = scratch_feats(g, lvl, "block t");
       EP_RETURN_IF_ERROR(record_layer(g, blk.conv1, x, first ? down_nbr : same_nbr, lvl, t, {}, counts));
       vk::View identity = x;

@@ -53,6 +53,10 @@ class MinkResNet {
 
   const MinkResNetSpec& spec() const { return spec_; }
 
+  // Benchmarks: record() begins a timed stage per block ("stem", "layer1.0", ...: the names of
+  // the reference's hooks; a stage's coordinate set and kernel maps join its first block).
+  void set_block_stages(bool on) { block_stages_ = on; }
+
  private:
   struct Block {
     SparseConvLayer conv1, conv2;
@@ -69,6 +73,7 @@ class MinkResNet {
   SetScratch scratch_;
   uint32_t scratch_counts_ = 0;
   vk::TensorId norm_scratch_ = vk::kNoTensor;
+  bool block_stages_ = false;
 };
 
 }  // namespace ep::nets

@@ -107,6 +107,7 @@ std::array<FeatureMap, 4> ResNet::output_shapes() const {
 Expected<std::array<FeatureMap, 4>> ResNet::record(vk::GraphBuilder& g, vk::View input,
                                                    std::array<vk::View, 4> outputs) const {
   std::array<FeatureMap, 4> maps = output_shapes();
+  if (block_stages_) g.begin_stage("stem");
   vk::View stem_out = activation(g, "resnet stem", stem_.output_bytes());
   EP_RETURN_IF_ERROR(stem_.record(g, input, stem_out));
   vk::View x = activation(g, "resnet pool", pool_.out_floats() * 4);
@@ -114,6 +115,7 @@ Expected<std::array<FeatureMap, 4>> ResNet::record(vk::GraphBuilder& g, vk::View
   for (int s = 0; s < 4; ++s) {
     for (size_t b = 0; b < blocks_[s].size(); ++b) {
       const Bottleneck& blk = blocks_[s][b];
+      if (block_stages_) g.begin_stage("layer" + std::to_string(s + 1) + "." + std::to_string(b));
       vk::View t1 = activation(g, "bottleneck t1", blk.conv1.output_bytes());
       EP_RETURN_IF_ERROR(blk.conv1.record(g, x, t1));
       vk::View t2 = activation(g, "bottleneck t2", blk.conv2.output_bytes());
@@ -139,6 +141,20 @@ double ResNet::macs() const {
     for (const Bottleneck& b : stage) {
       m += conv_macs(b.conv1.shape) + conv_macs(b.conv2.shape) + conv_macs(b.conv3.shape);
       if (b.has_downsample) m += conv_macs(b.downsample.shape);
+    }
+  }
+  return m;
+}
+
+std::vector<std::pair<std::string, double>> ResNet::block_macs() const {
+  std::vector<std::pair<std::string, double>> m;
+  m.push_back({"stem", conv_macs(stem_.shape)});
+  for (int s = 0; s < 4; ++s) {
+    for (size_t i = 0; i < blocks_[s].size(); ++i) {
+      const Bottleneck& b = blocks_[s][i];
+      double v = conv_macs(b.conv1.shape) + conv_macs(b.conv2.shape) + conv_macs(b.conv3.shape);
+      if (b.has_downsample) v += conv_macs(b.downsample.shape);
+      m.push_back({"layer" + std::to_string(s + 1) + "." + std::to_string(i), v});
     }
   }
   return m;

@@ -9,6 +9,8 @@
 
 #include <array>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "nets/conv_layer.h"
 #include "nets/tensor_source.h"
@@ -51,6 +53,11 @@ class ResNet {
   const ResNetSpec& spec() const { return spec_; }
   double macs() const;  // multiply-accumulates per forward pass (for GFLOP/s figures)
 
+  // Benchmarks: record() begins a timed stage per block ("stem", "layer1.0", ...: the names of
+  // the reference's hooks) and block_macs() gives the multiply-accumulates of each.
+  void set_block_stages(bool on) { block_stages_ = on; }
+  std::vector<std::pair<std::string, double>> block_macs() const;
+
  private:
   struct Bottleneck {
     ConvLayer conv1, conv2, conv3;
@@ -61,6 +68,7 @@ class ResNet {
   ConvLayer stem_;
   ops::MaxPool2dParams pool_;
   std::vector<Bottleneck> blocks_[4];
+  bool block_stages_ = false;
 };
 
 // mmdet FPN restricted to what P2 needs: the four laterals, the top-down path and fpn_convs.0.

@@ -55,7 +55,7 @@ Expected<std::unique_ptr<Detector>> Detector::create(vk::Context& ctx, vk::Kerne
   const char* budget_key = mode == DetectionMode::kMultiview ? "mode.multiview.pts_prune_threshold"
                                                              : "mode.continuous.pts_prune_threshold";
   EP_ASSIGN_OR_RETURN(int64_t budget, model.get_int(budget_key));
-  d.prune_budget = static_cast<uint32_t>(budget);
+  d.prune_budget = opt.prune_budget ? opt.prune_budget : static_cast<uint32_t>(budget);
   d.mean = {123.675f, 116.28f, 103.53f};
   d.std = {58.395f, 57.12f, 57.375f};
   if (model.hyper().find("image.mean")) {

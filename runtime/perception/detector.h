@@ -52,6 +52,9 @@ struct DetectorOptions {
   bool keep_pitch_roll = false;  // output the decoded pitch and roll instead of the official zeros
   uint32_t max_output_boxes = 0xFFFFFFFFu;  // an answer keeps the best this many (the rest counted)
   bool dump = false;             // keep the intermediate tensors for write_dump()
+  // The head's pruning budget; 0 = the mode's value from the model file. Benchmarks emulating
+  // the official continuous mode with a multi-view answer set the continuous budget here.
+  uint32_t prune_budget = 0;
 };
 
 // One RGB-D frame. Matrices are 4x4 row-major (a 3x3 intrinsic padded with identity).
@@ -94,6 +97,7 @@ struct DetectionResult {
   std::span<const StageTime> latency;
   uint32_t points = 0;              // points fed to the network this answer
   uint32_t voxels = 0;              // rows of the 1 cm voxel set
+  std::array<uint32_t, 4> head_rows{};  // rows of each head level (strides 8..64) before nms_pre
 };
 
 struct DetectorCounters {

@@ -56,24 +56,19 @@ Status check_frame(const FrameInput& f, const DetectorCapacities& cap, const Det
 
 }  // namespace
 
-Status Detector::Impl::stage_frame(const FrameInput& f, uint32_t slot, uint32_t evict) {
-  // Colour: the official cv2 INTER_LINEAR resize to 480x480, straight into the staging buffer.
-  auto* img = static_cast<uint8_t*>(graph->host_pointer(image_words));
-  if (!img) return Status(StatusCode::kInternal, "image staging is not host-visible");
-  EP_RETURN_IF_ERROR(ops::resize_bgr8({f.bgr, f.width, f.height, f.stride}, {img, kInputSize, kInputSize, kInputSize * 3}));
-
-  // Points: explicit, or the depth image with its parameter block.
-  if (opt.explicit_points) {
-    auto* pts = static_cast<float*>(graph->host_pointer(points_in));
-    for (uint32_t i = 0; i < f.point_count; ++i) {
-      pts[i * 4] = f.points[i * 3];
-      pts[i * 4 + 1] = f.points[i * 3 + 1];
-      pts[i * 4 + 2] = f.points[i * 3 + 2];
-      pts[i * 4 + 3] = 0.f;
-    }
-    const uint32_t words[4] = {f.point_count, 0, 0, 0};
-    EP_RETURN_IF_ERROR(graph->write(frame_words, words, sizeof(words)));
-  } else {
+Status Detector::Impl::prepare_frame(const FrameInput& f, PreparedFrame* p) const {
+  EP_RETURN_IF_ERROR(check_frame(f, cap, opt));
+  if (f.has_timestamp && have_timestamp && f.timestamp < last_timestamp) {
+    return Status::error(StatusCode::kInvalidArgument, "timestamp %.6f goes back (last %.6f)", f.timestamp, last_timestamp);
+  }
+  if (mode == DetectionMode::kMultiview && views_pushed >= cap.window_views) {
+    return Status::error(StatusCode::kCapacityExceeded, "more than %u views for one multi-view answer", cap.window_views);
+  }
+  // The projection into the original colour image (the resize follows in the view's scale).
+  auto proj = projection_matrix(f.cam2img, f.axis_align, f.cam2global);
+  if (!proj) return proj.status().with_context("the camera's projection (intrinsics, axis alignment and pose)");
+  p->projection = *proj;
+  if (!opt.explicit_points) {
     ops::DepthFrame df;
     df.width = f.depth_width;
     df.height = f.depth_height;
@@ -85,25 +80,44 @@ Status Detector::Impl::stage_frame(const FrameInput& f, uint32_t slot, uint32_t 
     df.depth_shift = f.depth_shift;
     df.invalid_raw = f.invalid_depth;
     df.budget = cap.points_per_frame;
-    ops::DepthPointsParamBlock block;
-    EP_RETURN_IF_ERROR(ops::encode_depth_frame(depth_cfg, df, &block));
-    EP_RETURN_IF_ERROR(graph->write(depth_params, &block, sizeof(block)));
+    EP_RETURN_IF_ERROR(ops::encode_depth_frame(depth_cfg, df, &p->depth));
+  }
+  return Status::ok();
+}
+
+Status Detector::Impl::stage_frame(const FrameInput& f, const PreparedFrame& p, uint32_t slot, uint32_t evict) {
+  // Colour: the official cv2 INTER_LINEAR resize to 480x480, straight into the staging buffer.
+  auto* img = static_cast<uint8_t*>(graph->host_pointer(image_words));
+  auto* words = static_cast<uint32_t*>(graph->host_pointer(view_params));
+  if (!img || !words) return Status(StatusCode::kInternal, "image or view staging is not host-visible");
+  EP_RETURN_IF_ERROR(ops::resize_bgr8({f.bgr, f.width, f.height, f.stride}, {img, kInputSize, kInputSize, kInputSize * 3}));
+
+  // Points: explicit, or the depth image with its parameter block.
+  if (opt.explicit_points) {
+    auto* pts = static_cast<float*>(graph->host_pointer(points_in));
+    for (uint32_t i = 0; i < f.point_count; ++i) {
+      pts[i * 4] = f.points[i * 3];
+      pts[i * 4 + 1] = f.points[i * 3 + 1];
+      pts[i * 4 + 2] = f.points[i * 3 + 2];
+      pts[i * 4 + 3] = 0.f;
+    }
+    const uint32_t counts_words[4] = {f.point_count, 0, 0, 0};
+    EP_RETURN_IF_ERROR(graph->write(frame_words, counts_words, sizeof(counts_words)));
+  } else {
+    EP_RETURN_IF_ERROR(graph->write(depth_params, &p.depth, sizeof(p.depth)));
     EP_RETURN_IF_ERROR(graph->write(depth_words, f.depth, uint64_t(f.depth_width) * f.depth_height * 2));
   }
 
-  // The view in the window: projection into the original colour image, then the resize. The
-  // evicted view's parameters move to the extra entry: its subtraction still needs them.
-  EP_ASSIGN_OR_RETURN(Mat4f proj, projection_matrix(f.cam2img, f.axis_align, f.cam2global));
+  // The view in the window. The evicted view's parameters move to the extra entry: its
+  // subtraction still needs them.
   const uint32_t N = cap.window_views;
   if (evict != ops::kNoSlot) slot_params[N] = slot_params[evict];
   ops::ViewSlotParams& sp = slot_params[slot];
   sp.active = true;
-  sp.projection = proj;
+  sp.projection = p.projection;
   sp.scale_x = float(kInputSize) / float(f.width);
   sp.scale_y = float(kInputSize) / float(f.height);
   slot_frame[slot] = f.index;
-  auto* words = static_cast<uint32_t*>(graph->host_pointer(view_params));
-  if (!words) return Status(StatusCode::kInternal, "view parameters are not host-visible");
   std::span<uint32_t> params(words, ops::view_params_bytes(N) / 4);
   ops::write_view_params_header(params, slot, evict, evict != ops::kNoSlot ? N : ops::kNoSlot);
   for (uint32_t s = 0; s <= N; ++s) ops::write_view_params_slot(params, s, slot_params[s]);
@@ -113,21 +127,16 @@ Status Detector::Impl::stage_frame(const FrameInput& f, uint32_t slot, uint32_t 
 Status Detector::push_frame(const FrameInput& f) {
   Impl& d = *impl_;
   const auto t0 = Clock::now();
-  Status ok = check_frame(f, d.cap, d.opt);
-  if (ok.is_ok() && f.has_timestamp && d.have_timestamp && f.timestamp < d.last_timestamp) {
-    ok = Status::error(StatusCode::kInvalidArgument, "timestamp %.6f goes back (last %.6f)", f.timestamp, d.last_timestamp);
-  }
-  if (ok.is_ok() && d.mode == DetectionMode::kMultiview && d.views_pushed >= d.cap.window_views) {
-    ok = Status::error(StatusCode::kCapacityExceeded, "more than %u views for one multi-view answer", d.cap.window_views);
-  }
-  if (!ok.is_ok()) {
+  // Every check comes before any write: a refused frame leaves the detector exactly as it was.
+  PreparedFrame prepared;
+  if (Status ok = d.prepare_frame(f, &prepared); !ok.is_ok()) {
     ++d.counters.refused_frames;
     return ok.with_context("frame %lld refused", static_cast<long long>(f.index));
   }
   const uint32_t N = d.cap.window_views;
   const uint32_t slot = d.views_pushed % N;
   const uint32_t evict = (d.mode == DetectionMode::kContinuous && d.views_pushed >= N) ? slot : ops::kNoSlot;
-  EP_RETURN_IF_ERROR(d.stage_frame(f, slot, evict));
+  EP_RETURN_IF_ERROR(d.stage_frame(f, prepared, slot, evict));
   d.latency_count = 0;
   d.latency[d.latency_count++] = {"host_input", ms_since(t0)};
   if (f.has_timestamp) {
@@ -270,6 +279,7 @@ Status Detector::Impl::post_process(int64_t frame, const FrameInput* f) {
   answer.latency = std::span<const StageTime>(latency.data(), latency_count);
   answer.points = counts_host[c_points];
   answer.voxels = counts_host[l0.count_index];
+  for (int l = 0; l < 4; ++l) answer.head_rows[l] = counts_host[head->outputs()[l].rows_index];
   if (f && !opt.explicit_points && counts_host[c_points] == 0) {
     ++counters.frames_without_depth;
     EP_LOG_WARNING("frame %lld has no valid depth: its image is fused, it adds no points", static_cast<long long>(frame));

@@ -38,6 +38,12 @@ struct LevelReadback {  // host copies of one head level's nms_pre rows
   std::span<float> key;
 };
 
+// A frame's derived values, computed (and checked) before anything is written.
+struct PreparedFrame {
+  std::array<float, 16> projection{};
+  ops::DepthPointsParamBlock depth{};
+};
+
 struct Detector::Impl {
   vk::Context* ctx = nullptr;
   vk::KernelCache* kernels = nullptr;
@@ -103,7 +109,10 @@ struct Detector::Impl {
   double last_timestamp = 0;
 
   Status build(const model::ModelFile& model);
-  Status stage_frame(const FrameInput& f, uint32_t slot, uint32_t evict);
+  // Checks a frame and derives its parameters; writes nothing (a refusal changes no state).
+  Status prepare_frame(const FrameInput& f, PreparedFrame* p) const;
+  // Writes the prepared frame into the staging buffers and the window bookkeeping.
+  Status stage_frame(const FrameInput& f, const PreparedFrame& p, uint32_t slot, uint32_t evict);
   Status post_process(int64_t frame, const FrameInput* f);
 };
 

@@ -1,6 +1,9 @@
 #include "vk/graph.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <cstring>
 
 #include "core/alloc_stats.h"
@@ -39,6 +42,8 @@ const char* category_name(MemoryCategory c) {
 
 GraphBuilder::GraphBuilder(Context& ctx, KernelCache& kernels) : ctx_(ctx), kernels_(kernels) {
   segments_.push_back("main");
+  const char* p = std::getenv("EP_PROFILE_DISPATCHES");
+  profile_ = p && *p && std::strcmp(p, "0") != 0;
 }
 
 TensorId GraphBuilder::tensor(std::string_view name, uint64_t bytes, MemoryCategory category, const void* init) {
@@ -59,6 +64,7 @@ uint32_t GraphBuilder::begin_segment(std::string_view name) {
 }
 
 void GraphBuilder::begin_stage(std::string_view name) {
+  parent_stage_ = std::string(name);
   stages_.push_back({std::string(name), current_segment_});
   current_stage_ = static_cast<int>(stages_.size() - 1);
 }
@@ -103,6 +109,10 @@ Status GraphBuilder::add_dispatch(Kind kind, std::string_view shader, const Spec
   } else {
     EP_RETURN_IF_ERROR(check_tensor(counts, counts_offset, 12, "indirect dispatch counts"));
     if (counts_offset % 4) return Status(StatusCode::kInvalidArgument, "indirect counts must be 4-byte aligned");
+  }
+  if (profile_) {
+    stages_.push_back({(parent_stage_.empty() ? std::string("-") : parent_stage_) + "/" + k->name, current_segment_});
+    current_stage_ = static_cast<int>(stages_.size() - 1);
   }
   Command c;
   c.kind = kind;
@@ -329,6 +339,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     EP_ASSIGN_OR_RETURN(graph->query_pool_, ctx_.create_query_pool(qi, "timestamp queries"));
   }
   graph->timings_.resize(stages_.size());
+  if (profile_) graph->profile_ms_.assign(stages_.size(), 0.0);
   for (size_t i = 0; i < stages_.size(); ++i) graph->timings_[i] = {stages_[i].name, stages_[i].segment, 0.0};
   graph->query_results_.resize(stages_.size() * 2);
 
@@ -552,6 +563,23 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
 }
 
 Graph::~Graph() {
+  if (profile_runs_ && !profile_ms_.empty()) {
+    std::vector<std::pair<std::string, double>> by_name;
+    for (size_t i = 0; i < timings_.size(); ++i) {
+      auto it = std::find_if(by_name.begin(), by_name.end(), [&](const auto& p) { return p.first == timings_[i].name; });
+      if (it == by_name.end()) by_name.push_back({timings_[i].name, profile_ms_[i]});
+      else it->second += profile_ms_[i];
+    }
+    std::sort(by_name.begin(), by_name.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+    double total = 0;
+    for (const auto& p : by_name) total += p.second;
+    std::fprintf(stderr, "EP_PROFILE_DISPATCHES: %llu runs, %.1f ms of GPU time per run; by stage/kernel (ms per run):\n",
+                 static_cast<unsigned long long>(profile_runs_), total / double(profile_runs_));
+    for (size_t i = 0; i < by_name.size() && i < 60; ++i) {
+      std::fprintf(stderr, "  %9.2f  %5.1f%%  %s\n", by_name[i].second / double(profile_runs_),
+                   total > 0 ? 100.0 * by_name[i].second / total : 0.0, by_name[i].first.c_str());
+    }
+  }
   VkDevice dev = ctx_.device();
   vkDeviceWaitIdle(dev);
   if (fence_) vkDestroyFence(dev, fence_, nullptr);
@@ -579,7 +607,9 @@ Status Graph::run(uint32_t s) {
         if (timings_[i].segment != s) continue;
         const uint64_t t0 = query_results_[2 * i], t1 = query_results_[2 * i + 1];
         timings_[i].gpu_ms = t1 >= t0 ? static_cast<double>(t1 - t0) * period * 1e-6 : 0.0;
+        if (i < profile_ms_.size()) profile_ms_[i] += timings_[i].gpu_ms;
       }
+      if (!profile_ms_.empty()) ++profile_runs_;
     }
   }
   return Status::ok();

@@ -169,6 +169,10 @@ class GraphBuilder {
   int current_stage_ = -1;
   Status deferred_;
   bool built_ = false;
+  // EP_PROFILE_DISPATCHES=1: every dispatch gets its own timed stage, "<stage>/<kernel>", and
+  // the graph prints the GPU time per stage and kernel, summed over its runs, when destroyed.
+  bool profile_ = false;
+  std::string parent_stage_;
 };
 
 class Graph {
@@ -228,6 +232,8 @@ class Graph {
   VkFence fence_ = VK_NULL_HANDLE;
   TensorId upload_window_ = kNoTensor;
   Footprint footprint_;
+  std::vector<double> profile_ms_;  // EP_PROFILE_DISPATCHES: per stage, summed over runs
+  uint64_t profile_runs_ = 0;
 };
 
 }  // namespace ep::vk

@@ -16,3 +16,14 @@ add_test(NAME perception_postprocess_matches_numpy
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_postprocess.py
           --tool $<TARGET_FILE:ep_postprocess_tool>)
 set_tests_properties(perception_postprocess_matches_numpy PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+# The continuous detector over many frames at tiny widths (the tiny model of the model tests'
+# fixture, the synthetic room at 160x120): zero allocations after the first frame, bad frames
+# refused without changing the state, frames without depth accepted and counted.
+add_executable(test_detector_frames test_detector_frames.cpp ${CMAKE_SOURCE_DIR}/tools/embodied/frame_input.cpp)
+target_include_directories(test_detector_frames PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(test_detector_frames PRIVATE ep_test_support ep_drivers ep_alloc_accounting GTest::gtest_main)
+target_compile_definitions(test_detector_frames PRIVATE EP_TINY_MODEL_DIR="${CMAKE_BINARY_DIR}/tests/model/tiny")
+gtest_discover_tests(test_detector_frames DISCOVERY_TIMEOUT 60 TEST_LIST test_detector_frames_TESTS
+  PROPERTIES FIXTURES_REQUIRED ep_tiny_models TIMEOUT 600)
+ep_test_environment(test_detector_frames EP_VK_DEVICE=llvmpipe EP_VK_VALIDATION=1 EP_SOURCE_DIR=${CMAKE_SOURCE_DIR})

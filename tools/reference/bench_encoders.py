@@ -4,11 +4,15 @@ MinkResNet34 on ~100 000 voxels, per layer and total, median of --repeat runs.
 
   /usr/bin/python3 tools/reference/bench_encoders.py [--threads N] [--repeat R]
       [--voxels 100000] [--source frames:DIR] [--only resnet|mink] [--json FILE]
+      [--dump-voxels COORDS.npy]
 
 Weights are seeded random in the official layout (tools/make_random_checkpoint.py: base 16 is
 the detection backbone, base 64 the occupancy one; the timing does not depend on values).
 The voxels are real: the views of SOURCE (default ../shared/data/7scenes-redkitchen) are
 added, every 5th, until their 1 cm voxels number at least --voxels; the first --voxels are used.
+--dump-voxels writes their coordinates (int32 N x 3) for the runtime's benchmark
+(bench/run_encoders.sh). The sparse run also reports its multiply-accumulates per block, counted
+in one untimed pass over the same voxels (the kernel maps' pairs times Cin times Cout).
 """
 import argparse
 import json
@@ -85,9 +89,32 @@ def real_voxels(source, count):
     return SparseTensor(x.coords[:count], x.feats[:count], 1)
 
 
+def count_macs(fn):
+    """{hook name: multiply-accumulates since the previous hook} of one pass of fn(hook)."""
+    from epref import sparse_ops
+    counted, macs, total = sparse_ops.gemm, {}, [0]
+
+    def gemm(a, w):
+        total[0] += int(a.shape[0]) * int(a.shape[1]) * int(w.shape[-1])
+        return counted(a, w)
+
+    def hook(name, _value):
+        macs[name] = total[0]
+        total[0] = 0
+
+    sparse_ops.gemm = gemm
+    try:
+        fn(hook)
+    finally:
+        sparse_ops.gemm = counted
+    return macs
+
+
 def bench_mink(x, repeat):
     p = official_weights("detection", "backbone_3d.")
-    return timed(lambda hook: minkresnet_forward(x, p, hook=hook), repeat)
+    macs = count_macs(lambda hook: minkresnet_forward(x, p, hook=hook))
+    layers, total = timed(lambda hook: minkresnet_forward(x, p, hook=hook), repeat)
+    return layers, total, macs
 
 
 def main(argv=None) -> int:
@@ -100,6 +127,7 @@ def main(argv=None) -> int:
                                                                   "7scenes-redkitchen"))
     ap.add_argument("--only", choices=("resnet", "mink"))
     ap.add_argument("--json", help="also write the results as JSON")
+    ap.add_argument("--dump-voxels", help="write the voxel coordinates used (int32 N x 3 .npy)")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     results = {"threads": args.threads, "repeat": args.repeat, "runs": []}
@@ -112,9 +140,12 @@ def main(argv=None) -> int:
                     results["runs"].append({"name": name, "total_ms": total, "layers_ms": layers})
         if args.only != "resnet":
             x = real_voxels(args.source, args.voxels)
-            layers, total = bench_mink(x, args.repeat)
+            if args.dump_voxels:
+                np.save(args.dump_voxels, x.coords.numpy().astype(np.int32))
+            layers, total, macs = bench_mink(x, args.repeat)
             name = f"minkresnet34 (64..512) on {len(x)} voxels"
-            results["runs"].append({"name": name, "total_ms": total, "layers_ms": layers})
+            results["runs"].append({"name": name, "total_ms": total, "layers_ms": layers,
+                                    "macs": macs, "total_macs": sum(macs.values())})
     for run in results["runs"]:
         print(f"{run['name']}: {run['total_ms']:.1f} ms total ({args.threads} thread(s))")
         for k, v in run["layers_ms"].items():

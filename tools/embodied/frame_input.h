@@ -1,0 +1,11 @@
+// The detector's view of a captured frame (no copy: the input points into the frame's buffers).
+#pragma once
+
+#include "frame.h"
+#include "perception/detector.h"
+
+namespace ep::cli {
+
+perception::FrameInput to_frame_input(const drivers::Frame& f);
+
+}  // namespace ep::cli

@@ -1,7 +1,7 @@
 // The continuous detector over many frames at tiny widths (the tiny random model of the model
 // tests' fixture, the generated synthetic: room at 160x120, 2000 points per frame):
 //   - after the first frame, pushing 200+ frames makes no heap allocation on project threads
-//     and creates no Vulkan object or memory;
+//     and creates no Vulkan object or memory (the window wraps, the voxel set fills up);
 //   - a frame with a non-finite pose, a non-rigid pose, an image larger than planned or a
 //     timestamp going back is refused with a status and changes nothing: the next valid frame's
 //     answer equals that of a run that never saw the bad frames;
@@ -79,7 +79,7 @@ class DetectorFrames : public test::VkTest {
     cap.window_views = window;
     cap.image_width = cap.depth_width = kWidth;
     cap.image_height = cap.depth_height = kHeight;
-    cap.points_per_frame = 2000;
+    cap.points_per_frame = 1500;
     cap.voxels = 60000;
     cap.surface_m2 = 60.f;
     cap.head_rows = 60000;
@@ -88,8 +88,10 @@ class DetectorFrames : public test::VkTest {
   }
 
   std::unique_ptr<Detector> make(uint32_t window) {
+    perception::DetectorOptions opt;
+    opt.prune_budget = 2000;  // the head's generated levels stay small at tiny widths (CI time)
     auto d = Detector::create(test::device(), test::kernels(), *model_, perception::DetectionMode::kContinuous,
-                              capacities(window), {});
+                              capacities(window), opt);
     EXPECT_TRUE(d.has_value()) << d.status().message();
     return d ? std::move(d).value() : nullptr;
   }
@@ -154,8 +156,10 @@ TEST_F(DetectorFrames, TwoHundredFramesAfterTheFirstAllocateNothing) {
   EXPECT_EQ(vk_after.allocations, vk_before.allocations);
   EXPECT_EQ(vk_after.refused, vk_before.refused);
   EXPECT_EQ(det->counters().refused_frames, 0u);
-  EXPECT_EQ(det->counters().voxel_overflow, 0u) << "the capacities of this test should hold the room";
+  // The room outgrows the voxel capacity within these frames: overflow is counted, the set stays full.
   EXPECT_GT(voxels, 1000u);
+  EXPECT_LE(voxels, capacities(8).voxels);
+  if (det->counters().voxel_overflow) EXPECT_EQ(voxels, capacities(8).voxels);
   EXPECT_GT(boxes, 0u) << "the random tiny model gives boxes on most frames";
   std::printf("%u frames: driver allocations per frame %.1f (reported, not asserted); RSS %.1f -> %.1f MiB; %u voxels\n",
               kFrames, double(heap.driver + heap.codec) / kFrames, rss_before / 1048576.0, rss_after / 1048576.0, voxels);

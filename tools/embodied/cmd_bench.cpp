@@ -256,6 +256,7 @@ struct FrameRow {
   bool has_stage[StageSamples::kMaxStages] = {};
   uint32_t points = 0, voxels = 0, boxes = 0;
   std::array<uint32_t, 4> head_rows{};
+  uint64_t rss_bytes = 0;  // after this frame
 };
 
 struct Summary {
@@ -340,6 +341,7 @@ Status write_per_frame(const std::string& path, const std::vector<FrameRow>& row
     j.key("points"), j.unsigned_integer(row.points);
     j.key("voxels"), j.unsigned_integer(row.voxels);
     j.key("boxes"), j.unsigned_integer(row.boxes);
+    j.key("rss_bytes"), j.unsigned_integer(row.rss_bytes);
     j.key("head_rows");
     j.begin_array();
     for (uint32_t n : row.head_rows) j.unsigned_integer(n);
@@ -558,7 +560,10 @@ int cmd_bench(int argc, char** argv) {
       totals.push_back(ms);
     }
     ++frames;
-    if (auto m = read_process_memory(); m && rss.size() < rss.capacity()) rss.push_back(m->rss_bytes);
+    if (auto m = read_process_memory(); m && rss.size() < rss.capacity()) {
+      rss.push_back(m->rss_bytes);
+      if (row) row->rss_bytes = m->rss_bytes;
+    }
   }
   if (loop_status.is_ok() && multiview && frames) {
     const auto t0 = Clock::now();

@@ -159,7 +159,7 @@ TEST_F(DetectorFrames, TwoHundredFramesAfterTheFirstAllocateNothing) {
   // The room outgrows the voxel capacity within these frames: overflow is counted, the set stays full.
   EXPECT_GT(voxels, 1000u);
   EXPECT_LE(voxels, capacities(8).voxels);
-  if (det->counters().voxel_overflow) EXPECT_EQ(voxels, capacities(8).voxels);
+  if (det->counters().voxel_overflow) { EXPECT_EQ(voxels, capacities(8).voxels); }
   EXPECT_GT(boxes, 0u) << "the random tiny model gives boxes on most frames";
   std::printf("%u frames: driver allocations per frame %.1f (reported, not asserted); RSS %.1f -> %.1f MiB; %u voxels\n",
               kFrames, double(heap.driver + heap.codec) / kFrames, rss_before / 1048576.0, rss_after / 1048576.0, voxels);

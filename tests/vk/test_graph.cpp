@@ -71,7 +71,7 @@ TEST_F(GraphTest, PlansActivationsAndPinsTheFootprint) {
   ASSERT_TRUE((*graph)->read(outp, res.data(), n * 4).is_ok());
   for (float v : res) ASSERT_FLOAT_EQ(v, 2.5f);
   ASSERT_EQ((*graph)->timings().size(), 1u);
-  if (device().limits().timestamps) EXPECT_GT((*graph)->timings()[0].gpu_ms, 0.0);
+  if (device().limits().timestamps) { EXPECT_GT((*graph)->timings()[0].gpu_ms, 0.0); }
 }
 
 TEST_F(GraphTest, RefusesBindingsLargerThanTheDeviceAllows) {

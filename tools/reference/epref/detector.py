@@ -54,6 +54,53 @@ def top_rows(max_scores: torch.Tensor, k: int) -> torch.Tensor:
     return torch.sort(max_scores, descending=True, stable=True).indices[:k]
 
 
+def image_features(p: Params, images: torch.Tensor, chunk: int = 4, dump: Dumper = None,
+                   view_names: List[str] = None) -> List[torch.Tensor]:
+    """ResNet stage maps of every view, [V, C_l, H_l, W_l] per level (views in chunks)."""
+    levels = None
+    for start in range(0, len(images), chunk):
+        outs = resnet_forward(images[start:start + chunk], p)
+        levels = [[o] for o in outs] if levels is None else [a + [o] for a, o in zip(levels, outs)]
+    maps = [torch.cat(l) for l in levels]
+    if dump:
+        for v in range(len(images)):
+            d = dump.sub(view_names[v])
+            d.save("image_input", images[v])
+            for l, m in enumerate(maps):
+                d.save(f"image_level{l}", m[v])
+    return maps
+
+
+def encode_scene(p: Params, points: torch.Tensor, image_maps: List[torch.Tensor], proj: torch.Tensor,
+                 scale: torch.Tensor, voxel_size: float, dump: Dumper, times: Dict[str, float]):
+    """Points -> MinkResNet34 levels fused with the views' image features (sparse channels first).
+
+    The part shared by the detector and the grounder; returns the four fused SparseTensors and
+    adds the milliseconds of `backbone3d` and `fusion` to `times` (dump writing excluded).
+    """
+    def clock():
+        return time.perf_counter() - dump.seconds
+
+    t0 = clock()
+    x = voxelize(points, voxel_size)
+    dump.save("input_coords", x.coords)
+    dump.save("input_feats", x.feats)
+    levels = minkresnet_forward(x, p)
+    t1 = clock()
+    fused = []
+    for l, lv in enumerate(levels):
+        img, count, _ = sample_views(lv.coords, image_maps[l], proj, scale, voxel_size)
+        fused.append(lv.with_feats(torch.cat([lv.feats, img], dim=1)))
+        dump.save(f"sparse_level{l}_coords", lv.coords)
+        dump.save(f"sparse_level{l}_feats", lv.feats)
+        dump.save(f"image_level{l}_feats", img)
+        dump.save(f"image_level{l}_count", count)
+        dump.save(f"fused_level{l}_feats", fused[-1].feats)
+    times["backbone3d"] = (t1 - t0) * 1e3
+    times["fusion"] = (clock() - t1) * 1e3
+    return fused
+
+
 class Detector:
     def __init__(self, state_dict, config: DetectorConfig):
         self.p = Params(state_dict)
@@ -62,19 +109,7 @@ class Detector:
 
     def image_features(self, images: torch.Tensor, chunk: int = 4, dump: Dumper = None,
                        view_names: List[str] = None) -> List[torch.Tensor]:
-        """ResNet stage maps of every view, [V, C_l, H_l, W_l] per level (views in chunks)."""
-        levels = None
-        for start in range(0, len(images), chunk):
-            outs = resnet_forward(images[start:start + chunk], self.p)
-            levels = [[o] for o in outs] if levels is None else [a + [o] for a, o in zip(levels, outs)]
-        maps = [torch.cat(l) for l in levels]
-        if dump:
-            for v in range(len(images)):
-                d = dump.sub(view_names[v])
-                d.save("image_input", images[v])
-                for l, m in enumerate(maps):
-                    d.save(f"image_level{l}", m[v])
-        return maps
+        return image_features(self.p, images, chunk, dump, view_names)
 
     def run(self, points: torch.Tensor, image_maps: List[torch.Tensor], proj: torch.Tensor,
             scale: torch.Tensor, dump: Dumper = None) -> Detections:
@@ -91,23 +126,8 @@ class Detector:
         dump.save("points", points)
         if len(points) == 0:
             return _empty({"total": 0.0})
-        x = voxelize(points, cfg.voxel_size)
-        dump.save("input_coords", x.coords)
-        dump.save("input_feats", x.feats)
-        levels = minkresnet_forward(x, self.p)
-        t1 = clock()
-        t["backbone3d"] = (t1 - t0) * 1e3
-        fused = []
-        for l, lv in enumerate(levels):
-            img, count, _ = sample_views(lv.coords, image_maps[l], proj, scale, cfg.voxel_size)
-            fused.append(lv.with_feats(torch.cat([lv.feats, img], dim=1)))
-            dump.save(f"sparse_level{l}_coords", lv.coords)
-            dump.save(f"sparse_level{l}_feats", lv.feats)
-            dump.save(f"image_level{l}_feats", img)
-            dump.save(f"image_level{l}_count", count)
-            dump.save(f"fused_level{l}_feats", fused[-1].feats)
+        fused = encode_scene(self.p, points, image_maps, proj, scale, cfg.voxel_size, dump, t)
         t2 = clock()
-        t["fusion"] = (t2 - t1) * 1e3
 
         def hook(name, value):
             if isinstance(value, torch.Tensor):

@@ -31,13 +31,13 @@ def _bn_elu(x: SparseTensor, p: Params, prefix: str) -> SparseTensor:
     return x.with_feats(F.elu(ops.batch_norm(x.feats, p.bn(prefix + ".bn"))))
 
 
-def out_block(x: SparseTensor, p: Params, i: int) -> SparseTensor:
-    pre = f"bbox_head.out_block_{i}"
+def out_block(x: SparseTensor, p: Params, i: int, prefix: str = "bbox_head") -> SparseTensor:
+    pre = f"{prefix}.out_block_{i}"
     return _bn_elu(ops.conv(x, p[pre + ".0.kernel"]), p, pre + ".1")
 
 
-def up_block(x: SparseTensor, p: Params, i: int) -> SparseTensor:
-    pre = f"bbox_head.up_block_{i}"
+def up_block(x: SparseTensor, p: Params, i: int, prefix: str = "bbox_head") -> SparseTensor:
+    pre = f"{prefix}.up_block_{i}"
     x = _bn_elu(ops.generative_transpose(x, p[pre + ".0.kernel"]), p, pre + ".1")
     return _bn_elu(ops.conv(x, p[pre + ".3.kernel"]), p, pre + ".4")
 
@@ -53,25 +53,31 @@ def predict(y: SparseTensor, p: Params, i: int) -> LevelOutput:
     return LevelOutput(y.coords, center, reg, cls, bbox_pred, y.stride)
 
 
-def num_levels(p: Params) -> int:
+def num_levels(p: Params, prefix: str = "bbox_head") -> int:
     n = 0
-    while p.has(f"bbox_head.out_block_{n}.0.kernel"):
+    while p.has(f"{prefix}.out_block_{n}.0.kernel"):
         n += 1
     return n
 
 
-def head_forward(inputs: List[SparseTensor], p: Params, prune_budget: int,
-                 hook: Hook = None) -> List[LevelOutput]:
-    """Per-level outputs, listed from level 0 (finest) to the coarsest."""
-    levels = num_levels(p)
+def top_down(inputs: List[SparseTensor], p: Params, prefix: str, prune_budget: int,
+             predict_level: Callable[[SparseTensor, int], tuple], hook: Hook = None) -> list:
+    """The FCAF3D top-down pass shared by the detection head and the grounding neck.
+
+    From the coarsest level: (below the top) up_block of the level above, union with the
+    backbone level, prune to `prune_budget` rows by the interpolated coarse prune score; then
+    out_block. predict_level(out_block output, level) returns (that level's result, prune score
+    [N, 1] for the level below). Results are listed from level 0 (finest) to the coarsest.
+    """
+    levels = num_levels(p, prefix)
     if levels != len(inputs):
-        raise ValueError(f"head has {levels} levels, got {len(inputs)} inputs")
+        raise ValueError(f"{prefix} has {levels} levels, got {len(inputs)} inputs")
     outs = [None] * levels
     x = inputs[-1]
     prune_score = None
     for i in range(levels - 1, -1, -1):
         if i < levels - 1:
-            up = up_block(x, p, i + 1)
+            up = up_block(x, p, i + 1, prefix)
             x = ops.union_add(inputs[i], up)
             score = ops.interpolate_at(prune_score, x.coords)[:, 0]
             keep = ops.top_k_mask(score, prune_budget)
@@ -81,9 +87,19 @@ def head_forward(inputs: List[SparseTensor], p: Params, prune_budget: int,
                 hook(f"level{i}_prune_score", score)
                 hook(f"level{i}_keep", keep)
             x = ops.select_rows(x, keep)
-        y = out_block(x, p, i)
-        outs[i] = predict(y, p, i)
+        y = out_block(x, p, i, prefix)
+        outs[i], score = predict_level(y, i)
         if hook:
             hook(f"level{i}_out", y)
-        prune_score = y.with_feats(outs[i].cls.max(dim=1, keepdim=True).values)
+        prune_score = y.with_feats(score)
     return outs
+
+
+def head_forward(inputs: List[SparseTensor], p: Params, prune_budget: int,
+                 hook: Hook = None) -> List[LevelOutput]:
+    """Per-level outputs, listed from level 0 (finest) to the coarsest."""
+    def predict_level(y, i):
+        out = predict(y, p, i)
+        return out, out.cls.max(dim=1, keepdim=True).values
+
+    return top_down(inputs, p, "bbox_head", prune_budget, predict_level, hook)

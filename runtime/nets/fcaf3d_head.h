@@ -1,10 +1,8 @@
-// FCAF3D rotated head (EmbodiedScan's FCAF3DHeadRotMat) at inference, on the device:
-// top-down from the coarsest fused level, each finer level gets the generative upsampling of
-// the level above (8 children per row, transposed conv + BN + ELU, 3^3 conv + BN + ELU), is
-// united with the fused backbone level (backbone rows first), pruned to the configuration's
-// budget by the interpolated coarse max-class logit (ties to the lower row), then out_block
-// (3^3 conv + BN + ELU) and the shared 1x1 predictors give centerness, 12 regression values and
-// the class logits per row. Per level the nms_pre rows (top `nms_pre` by
+// FCAF3D rotated head (EmbodiedScan's FCAF3DHeadRotMat) at inference, on the device: the
+// top-down pass of nets/top_down.h from the coarsest fused level (generative upsampling, union
+// with the fused backbone level, pruning to the configuration's budget by the interpolated
+// coarse max-class logit, out_block), with the shared 1x1 predictors giving centerness, 12
+// regression values and the class logits per row. Per level the nms_pre rows (top `nms_pre` by
 // sigmoid(max logit) * sigmoid(centerness), or all) are compacted for the host, which decodes
 // and runs the NMS (runtime/perception).
 //
@@ -19,6 +17,7 @@
 #include "nets/sparse_layers.h"
 #include "nets/sparse_tensor.h"
 #include "nets/tensor_source.h"
+#include "nets/top_down.h"
 #include "nets/weight_store.h"
 #include "ops/generative_conv.h"
 #include "ops/head_scores.h"
@@ -55,13 +54,7 @@ struct HeadLevelOutput {
 };
 
 // Debug copies of the intermediate tensors (docs/dump-names.md), when requested at load.
-struct HeadLevelDump {
-  vk::TensorId up_coords = vk::kNoTensor, up_feats = vk::kNoTensor;
-  vk::TensorId union_coords = vk::kNoTensor, union_feats = vk::kNoTensor, prune_score = vk::kNoTensor;
-  vk::TensorId keep = vk::kNoTensor, coords = vk::kNoTensor, out_feats = vk::kNoTensor, pred = vk::kNoTensor;
-  uint32_t up_count = 0, union_count = 0, rows_count = 0;  // counts[] slots
-  uint32_t up_channels = 0, union_channels = 0;
-};
+using HeadLevelDump = TopDownDump;
 
 class Fcaf3dHead {
  public:
@@ -75,28 +68,17 @@ class Fcaf3dHead {
   Status record(vk::GraphBuilder& g, const std::array<SparseTensor, 4>& levels, vk::View counts);
 
   const std::array<HeadLevelOutput, 4>& outputs() const { return outputs_; }
-  const std::array<HeadLevelDump, 4>& dumps() const { return dumps_; }
-  bool dumping() const { return dump_; }
+  const std::array<HeadLevelDump, 4>& dumps() const { return top_down_.dumps(); }
+  const TopDown& top_down() const { return top_down_; }
+  bool dumping() const { return top_down_.dumping(); }
   const HeadSpec& spec() const { return spec_; }
-  uint32_t overflow_index() const { return overflow_; }
+  uint32_t overflow_index() const { return top_down_.overflow_index(); }
 
  private:
-  struct Level {
-    SparseConvLayer out_block;
-    SparseConvLayer up_conv;         // up_block_{l+1}.3 on the children (levels 0..2)
-    vk::TensorId up_weights = vk::kNoTensor, up_bias = vk::kNoTensor;  // up_block_{l+1}.0
-    ops::GenerativeConvParams up_params;
-    SparseTensor children, united, kept;
-    uint32_t new_total = 0, kept_total = 0, equal_total = 0;
-  };
   HeadSpec spec_;
-  SparseConvLayer predictor_;
-  std::array<Level, 4> levels_;
+  TopDown top_down_;
   std::array<HeadLevelOutput, 4> outputs_;
-  std::array<HeadLevelDump, 4> dumps_;
-  SetScratch scratch_;
-  uint32_t overflow_ = 0, scratch_counts_ = 0;
-  bool dump_ = false;
+  uint32_t scratch_counts_ = 0;
 };
 
 }  // namespace ep::nets

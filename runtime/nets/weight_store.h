@@ -14,6 +14,8 @@ class WeightStore {
  public:
   // Adds a weights tensor initialised from `data` (moved in and kept until release()).
   vk::TensorId add(vk::GraphBuilder& g, std::string name, std::vector<float> data);
+  // The same values rounded to IEEE halves (ops/half.h), two per 32-bit word: half the bytes.
+  vk::TensorId add_halves(vk::GraphBuilder& g, std::string name, const std::vector<float>& data);
   void release() { blobs_.clear(); }
   uint64_t bytes() const { return bytes_; }
 

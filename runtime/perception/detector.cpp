@@ -23,7 +23,7 @@ Detector::Detector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Detector::~Detector() = default;
 
 const DetectionResult& Detector::answer() const { return impl_->answer; }
-const DetectorCounters& Detector::counters() const { return impl_->counters; }
+const DetectorCounters& Detector::counters() const { return impl_->scene.counters(); }
 const std::vector<std::string>& Detector::class_names() const { return impl_->names; }
 const vk::Footprint& Detector::device_footprint() const { return impl_->graph->footprint(); }
 uint64_t Detector::host_bytes() const { return impl_->arena.total_bytes(); }
@@ -56,14 +56,11 @@ Expected<std::unique_ptr<Detector>> Detector::create(vk::Context& ctx, vk::Kerne
                                                              : "mode.continuous.pts_prune_threshold";
   EP_ASSIGN_OR_RETURN(int64_t budget, model.get_int(budget_key));
   d.prune_budget = static_cast<uint32_t>(budget);
-  d.mean = {123.675f, 116.28f, 103.53f};
-  d.std = {58.395f, 57.12f, 57.375f};
-  if (model.hyper().find("image.mean")) {
-    EP_ASSIGN_OR_RETURN(auto m, model.get_float_list("image.mean"));
-    EP_ASSIGN_OR_RETURN(auto s, model.get_float_list("image.std"));
-    if (m.size() != 3 || s.size() != 3) return Status(StatusCode::kCorruptData, "image.mean/std must have 3 values");
-    for (int i = 0; i < 3; ++i) d.mean[i] = float(m[i]), d.std[i] = float(s[i]);
-  }
+  d.scene_options.mode = mode;
+  d.scene_options.cap = cap;
+  d.scene_options.explicit_points = opt.explicit_points;
+  d.scene_options.dump = opt.dump;
+  EP_RETURN_IF_ERROR(scene_options_from_model(model, &d.scene_options));
   d.kernels = &kernels;
   EP_RETURN_IF_ERROR(d.build(model).with_context("planning the detector"));
   return std::unique_ptr<Detector>(new Detector(std::move(impl)));

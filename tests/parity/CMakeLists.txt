@@ -19,3 +19,24 @@ add_test(NAME parity_embodied_run
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_detection_run.py $<TARGET_FILE:embodied> ${EP_PARITY_DIR})
 set_tests_properties(parity_embodied_run PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
   ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# Grounding: a tiny random grounding checkpoint with the RoBERTa vocabulary, the reference's
+# answers and dumps for a few prompts on real views; the gtest compares the neck, the text
+# encoder and the decoder stage by stage and checks that prompts allocate nothing; the script
+# compares `embodied run --task ground` with the reference's answers.
+set(EP_GROUNDING_DIR ${CMAKE_CURRENT_BINARY_DIR}/grounding_fixture)
+add_test(NAME parity_grounding_fixture
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_grounding_fixture.py --out ${EP_GROUNDING_DIR})
+set_tests_properties(parity_grounding_fixture PROPERTIES FIXTURES_SETUP grounding_fixture SKIP_RETURN_CODE 77
+                     TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
+
+add_executable(test_grounding_parity test_grounding_parity.cpp npy_rows.cpp)
+target_link_libraries(test_grounding_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
+add_test(NAME parity_grounding COMMAND test_grounding_parity)
+set_tests_properties(parity_grounding PROPERTIES FIXTURES_REQUIRED grounding_fixture TIMEOUT 900
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};EP_GROUNDING_DIR=${EP_GROUNDING_DIR}")
+
+add_test(NAME parity_embodied_ground
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_grounding_run.py $<TARGET_FILE:embodied> ${EP_GROUNDING_DIR})
+set_tests_properties(parity_embodied_ground PROPERTIES FIXTURES_REQUIRED grounding_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -1,6 +1,7 @@
 // embodied run: the on-robot perception loop. A capture thread reads the source into a
 // bounded queue (live cameras drop the oldest frame when inference is slower, recordings and
-// synthetic sources wait); the inference thread runs the detector and writes one JSON line per
+// synthetic sources wait); the inference thread runs the detector (--task detect) or the
+// grounder (--task ground: every --prompt on each scene state) and writes one JSON line per
 // answer. SIGINT / SIGTERM stop it cleanly with every output flushed.
 #include <chrono>
 #include <cinttypes>
@@ -17,6 +18,8 @@
 #include "model/model_file.h"
 #include "perception/detection_json.h"
 #include "perception/detector.h"
+#include "perception/grounder.h"
+#include "perception/grounding_json.h"
 #include "source_factory.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/run_options.h"
@@ -129,6 +132,151 @@ class AnswerWriter {
   std::vector<uint32_t> labels_;
 };
 
+// What the loop runs: detection or grounding, each with its answer writer.
+class Task {
+ public:
+  virtual ~Task() = default;
+  virtual Status push(const perception::FrameInput& f) = 0;
+  virtual Status finish() = 0;
+  virtual Status write(uint64_t dropped_frames) = 0;  // the current answer as one line
+  virtual Status dump(const std::string& dir) = 0;
+  virtual void report_frame(int64_t index) const = 0;
+  virtual const perception::DetectorCounters& counters() const = 0;
+  virtual uint64_t device_bytes() const = 0;
+  virtual uint64_t host_bytes() const = 0;
+};
+
+class DetectTask : public Task {
+ public:
+  explicit DetectTask(std::unique_ptr<perception::Detector> det) : det_(std::move(det)) {}
+  Status open(const std::string& out) { return writer_.open(out, *det_); }
+  Status push(const perception::FrameInput& f) override { return det_->push_frame(f); }
+  Status finish() override { return det_->finish(); }
+  Status write(uint64_t dropped) override { return writer_.write(*det_, dropped); }
+  Status dump(const std::string& dir) override { return det_->write_dump(dir); }
+  void report_frame(int64_t index) const override {
+    std::fprintf(stderr, "frame %lld: %zu boxes, %u voxels, %.0f ms\n", static_cast<long long>(index),
+                 det_->answer().boxes.size(), det_->answer().voxels,
+                 det_->answer().latency.size() > 1 ? det_->answer().latency[1].ms : 0.0);
+  }
+  const perception::DetectorCounters& counters() const override { return det_->counters(); }
+  uint64_t device_bytes() const override { return det_->device_footprint().total(); }
+  uint64_t host_bytes() const override { return det_->host_bytes(); }
+
+ private:
+  std::unique_ptr<perception::Detector> det_;
+  AnswerWriter writer_;
+};
+
+// Grounding: after each scene state, every prompt; one line with the `grounding` member.
+class GroundTask : public Task {
+ public:
+  GroundTask(std::unique_ptr<perception::Grounder> gr, std::vector<std::string> prompts, uint32_t top_k)
+      : gr_(std::move(gr)), prompts_(std::move(prompts)) {
+    size_t longest = 0, total = 0;
+    for (const std::string& p : prompts_) longest = std::max(longest, p.size()), total += p.size();
+    scratch_.resize(3 * std::max<size_t>(longest, 256) + 64);
+    member_.resize(prompts_.size() * perception::grounding_json_bytes(longest, 256, top_k) + 64);
+    line_.resize(member_.size() + 64 * 1024);
+    answers_.resize(prompts_.size());
+    results_.resize(prompts_.size());
+    errors_.resize(prompts_.size());
+    for (std::string& e : errors_) e.reserve(256);
+    tokens_.resize(prompts_.size());
+    next_.resize(prompts_.size());
+    for (auto& n : next_) n.reserve(top_k);
+    (void)total;
+  }
+  Status open(const std::string& path) {
+    if (path.empty()) return Status::ok();
+    file_ = path == "-" ? stdout : std::fopen(path.c_str(), "w");
+    if (!file_) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
+    own_ = path != "-";
+    return Status::ok();
+  }
+  ~GroundTask() override {
+    if (own_ && file_) std::fclose(file_);
+  }
+  Status push(const perception::FrameInput& f) override { return gr_->push_frame(f); }
+  Status finish() override { return gr_->finish(); }
+  Status write(uint64_t dropped) override {
+    // Every prompt on the current scene state: an error answers that prompt only.
+    for (size_t i = 0; i < prompts_.size(); ++i) {
+      answers_[i].prompt = prompts_[i];
+      answers_[i].result = nullptr;
+      auto r = gr_->ground(prompts_[i]);
+      if (r) {
+        results_[i] = **r;  // copied: the next ground() reuses the result's storage
+        copy_spans(i);
+        answers_[i].result = &results_[i];
+      } else {
+        errors_[i].assign(r.status().message());
+        answers_[i].error = errors_[i];
+      }
+    }
+    if (!file_) return Status::ok();
+    EP_ASSIGN_OR_RETURN(size_t n, perception::write_grounding_json(answers_, scratch_, member_));
+    const perception::JsonMember members[] = {{"grounding", std::string_view(member_.data(), n)}};
+    perception::StageLatency lat[24];
+    size_t nl = 0;
+    for (const perception::StageTime& t : gr_->scene_latency()) {
+      if (nl < 24) lat[nl++] = {t.name, t.ms};
+    }
+    const perception::DetectorCounters& c = gr_->counters();
+    const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
+                                              {"points", gr_->scene_points()},
+                                              {"voxels", gr_->scene_voxels()},
+                                              {"visual_tokens", gr_->visual_tokens()}};
+    perception::DetectionAnswer j;
+    j.frame = gr_->scene_frame();
+    if (gr_->scene_has_timestamp()) j.timestamp = gr_->scene_timestamp();
+    j.latency_ms = std::span<const perception::StageLatency>(lat, nl);
+    j.host_bytes = gr_->host_bytes();
+    j.device_bytes = gr_->device_footprint().total();
+    j.dropped_frames = dropped;
+    j.refused_frames = c.refused_frames;
+    j.voxel_overflow = c.voxel_overflow;
+    j.extra_counters = extra;
+    j.extra_members = members;
+    EP_ASSIGN_OR_RETURN(size_t len, perception::write_detection_json_line(j, line_));
+    if (std::fwrite(line_.data(), 1, len, file_) != len || std::fflush(file_) != 0) {
+      return Status(StatusCode::kIoError, "writing the answer failed");
+    }
+    return Status::ok();
+  }
+  Status dump(const std::string& dir) override { return gr_->write_dump(dir); }
+  void report_frame(int64_t index) const override {
+    std::fprintf(stderr, "frame %lld: %u visual tokens, %u voxels\n", static_cast<long long>(index), gr_->visual_tokens(),
+                 gr_->scene_voxels());
+  }
+  const perception::DetectorCounters& counters() const override { return gr_->counters(); }
+  uint64_t device_bytes() const override { return gr_->device_footprint().total(); }
+  uint64_t host_bytes() const override { return gr_->host_bytes(); }
+
+ private:
+  // A result's spans point into the grounder's buffers: keep copies per prompt.
+  void copy_spans(size_t i) {
+    auto& t = tokens_[i];
+    auto& n = next_[i];
+    const perception::GroundingResult& r = results_[i];
+    std::copy(r.tokens.begin(), r.tokens.end(), t.begin());
+    n.assign(r.next.begin(), r.next.end());
+    results_[i].tokens = std::span<const int32_t>(t.data(), r.tokens.size());
+    results_[i].next = std::span<const perception::GroundingBox>(n.data(), n.size());
+  }
+
+  std::unique_ptr<perception::Grounder> gr_;
+  std::vector<std::string> prompts_;
+  std::vector<perception::GroundingPromptAnswer> answers_;
+  std::vector<perception::GroundingResult> results_;
+  std::vector<std::string> errors_;
+  std::vector<std::array<int32_t, 256>> tokens_;
+  std::vector<std::vector<perception::GroundingBox>> next_;
+  std::vector<char> scratch_, member_, line_;
+  std::FILE* file_ = nullptr;
+  bool own_ = false;
+};
+
 std::string frame_dir(const std::string& dump, int64_t frame) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "/frame_%06lld", static_cast<long long>(frame));
@@ -195,17 +343,33 @@ int cmd_run(int argc, char** argv) {
   if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
   if (o.voxels) cap.voxels = o.voxels;
   else if (multiview) cap.voxels = cap.scene_points;
-  perception::DetectorOptions dopt;
-  dopt.explicit_points = info.max_points > 0;
-  dopt.keep_pitch_roll = o.keep_pitch_roll;
-  dopt.max_output_boxes = o.max_boxes;
-  dopt.dump = !o.dump.empty();
-  auto det = perception::Detector::create(**ctx, **kernels, *model, multiview ? perception::DetectionMode::kMultiview
-                                                                              : perception::DetectionMode::kContinuous,
-                                          cap, dopt);
-  if (!det) return fail("detector", det.status());
-  AnswerWriter writer;
-  if (Status s = writer.open(o.out, **det); !s.is_ok()) return fail("output", s);
+  std::unique_ptr<Task> task;
+  const perception::DetectionMode dmode = multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
+  if (o.task == "ground") {
+    perception::GrounderCapacities gcap;
+    gcap.scene = cap;
+    gcap.top_k = o.top_k;
+    perception::GrounderOptions gopt;
+    gopt.explicit_points = info.max_points > 0;
+    gopt.fp16_weights = o.fp16;
+    gopt.dump = !o.dump.empty();
+    auto gr = perception::Grounder::create(**ctx, **kernels, *model, dmode, gcap, gopt);
+    if (!gr) return fail("grounder", gr.status());
+    auto t = std::make_unique<GroundTask>(std::move(gr).value(), o.prompts, o.top_k);
+    if (Status s = t->open(o.out); !s.is_ok()) return fail("output", s);
+    task = std::move(t);
+  } else {
+    perception::DetectorOptions dopt;
+    dopt.explicit_points = info.max_points > 0;
+    dopt.keep_pitch_roll = o.keep_pitch_roll;
+    dopt.max_output_boxes = o.max_boxes;
+    dopt.dump = !o.dump.empty();
+    auto det = perception::Detector::create(**ctx, **kernels, *model, dmode, cap, dopt);
+    if (!det) return fail("detector", det.status());
+    auto t = std::make_unique<DetectTask>(std::move(det).value());
+    if (Status s = t->open(o.out); !s.is_ok()) return fail("output", s);
+    task = std::move(t);
+  }
 
   auto queue = drivers::FrameQueue::create(4, info.capacities(),
                                            info.live ? drivers::QueuePolicy::kDropOldest : drivers::QueuePolicy::kWait);
@@ -232,7 +396,7 @@ int cmd_run(int argc, char** argv) {
       continue;
     }
     ++frames;
-    Status s = (*det)->push_frame(to_input(*f));
+    Status s = task->push(to_input(*f));
     const int64_t index = static_cast<int64_t>(f->index);
     (*queue)->end_read();
     if (!s.is_ok()) {
@@ -244,36 +408,32 @@ int cmd_run(int argc, char** argv) {
       break;
     }
     if (!multiview) {
-      if (Status w = writer.write(**det, (*queue)->stats().dropped); !w.is_ok()) {
+      if (Status w = task->write((*queue)->stats().dropped); !w.is_ok()) {
         exit_code = fail("output", w);
         break;
       }
       ++answers;
       if (!o.dump.empty()) {
-        if (Status d = (*det)->write_dump(frame_dir(o.dump, index)); !d.is_ok()) {
+        if (Status d = task->dump(frame_dir(o.dump, index)); !d.is_ok()) {
           exit_code = fail("dump", d);
           break;
         }
       }
-      if (!o.quiet) {
-        std::fprintf(stderr, "frame %lld: %zu boxes, %u voxels, %.0f ms\n", static_cast<long long>(index),
-                     (*det)->answer().boxes.size(), (*det)->answer().voxels,
-                     (*det)->answer().latency.size() > 1 ? (*det)->answer().latency[1].ms : 0.0);
-      }
+      if (!o.quiet) task->report_frame(index);
     }
   }
   capture.request_stop();
   (*queue)->close();
   capture.join();
   if (exit_code == 0 && multiview && !drivers::shutdown_requested()) {
-    if (Status s = (*det)->finish(); !s.is_ok()) {
+    if (Status s = task->finish(); !s.is_ok()) {
       exit_code = fail("multi-view answer", s);
-    } else if (Status w = writer.write(**det, (*queue)->stats().dropped); !w.is_ok()) {
+    } else if (Status w = task->write((*queue)->stats().dropped); !w.is_ok()) {
       exit_code = fail("output", w);
     } else {
       ++answers;
       if (!o.dump.empty()) {
-        if (Status d = (*det)->write_dump(o.dump); !d.is_ok()) exit_code = fail("dump", d);
+        if (Status d = task->dump(o.dump); !d.is_ok()) exit_code = fail("dump", d);
       }
     }
   }
@@ -283,12 +443,12 @@ int cmd_run(int argc, char** argv) {
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   if (!o.quiet) {
-    const perception::DetectorCounters& c = (*det)->counters();
+    const perception::DetectorCounters& c = task->counters();
     std::fprintf(stderr,
                  "embodied run: %" PRIu64 " frames, %" PRIu64 " answers, %" PRIu64 " refused, %" PRIu64
                  " dropped, %.1f s; device memory %.1f MiB, host arena %.1f MiB\n",
                  frames, answers, c.refused_frames, (*queue)->stats().dropped, secs,
-                 double((*det)->device_footprint().total()) / (1 << 20), double((*det)->host_bytes()) / (1 << 20));
+                 double(task->device_bytes()) / (1 << 20), double(task->host_bytes()) / (1 << 20));
   }
   return exit_code;
 }

@@ -19,10 +19,11 @@ bool parse_u32(const char* s, uint32_t* out) {
 
 void print_run_usage(const char* command) {
   std::fprintf(stderr,
-               "usage: embodied %s --model FILE [--source SOURCE] [--task detect] [--mode continuous|multiview]\n"
+               "usage: embodied %s --model FILE [--source SOURCE] [--task detect|ground] [--mode continuous|multiview]\n"
                "                    [--out FILE.jsonl|-] [--dump DIR] [--max-frames N] [--every K]\n"
                "                    [--poses POSES] [--axis-align source|identity|FILE|16 numbers] [--up +z|-y|x,y,z]\n"
                "                    [--window N] [--voxels N] [--max-boxes N] [--keep-pitch-roll] [--quiet]\n"
+               "                    --task ground: --prompt TEXT [--prompt TEXT ...] [--top-k K] [--fp16]\n"
                "  SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
                "          openni2:[URI], libcamera:ID, synthetic:[?frames=N] (default synthetic:)\n"
                "  Writes one JSON object per answer (continuous: per frame; multiview: one for the source).\n",
@@ -48,6 +49,8 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       o->keep_pitch_roll = true;
     } else if (!std::strcmp(a, "--quiet")) {
       o->quiet = true;
+    } else if (!std::strcmp(a, "--fp16")) {
+      o->fp16 = true;
     } else {
       const char* v = value(a);
       EP_RETURN_IF_ERROR(need(v, a));
@@ -60,17 +63,19 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       else if (!std::strcmp(a, "--poses")) o->poses = v;
       else if (!std::strcmp(a, "--axis-align")) o->axis_align = v;
       else if (!std::strcmp(a, "--up")) o->up = v;
+      else if (!std::strcmp(a, "--prompt")) o->prompts.push_back(v);
       else if (!std::strcmp(a, "--max-frames")) {
         uint32_t n;
         if (!parse_u32(v, &n)) return Status::error(StatusCode::kInvalidArgument, "--max-frames: '%s' is not a count", v);
         o->max_frames = n;
       } else if (!std::strcmp(a, "--every") || !std::strcmp(a, "--window") || !std::strcmp(a, "--voxels") ||
-                 !std::strcmp(a, "--max-boxes")) {
+                 !std::strcmp(a, "--max-boxes") || !std::strcmp(a, "--top-k")) {
         uint32_t n;
         if (!parse_u32(v, &n) || n == 0) return Status::error(StatusCode::kInvalidArgument, "%s: '%s' is not a positive count", a, v);
         if (!std::strcmp(a, "--every")) o->every = n;
         else if (!std::strcmp(a, "--window")) o->window = n;
         else if (!std::strcmp(a, "--voxels")) o->voxels = n;
+        else if (!std::strcmp(a, "--top-k")) o->top_k = n;
         else o->max_boxes = n;
       } else {
         return Status::error(StatusCode::kInvalidArgument, "unknown option '%s'", a);
@@ -78,9 +83,12 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
     }
   }
   if (o->model.empty()) return Status(StatusCode::kInvalidArgument, "--model FILE is required");
-  if (o->task != "detect") {
-    return Status::error(StatusCode::kUnsupported, "--task %s is not available in this build (detect is)", o->task.c_str());
+  if (o->task != "detect" && o->task != "ground") {
+    return Status::error(StatusCode::kUnsupported, "--task %s is not available in this build (detect and ground are)",
+                         o->task.c_str());
   }
+  if (o->task == "ground" && o->prompts.empty()) return Status(StatusCode::kInvalidArgument, "--task ground needs --prompt TEXT");
+  if (o->task != "ground" && !o->prompts.empty()) return Status(StatusCode::kInvalidArgument, "--prompt is for --task ground");
   if (o->mode != "continuous" && o->mode != "multiview") {
     return Status::error(StatusCode::kInvalidArgument, "--mode must be continuous or multiview, not '%s'", o->mode.c_str());
   }

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/status.h"
 
@@ -25,6 +26,10 @@ struct RunOptions {
   uint32_t max_boxes = 0xFFFFFFFFu;
   bool keep_pitch_roll = false;
   bool quiet = false;
+  // --task ground
+  std::vector<std::string> prompts;  // --prompt, repeatable
+  uint32_t top_k = 10;               // boxes per prompt: the answer and the next top_k - 1
+  bool fp16 = false;                 // text encoder and decoder weights as halves
 };
 
 // argv[0] is the subcommand's name. kInvalidArgument with a message on a bad option; `help` set

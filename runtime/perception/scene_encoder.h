@@ -1,0 +1,165 @@
+// The scene front end shared by the detector and the grounder: RGB-D frames with poses in,
+// the four fused sparse feature levels out (MinkResNet34 on the 1 cm voxels, each level
+// concatenated with its image features averaged over the views, the official way).
+//
+// Continuous mode keeps an incremental voxel feature volume: each frame runs the image encoder
+// on the new view only, inserts its points into the persistent voxel set, and updates per-voxel
+// image sums and valid-view counts from a window of the last N views' feature maps (a view
+// leaving the window is subtracted exactly as it was added); the sparse backbone is recomputed
+// on the current set. Multi-view mode stores every pushed view and computes the levels once
+// for the set (finish()).
+//
+// Use: load() plans the networks and state in the owner's GraphBuilder; record() records the
+// segments, calling back where the owner's network (a head, a neck) reads the fused levels;
+// after the owner built the graph, attach() takes the host memory from the owner's arena and
+// runs the start-up segment. push_frame() / finish() then run with no heap or Vulkan allocation.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/host_arena.h"
+#include "nets/mink_resnet.h"
+#include "nets/resnet.h"
+#include "nets/top_down.h"
+#include "nets/tensor_source.h"
+#include "nets/weight_store.h"
+#include "ops/depth_points.h"
+#include "ops/view_fusion.h"
+#include "perception/detector.h"
+#include "vk/graph.h"
+
+namespace ep::perception {
+
+constexpr uint32_t kInputSize = 480;
+constexpr uint32_t kCountWords = 512;
+
+struct SceneOptions {
+  DetectionMode mode = DetectionMode::kContinuous;
+  DetectorCapacities cap;
+  bool explicit_points = false;  // frames bring their points; depth is not unprojected
+  bool dump = false;             // keep the intermediate tensors for write_dump()
+  float voxel_size = 0.01f;
+  std::array<float, 3> mean = {123.675f, 116.28f, 103.53f}, std = {58.395f, 57.12f, 57.375f};
+};
+
+// Reads image.mean / image.std and voxel_size from a model file into `o`.
+Status scene_options_from_model(const model::ModelFile& model, SceneOptions* o);
+
+class SceneEncoder {
+ public:
+  SceneEncoder() = default;
+  SceneEncoder(const SceneEncoder&) = delete;
+  SceneEncoder& operator=(const SceneEncoder&) = delete;
+
+  Status load(vk::GraphBuilder& g, nets::WeightStore& store, const nets::TensorSource& src, nets::CountSlots& slots,
+              const SceneOptions& options);
+  // Records the segments (start-up, then frame or view + answer); `network` records the
+  // owner's network on fused() in the segment that produces them.
+  Status record(vk::GraphBuilder& g, const std::function<Status()>& network);
+  size_t host_bytes() const;  // what attach() takes from the arena
+  Status attach(vk::Graph& graph, HostArena& arena);
+
+  const std::array<nets::SparseTensor, 4>& fused() const { return fused_levels_; }
+  vk::TensorId counts() const { return counts_; }
+  vk::Graph& graph() const { return *graph_; }
+
+  // Continuous: validates and stages the frame and runs the frame segment (the owner's network
+  // included), then reads the counters. Multiview: runs the view segment (the answer comes with
+  // finish()). A refused frame changes nothing and is counted.
+  Status push_frame(const FrameInput& f);
+  // Multiview: the levels (and the owner's network) for the views pushed since the last finish().
+  Status finish();
+  bool continuous() const { return opt_.mode == DetectionMode::kContinuous; }
+  uint32_t views_pushed() const { return views_pushed_; }
+
+  // After push_frame (continuous) or finish(): the device counters, the answer's frame.
+  std::span<const uint32_t> counts_host() const { return counts_host_; }
+  Status read_counts();
+  int64_t answer_frame() const { return answer_frame_; }
+  bool answer_has_timestamp() const { return answer_has_timestamp_; }
+  double answer_timestamp() const { return answer_timestamp_; }
+  uint32_t points() const { return counts_host_[c_points_]; }
+  uint32_t voxels() const { return counts_host_[l0_.count_index]; }
+  uint32_t overflow() const { return counts_host_[c_overflow_]; }
+
+  // Per-answer latency entries (host input, device, then what the owner adds).
+  void clear_latency() { latency_count_ = 0; }
+  void add_latency(const char* name, double ms) {
+    if (latency_count_ < latency_.size()) latency_[latency_count_++] = {name, ms};
+  }
+  void add_stage_timings();  // the graph's timed stages of the last run
+  std::span<const StageTime> latency() const { return {latency_.data(), latency_count_}; }
+
+  DetectorCounters& counters() { return counters_; }
+  const DetectorCounters& counters() const { return counters_; }
+  const SceneOptions& options() const { return opt_; }
+  const nets::ResNet& resnet() const { return *resnet_; }
+  const nets::MinkResNet& mink() const { return *mink_; }
+
+  // The input voxels, sparse levels and fusion of the last answer (docs/dump-names.md).
+  Status write_dump(const std::string& dir) const;
+
+ private:
+  struct FusionLevel {
+    ops::ViewFusionLevel level;
+    vk::TensorId sums = vk::kNoTensor, views = vk::kNoTensor;
+    std::vector<vk::TensorId> slots;  // one feature map per window slot
+    vk::View fused;
+    // dump copies
+    vk::TensorId dump_coords = vk::kNoTensor, dump_sparse = vk::kNoTensor, dump_fused = vk::kNoTensor;
+  };
+  Status stage_frame(const FrameInput& f, uint32_t slot, uint32_t evict);
+  Status check_frame(const FrameInput& f) const;
+
+  SceneOptions opt_;
+  nets::ResNetSpec resnet_spec_;
+  std::unique_ptr<nets::ResNet> resnet_;
+  std::unique_ptr<nets::MinkResNet> mink_;
+  ops::DepthPointsConfig depth_cfg_;
+  std::array<FusionLevel, 4> fusion_;
+  std::array<nets::SparseTensor, 4> fused_levels_;
+  nets::SparseTensor l0_;  // the 1 cm voxel set
+  nets::SetScratch set_scratch_;
+
+  vk::Graph* graph_ = nullptr;
+  uint32_t seg_init_ = 0, seg_frame_ = 0, seg_view_ = 0, seg_answer_ = 0;
+  vk::TensorId image_words_ = vk::kNoTensor, depth_words_ = vk::kNoTensor, depth_params_ = vk::kNoTensor;
+  vk::TensorId points_in_ = vk::kNoTensor, points_out_ = vk::kNoTensor, frame_words_ = vk::kNoTensor;
+  vk::TensorId view_params_ = vk::kNoTensor, counts_ = vk::kNoTensor;
+  uint32_t c_points_ = 0, c_new_ = 0, c_base_ = 0, c_overflow_ = 0, c_depth_chunks_ = 0, c_depth_valid_ = 0, c_zero_ = 0;
+  std::array<uint32_t, 4> c_old_rows_{};
+
+  std::span<float> host_points_;  // multiview: the points of the pushed views
+  uint32_t host_point_count_ = 0;
+  std::span<uint32_t> counts_host_;
+  std::array<StageTime, 24> latency_{};
+  size_t latency_count_ = 0;
+  DetectorCounters counters_;
+  int64_t answer_frame_ = -1;
+  bool answer_has_timestamp_ = false;
+  double answer_timestamp_ = 0;
+
+  // Window bookkeeping.
+  std::vector<ops::ViewSlotParams> slot_params_;
+  std::vector<int64_t> slot_frame_;
+  uint32_t views_pushed_ = 0;  // since the last answer (multiview) or ever (continuous)
+  bool have_timestamp_ = false;
+  double last_timestamp_ = 0;
+};
+
+// Dump helpers (a debugging path: they allocate). Rows as [rows][3] int32 coordinates or
+// [rows][channels] floats from row `first_row` of a tensor of ivec4 / vec4-padded rows.
+Expected<std::vector<int32_t>> download_coords(vk::Graph& g, vk::TensorId t, uint32_t rows, uint64_t first_row = 0);
+Expected<std::vector<float>> download_rows(vk::Graph& g, vk::TensorId t, uint32_t rows, uint32_t channels,
+                                           uint64_t first_row = 0);
+// `<name>_level{l}_{up,union}_{coords,feats}`, `_prune_score`, `_keep`, `_coords`, `_out_feats`.
+Status write_top_down_dump(vk::Graph& g, std::span<const uint32_t> counts, const nets::TopDown& td, const std::string& name,
+                           const std::string& dir);
+
+}  // namespace ep::perception

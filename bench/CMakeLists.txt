@@ -18,3 +18,7 @@ target_link_libraries(bench_rotated_nms PRIVATE ep_runtime benchmark::benchmark)
 # Depth to points on the device.
 add_executable(bench_depth_points bench_depth_points.cpp)
 target_link_libraries(bench_depth_points PRIVATE ep_bench_support)
+
+# Per-prompt latency of the grounder (tokenizer, text encoder, decoder) and its memory.
+add_executable(bench_grounding bench_grounding.cpp)
+target_link_libraries(bench_grounding PRIVATE ep_runtime)

@@ -191,6 +191,7 @@ Status GroundDecoder::record_prompt(vk::GraphBuilder& g, uint32_t T, vk::View te
   const float inv_sqrt_d = 1.f / std::sqrt(float(D));
 
   // Query selection by the contrastive score of the raw tokens.
+  g.begin_stage("selection");
   vk::View enc = act(g, "selection logits", uint64_t(N) * T);
   ops::MatmulParams mp;
   mp.m = N, mp.k = D, mp.n = T, mp.w_layout = ops::WeightLayout::kNK;
@@ -231,6 +232,7 @@ Status GroundDecoder::record_prompt(vk::GraphBuilder& g, uint32_t T, vk::View te
   for (size_t li = 0; li < layers_.size(); ++li) {
     const Layer& L = layers_[li];
     vk::View pos = act(g, "query pos", qd), qin = act(g, "query + pos", qd), ctx = act(g, "attention context", qd);
+    g.begin_stage("self_attention");
     EP_RETURN_IF_ERROR(record_mlp(g, self_pos_, Q, box, pos));
     // Self-attention: queries and keys q + pos, values q.
     EP_RETURN_IF_ERROR(add(g, qd, q, pos, qin));
@@ -242,6 +244,7 @@ Status GroundDecoder::record_prompt(vk::GraphBuilder& g, uint32_t T, vk::View te
     EP_RETURN_IF_ERROR(L.self_attn.out.record(g, Q, ctx, q1, q));
     EP_RETURN_IF_ERROR(ops::record_layer_norm(g, ln, q1, L.norms[0], q1));
     // Text cross-attention.
+    g.begin_stage("text_attention");
     EP_RETURN_IF_ERROR(add(g, qd, q1, pos, qin));
     vk::View qt = act(g, "text q", qd);
     EP_RETURN_IF_ERROR(L.text_attn.q.record(g, Q, qin, qt));
@@ -261,6 +264,7 @@ Status GroundDecoder::record_prompt(vk::GraphBuilder& g, uint32_t T, vk::View te
     EP_RETURN_IF_ERROR(L.text_attn.out.record(g, Q, ctx, q2, q1));
     EP_RETURN_IF_ERROR(ops::record_layer_norm(g, ln, q2, L.norms[1], q2));
     // Visual cross-attention on the cached keys and values.
+    g.begin_stage("visual_attention");
     EP_RETURN_IF_ERROR(add(g, qd, q2, pos, qin));
     vk::View qv = act(g, "visual q", qd);
     EP_RETURN_IF_ERROR(L.visual_attn.q.record(g, Q, qin, qv));
@@ -269,11 +273,13 @@ Status GroundDecoder::record_prompt(vk::GraphBuilder& g, uint32_t T, vk::View te
     EP_RETURN_IF_ERROR(L.visual_attn.out.record(g, Q, ctx, q3, q2));
     EP_RETURN_IF_ERROR(ops::record_layer_norm(g, ln, q3, L.norms[2], q3));
     // FFN.
+    g.begin_stage("ffn");
     vk::View h = act(g, "ffn hidden", uint64_t(Q) * spec_.ffn), q4 = act(g, "layer out", qd);
     EP_RETURN_IF_ERROR(L.ffn0.record(g, Q, q3, h));
     EP_RETURN_IF_ERROR(L.ffn1.record(g, Q, h, q4, q3));
     EP_RETURN_IF_ERROR(ops::record_layer_norm(g, ln, q4, L.norms[3], q4));
     // The layer's box from the fixed seed; the next layer's position input.
+    g.begin_stage("regression");
     EP_RETURN_IF_ERROR(record_regression(g, q4, seeds, box));
     if (spec_.debug) {
       g.copy(q4.tensor, q4.offset, debug_query_[li], 0, qd * 4);
@@ -282,6 +288,7 @@ Status GroundDecoder::record_prompt(vk::GraphBuilder& g, uint32_t T, vk::View te
     q = q4;
   }
   // Scores of the last layer on LayerNorm(q).
+  g.begin_stage("scores");
   vk::View hid = act(g, "decoder hidden", qd), logits = act(g, "score logits", uint64_t(Q) * T);
   EP_RETURN_IF_ERROR(ops::record_layer_norm(g, ln, q, final_norm_, hid));
   mp.m = Q;

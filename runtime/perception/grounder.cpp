@@ -72,6 +72,7 @@ struct Grounder::Impl {
   std::span<float> mask_words;
   std::span<int32_t> token_of_row;
   std::span<GroundingBox> next;
+  std::array<StageTime, 16> stages{};
   text::TokenIds ids;
   GroundingResult result;
   GrounderMemory memory;
@@ -309,6 +310,19 @@ Expected<const GroundingResult*> Grounder::ground(std::string_view prompt) {
   r.decoder_ms = ms_since(t2);
   const auto t3 = Clock::now();
 
+  size_t ns = 0;
+  const uint32_t seg_dec = quirk ? d.seg_quirk : d.seg_decoder[b];
+  for (const vk::StageTiming& t : d.graph->timings()) {
+    if ((t.segment != d.seg_text[b] && t.segment != seg_dec) || !(t.gpu_ms > 0)) continue;
+    size_t i = 0;
+    while (i < ns && std::strcmp(d.stages[i].name, t.name.c_str()) != 0) ++i;
+    if (i == ns) {
+      if (ns == d.stages.size()) continue;
+      d.stages[ns++] = {t.name.c_str(), 0.0};
+    }
+    d.stages[i].ms += t.gpu_ms;
+  }
+  r.stages = std::span<const StageTime>(d.stages.data(), ns);
   const nets::GroundOutputs& out = d.decoder->outputs();
   EP_RETURN_IF_ERROR(d.scene.read_counts());
   EP_RETURN_IF_ERROR(d.graph->read(out.scores, d.scores.data(), uint64_t(Q) * 4));

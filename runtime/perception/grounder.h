@@ -66,6 +66,7 @@ struct GroundingResult {
   uint32_t queries = 0;              // valid queries selected
   uint32_t bucket = 0;               // padded text length the prompt ran at
   double tokenizer_ms = 0, text_encoder_ms = 0, decoder_ms = 0, host_ms = 0;
+  std::span<const StageTime> stages;  // device time of the prompt's stages, summed by name
 };
 
 struct GrounderMemory {

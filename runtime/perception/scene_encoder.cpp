@@ -269,8 +269,10 @@ Status SceneEncoder::attach(vk::Graph& graph, HostArena& arena) {
 Status SceneEncoder::read_counts() { return graph_->read(counts_, counts_host_.data(), kCountWords * 4); }
 
 void SceneEncoder::add_stage_timings() {
+  // The stages of the segment that made the answer (other segments' timings are older runs).
+  const uint32_t seg = opt_.mode == DetectionMode::kContinuous ? seg_frame_ : seg_answer_;
   for (const vk::StageTiming& t : graph_->timings()) {
-    if (t.gpu_ms > 0) add_latency(t.name.c_str(), t.gpu_ms);
+    if (t.segment == seg && t.gpu_ms > 0) add_latency(t.name.c_str(), t.gpu_ms);
   }
 }
 

@@ -93,7 +93,7 @@ class SceneEncoder {
   void add_latency(const char* name, double ms) {
     if (latency_count_ < latency_.size()) latency_[latency_count_++] = {name, ms};
   }
-  void add_stage_timings();  // the graph's timed stages of the last run
+  void add_stage_timings();  // the timed stages of the segment that made the answer
   std::span<const StageTime> latency() const { return {latency_.data(), latency_count_}; }
 
   DetectorCounters& counters() { return counters_; }

@@ -25,3 +25,7 @@ add_executable(bench_encoders bench_encoders.cpp ${CMAKE_SOURCE_DIR}/tests/nets/
                               ${CMAKE_SOURCE_DIR}/tests/nets/mink_cpu.cpp)
 target_include_directories(bench_encoders PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 target_link_libraries(bench_encoders PRIVATE ep_bench_support)
+
+# Per-prompt latency of the grounder (tokenizer, text encoder, decoder) and its memory.
+add_executable(bench_grounding bench_grounding.cpp)
+target_link_libraries(bench_grounding PRIVATE ep_runtime)

@@ -1,4 +1,5 @@
-"""Isomorphic point/image fusion: nearest grid_sample at voxel min corners, view averaging.
+"""Isomorphic point/image fusion: nearest grid_sample at voxel min corners (detection) or at
+given points (the occupancy grid's cell centres), view averaging.
 
 Follows the official batch_point_sample: the numerator sums the sample of every view (also
 views where the point is invalid but the rounded index lands inside the map); the divisor
@@ -26,11 +27,16 @@ def sample_views(coords: torch.Tensor, maps: torch.Tensor, proj: torch.Tensor,
     """coords int [N, 3]; maps [V, C, H, W]; proj [V, 4, 4]; scale_factor (w_scale, h_scale).
 
     Returns (image features [N, C] averaged the official way, valid-view count int32 [N],
-    per-view samples [V, N, C]).
+    per-view samples [V, N, C]). The projected point is the voxel's min corner.
     """
+    return sample_points(coords.to(torch.int32) * voxel_size, maps, proj, scale_factor)
+
+
+def sample_points(points: torch.Tensor, maps: torch.Tensor, proj: torch.Tensor,
+                  scale_factor: torch.Tensor):
+    """sample_views at explicit float32 points [N, 3] (the occupancy grid's cell centres)."""
     v_count = proj.shape[0]
-    points = coords.to(torch.int32) * voxel_size                  # float32 min corners
-    points = points.repeat(v_count, 1, 1)
+    points = points.to(torch.float32).repeat(v_count, 1, 1)
     points4 = torch.cat([points, points.new_ones(points.shape[:2] + (1,))], dim=-1)
     projected = torch.bmm(points4, proj.permute(0, 2, 1))
     uv = projected[..., :2] / projected[..., 2:3].clamp(min=1e-3)

@@ -1,6 +1,8 @@
 #version 450
 // Image features of sparse voxels from a window of views (EmbodiedScan's isomorphic fusion):
-// each voxel's min corner (int coord * voxel size) is projected into a view, sampled with
+// each voxel's min corner (int coord * voxel size), or with CENTRES a given point (the
+// occupancy grid's cell centres, float xyz in the coords binding), is projected into a view,
+// sampled with
 // nearest grid_sample (align_corners = true, zero padding) on the view's level map, and summed;
 // strictly valid views (0 < u < 480, 0 < v < 480, depth > 0) are counted. The sum includes
 // views whose rounded index lands inside the map although the point is invalid (the official
@@ -13,11 +15,14 @@
 //   MODE 0: subtract the evicted view's samples from the old rows (before its slot is reused)
 //   MODE 1: add the new view to the old rows, and every active view to the new rows
 //   MODE 2: fused[r] = [sparse[r], count > 0 ? sum / count : 0] (channel concatenation)
+//   MODE 3: fused[ch][r] = count > 0 ? sum / count : 0, channel planes of `capacity` rows (the
+//           image channels of a dense C4 volume whose cells are the rows)
 #ifndef EXACT_F64
 #define EXACT_F64 1
 #endif
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint MODE = 1;
+layout(constant_id = 1) const uint CENTRES = 0;
 
 layout(std430, binding = 0) readonly buffer Coords { ivec4 coords[]; };
 layout(std430, binding = 1) readonly buffer Map { vec4 map[]; };        // this slot: [C4][H][W]
@@ -57,7 +62,7 @@ float div(float a, float b) {
 void accumulate(uint r, float sign, uint entry) {
   const uint base = kHeader + entry * kSlotWords;
   const ivec3 c = coords[r].xyz;
-  precise vec3 pt = vec3(c) * p.voxel_size;
+  precise vec3 pt = CENTRES != 0 ? intBitsToFloat(c) : vec3(c) * p.voxel_size;
   float proj[3];
   for (uint i = 0; i < 3; ++i) {
     const uint m = base + 1 + i * 4;
@@ -92,6 +97,11 @@ void main() {
     const uint out_c4 = p.c4_sparse + p.c4;
     for (uint ch = 0; ch < p.c4_sparse; ++ch) fused[r * out_c4 + ch] = sparse[r * p.c4_sparse + ch];
     for (uint ch = 0; ch < p.c4; ++ch) fused[r * out_c4 + p.c4_sparse + ch] = n > 0u ? sums[r * p.c4 + ch] / float(n) : vec4(0.0);
+    return;
+  }
+  if (MODE == 3) {
+    const uint n = views[r];
+    for (uint ch = 0; ch < p.c4; ++ch) fused[ch * p.capacity + r] = n > 0u ? sums[r * p.c4 + ch] / float(n) : vec4(0.0);
     return;
   }
   const bool slot_active = params[kHeader + p.slot * kSlotWords] != 0u;

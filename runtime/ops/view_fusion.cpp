@@ -31,20 +31,21 @@ Status dispatch(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t mode, ui
                   l.input_size, c4_sparse};
   const uint64_t sums_bytes = uint64_t(l.capacity) * c4of(l.channels) * 16;
   const uint64_t pbytes = g.tensor_bytes(params.tensor) - params.offset;
+  const bool reads = mode >= 2;  // modes 2 and 3 read the sums and write `fused`
   const vk::Arg a[] = {
       vk::in(coords, uint64_t(l.capacity) * 16),
-      vk::in(map, mode == 2 ? sums_bytes : l.map_bytes()),
-      mode == 2 ? vk::in(sums, sums_bytes) : vk::inout(sums, sums_bytes),
-      mode == 2 ? vk::in(views, uint64_t(l.capacity) * 4) : vk::inout(views, uint64_t(l.capacity) * 4),
+      vk::in(map, reads ? sums_bytes : l.map_bytes()),
+      reads ? vk::in(sums, sums_bytes) : vk::inout(sums, sums_bytes),
+      reads ? vk::in(views, uint64_t(l.capacity) * 4) : vk::inout(views, uint64_t(l.capacity) * 4),
       vk::in(params, pbytes),
       vk::in(sparse, mode == 2 ? uint64_t(l.capacity) * c4_sparse * 16 : sums_bytes),
-      mode == 2 ? vk::out(fused, uint64_t(l.capacity) * (c4_sparse + c4of(l.channels)) * 16) : vk::in(sums, sums_bytes),
+      reads ? vk::out(fused, uint64_t(l.capacity) * (c4_sparse + c4of(l.channels)) * 16) : vk::in(sums, sums_bytes),
       vk::in(counts, uint64_t(std::max(l.rows_count, l.old_rows_count) + 1) * 4),
   };
   vk::View args = g.tensor("view fusion args", 12, vk::MemoryCategory::kActivations);
   EP_RETURN_IF_ERROR(record_indirect_args(g, counts, l.rows_count, 64, l.capacity, args));
   const char* shader = g.context().features().float64 ? "view_fusion" : "view_fusion_f32";
-  return g.dispatch_indirect(shader, {mode}, a, &push, sizeof(push), args.tensor, args.offset);
+  return g.dispatch_indirect(shader, {mode, l.centres ? 1u : 0u}, a, &push, sizeof(push), args.tensor, args.offset);
 }
 
 }  // namespace
@@ -80,6 +81,12 @@ Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, 
   return dispatch(g, l, 2, 0, sparse_channels / 4, sparse, sums, sums, views, sums, sparse, fused, counts);
 }
 
+Status record_view_fusion_volume(vk::GraphBuilder& g, const ViewFusionLevel& l, vk::View sums, vk::View views,
+                                 vk::View volume, vk::View counts) {
+  if (!l.channels || !l.capacity) return Status(StatusCode::kInvalidArgument, "view fusion: empty shape");
+  return dispatch(g, l, 3, 0, 0, sums, sums, sums, views, sums, sums, volume, counts);
+}
+
 Status record_window_store(vk::GraphBuilder& g, uint64_t bytes, uint32_t slot, vk::View latest, vk::View slot_map,
                            vk::View params) {
   if (!bytes || bytes % 16) return Status(StatusCode::kInvalidArgument, "window store: size must be whole vec4s");
@@ -88,16 +95,18 @@ Status record_window_store(vk::GraphBuilder& g, uint64_t bytes, uint32_t slot, v
   return g.dispatch("window_store", {}, a, push, sizeof(push), grid_1d(bytes / 16, 64));
 }
 
-void view_fusion_reference(const ViewFusionLevel& l, const std::vector<Coord>& coords, std::span<const ViewReference> views,
-                           std::vector<float>* feats, std::vector<uint32_t>* counts) {
-  const uint32_t c4 = c4of(l.channels), plane = l.map_h * l.map_w;
-  feats->assign(coords.size() * l.channels, 0.f);
-  counts->assign(coords.size(), 0);
-  for (size_t r = 0; r < coords.size(); ++r) {
+namespace {
+
+void fusion_reference(const ViewFusionLevel& l, size_t rows, const std::array<float, 3>* points, const Coord* coords,
+                      std::span<const ViewReference> views, std::vector<float>* feats, std::vector<uint32_t>* counts) {
+  const uint32_t plane = l.map_h * l.map_w;
+  feats->assign(rows * l.channels, 0.f);
+  counts->assign(rows, 0);
+  for (size_t r = 0; r < rows; ++r) {
     std::vector<float> sum(l.channels, 0.f);
     for (const ViewReference& v : views) {
-      const float pt[3] = {float(coords[r][0]) * l.voxel_size, float(coords[r][1]) * l.voxel_size,
-                           float(coords[r][2]) * l.voxel_size};
+      float pt[3];
+      for (int a = 0; a < 3; ++a) pt[a] = points ? points[r][a] : float(coords[r][a]) * l.voxel_size;
       float proj[3];
       for (int i = 0; i < 3; ++i) {
         const float* m = &v.params.projection[i * 4];
@@ -120,7 +129,19 @@ void view_fusion_reference(const ViewFusionLevel& l, const std::vector<Coord>& c
     const uint32_t n = (*counts)[r];
     for (uint32_t c = 0; c < l.channels; ++c) (*feats)[r * l.channels + c] = n ? sum[c] / float(n) : 0.f;
   }
-  (void)c4;
+}
+
+}  // namespace
+
+void view_fusion_reference(const ViewFusionLevel& l, const std::vector<Coord>& coords, std::span<const ViewReference> views,
+                           std::vector<float>* feats, std::vector<uint32_t>* counts) {
+  fusion_reference(l, coords.size(), nullptr, coords.data(), views, feats, counts);
+}
+
+void view_fusion_reference_points(const ViewFusionLevel& l, const std::vector<std::array<float, 3>>& points,
+                                  std::span<const ViewReference> views, std::vector<float>* feats,
+                                  std::vector<uint32_t>* counts) {
+  fusion_reference(l, points.size(), points.data(), nullptr, views, feats, counts);
 }
 
 }  // namespace ep::ops

@@ -1,7 +1,9 @@
 // EmbodiedScan's isomorphic point/image fusion on the device, incremental over a window of
 // views (shaders/view_fusion.comp): per sparse row, the running sum of nearest samples of the
 // views at the row's min corner and the number of strictly valid views; an evicted view is
-// subtracted exactly the way it was added; the fused row is [sparse, sum / count].
+// subtracted exactly the way it was added; the fused row is [sparse, sum / count]. With
+// `centres` the rows are given points instead (the occupancy grid's cell centres, the same
+// projection and averaging), and the result can go to the channel planes of a dense volume.
 //
 // The per-frame parameter block (host-written, uint32 words): word 0 the new view's slot, word
 // 1 the evicted slot (kNoSlot for none), word 2 the entry with the evicted view's parameters,
@@ -46,6 +48,7 @@ struct ViewFusionLevel {
   uint32_t old_rows_count = 0;      // counts[] slot: rows that existed before this frame
   float voxel_size = 0.01f;
   float input_size = 480.f;
+  bool centres = false;             // coords are float xyz points (vec4 rows), not voxel coords
   uint64_t map_bytes() const { return uint64_t((channels + 3) / 4) * map_h * map_w * 16; }
 };
 
@@ -55,6 +58,11 @@ Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, bool ev
 // fused [rows][C4s + C4] = [sparse, sums / views].
 Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t sparse_channels,
                                  vk::View sparse, vk::View sums, vk::View views, vk::View fused, vk::View counts);
+
+// volume[ch][r] = sums / views (0 where views is 0) for the image channels, in channel planes of
+// `capacity` rows: the first c4(channels) planes of a C4 volume whose cells are the rows.
+Status record_view_fusion_volume(vk::GraphBuilder& g, const ViewFusionLevel& l, vk::View sums, vk::View views,
+                                 vk::View volume, vk::View counts);
 
 // Copies `latest` into `slot_map` when the parameter block names `slot` as the new view's
 // (record one per slot: the slot changes every frame, the command buffers do not).
@@ -68,5 +76,9 @@ struct ViewReference {
 };
 void view_fusion_reference(const ViewFusionLevel& l, const std::vector<Coord>& coords, std::span<const ViewReference> views,
                            std::vector<float>* feats, std::vector<uint32_t>* counts);
+// The same at given points (feats [points][channels]).
+void view_fusion_reference_points(const ViewFusionLevel& l, const std::vector<std::array<float, 3>>& points,
+                                  std::span<const ViewReference> views, std::vector<float>* feats,
+                                  std::vector<uint32_t>* counts);
 
 }  // namespace ep::ops

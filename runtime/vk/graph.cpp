@@ -177,20 +177,9 @@ void GraphBuilder::fill(TensorId dst, uint64_t offset, uint64_t bytes, uint32_t 
   commands_.push_back(c);
 }
 
-Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
-  EP_RETURN_IF_ERROR(deferred_);
-  if (built_) return Status(StatusCode::kFailedPrecondition, "graph already built");
-  built_ = true;
+Status GraphBuilder::place(std::vector<PlannedBlock>* blocks, uint64_t* activations_unplanned) {
   const DeviceLimits& lim = ctx_.limits();
   const uint64_t align = std::max<uint64_t>(kTensorAlignment, lim.min_storage_offset_alignment);
-
-  // Every graph carries a small host-visible window for upload()/download() and initial data.
-  uint64_t init_bytes = 0;
-  for (const TensorInfo& t : tensors_) {
-    if (t.init) init_bytes = std::max(init_bytes, t.bytes);
-  }
-  const TensorId window = tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16),
-                                 MemoryCategory::kStaging);
 
   // 1. Lifetimes in the global command order.
   auto touch = [&](TensorId t, int i) {
@@ -215,9 +204,6 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     if (c.dst != kNoTensor) touch(c.dst, pos);
   }
 
-  auto graph = std::unique_ptr<Graph>(new Graph(ctx_));
-  Footprint& fp = graph->footprint_;
-
   // 2. Placement. Activations: planned arena (one block). Others: packed into blocks.
   {
     std::vector<plan::BufferRequest> reqs;
@@ -230,7 +216,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
       ids.push_back(t);
     }
     EP_ASSIGN_OR_RETURN(plan::ArenaPlan p, plan::plan_greedy_by_size(reqs, align));
-    fp.activations_unplanned_bytes = p.naive_bytes;
+    *activations_unplanned = p.naive_bytes;
     if (p.arena_bytes > lim.max_allocation_bytes) {
       return Status::error(StatusCode::kOutOfMemory,
                            "activation arena of %llu bytes exceeds one allocation (%llu bytes) on this device",
@@ -238,12 +224,13 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
                            static_cast<unsigned long long>(lim.max_allocation_bytes));
     }
     if (!ids.empty()) {
-      Graph::Block b;
+      PlannedBlock b;
       b.bytes = std::max<uint64_t>(p.arena_bytes, align);
       b.category = MemoryCategory::kActivations;
-      graph->blocks_.push_back(b);
+      b.tensors = static_cast<uint32_t>(ids.size());
+      blocks->push_back(b);
       for (size_t i = 0; i < ids.size(); ++i) {
-        tensors_[ids[i]].block = static_cast<uint32_t>(graph->blocks_.size() - 1);
+        tensors_[ids[i]].block = static_cast<uint32_t>(blocks->size() - 1);
         tensors_[ids[i]].offset = p.offsets[i];
       }
     }
@@ -259,15 +246,105 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
                              static_cast<unsigned long long>(ti.bytes),
                              static_cast<unsigned long long>(lim.max_allocation_bytes));
       }
-      if (open < 0 || graph->blocks_[open].bytes + size > lim.max_allocation_bytes) {
-        Graph::Block b;
+      if (open < 0 || (*blocks)[open].bytes + size > lim.max_allocation_bytes) {
+        PlannedBlock b;
         b.category = cat;
-        graph->blocks_.push_back(b);
-        open = static_cast<int>(graph->blocks_.size() - 1);
+        blocks->push_back(b);
+        open = static_cast<int>(blocks->size() - 1);
       }
       ti.block = static_cast<uint32_t>(open);
-      ti.offset = graph->blocks_[open].bytes;
-      graph->blocks_[open].bytes += size;
+      ti.offset = (*blocks)[open].bytes;
+      (*blocks)[open].bytes += size;
+      (*blocks)[open].tensors += 1;
+    }
+  }
+  return Status::ok();
+}
+
+Status GraphBuilder::check_binding(const Command& c, uint32_t b, uint64_t* range_out) const {
+  const DeviceLimits& lim = ctx_.limits();
+  const Arg& a = args_[c.first_arg + b];
+  const TensorInfo& ti = tensors_[a.tensor];
+  const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
+  const bool uniform = c.kernel->iface.bindings[b] == DescriptorKind::kUniformBuffer;
+  if (!uniform && range > lim.max_storage_buffer_range) {
+    return Status::error(StatusCode::kUnsupported,
+                         "kernel '%s' binding %u: %llu bytes of '%s' exceed maxStorageBufferRange (%llu); the op must split it",
+                         c.kernel->name.c_str(), b, static_cast<unsigned long long>(range), ti.name.c_str(),
+                         static_cast<unsigned long long>(lim.max_storage_buffer_range));
+  }
+  const uint64_t offset = ti.offset + a.offset;
+  if (offset % lim.min_storage_offset_alignment) {
+    return Status::error(StatusCode::kInvalidArgument,
+                         "kernel '%s' binding %u: offset %llu into '%s' is not %llu-byte aligned",
+                         c.kernel->name.c_str(), b, static_cast<unsigned long long>(a.offset), ti.name.c_str(),
+                         static_cast<unsigned long long>(lim.min_storage_offset_alignment));
+  }
+  *range_out = uniform ? 0 : range;
+  return Status::ok();
+}
+
+Expected<MemoryPlan> GraphBuilder::plan() {
+  EP_RETURN_IF_ERROR(deferred_);
+  if (built_) return Status(StatusCode::kFailedPrecondition, "graph already built");
+  built_ = true;
+  MemoryPlan mp;
+  mp.max_allocation_bytes = ctx_.limits().max_allocation_bytes;
+  mp.max_binding_bytes = ctx_.limits().max_storage_buffer_range;
+  // The upload window build() adds: the largest initial data up to 8 MiB.
+  uint64_t init_bytes = 0;
+  for (const TensorInfo& t : tensors_) {
+    if (t.init) init_bytes = std::max(init_bytes, t.bytes);
+  }
+  tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16), MemoryCategory::kStaging);
+  EP_RETURN_IF_ERROR(place(&mp.blocks, &mp.footprint.activations_unplanned_bytes));
+  for (const PlannedBlock& b : mp.blocks) {
+    mp.footprint.bytes[int(b.category)] += b.bytes;
+    mp.footprint.blocks[int(b.category)] += 1;
+  }
+  for (const TensorInfo& t : tensors_) {
+    uint64_t& m = mp.largest_tensor[int(t.category)];
+    m = std::max(m, t.bytes);
+  }
+  mp.footprint.tensors = static_cast<uint32_t>(tensors_.size());
+  for (const Command& c : commands_) {
+    if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
+    ++mp.footprint.dispatches;
+    ++mp.footprint.descriptor_sets;
+    for (uint32_t b = 0; b < c.arg_count; ++b) {
+      uint64_t range = 0;
+      EP_RETURN_IF_ERROR(check_binding(c, b, &range));
+      mp.largest_binding = std::max(mp.largest_binding, range);
+      ++mp.bindings;
+    }
+  }
+  return mp;
+}
+
+Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
+  EP_RETURN_IF_ERROR(deferred_);
+  if (built_) return Status(StatusCode::kFailedPrecondition, "graph already built");
+  built_ = true;
+  const DeviceLimits& lim = ctx_.limits();
+
+  // Every graph carries a small host-visible window for upload()/download() and initial data.
+  uint64_t init_bytes = 0;
+  for (const TensorInfo& t : tensors_) {
+    if (t.init) init_bytes = std::max(init_bytes, t.bytes);
+  }
+  const TensorId window = tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16),
+                                 MemoryCategory::kStaging);
+
+  auto graph = std::unique_ptr<Graph>(new Graph(ctx_));
+  Footprint& fp = graph->footprint_;
+  {
+    std::vector<PlannedBlock> planned;
+    EP_RETURN_IF_ERROR(place(&planned, &fp.activations_unplanned_bytes));
+    for (const PlannedBlock& p : planned) {
+      Graph::Block b;
+      b.bytes = p.bytes;
+      b.category = p.category;
+      graph->blocks_.push_back(b);
     }
   }
 
@@ -369,19 +446,9 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
         const TensorInfo& ti = tensors_[a.tensor];
         const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
         const bool uniform = c.kernel->iface.bindings[b] == DescriptorKind::kUniformBuffer;
-        if (!uniform && range > lim.max_storage_buffer_range) {
-          return Status::error(StatusCode::kUnsupported,
-                               "kernel '%s' binding %u: %llu bytes of '%s' exceed maxStorageBufferRange (%llu); the op must split it",
-                               c.kernel->name.c_str(), b, static_cast<unsigned long long>(range), ti.name.c_str(),
-                               static_cast<unsigned long long>(lim.max_storage_buffer_range));
-        }
+        uint64_t checked = 0;
+        EP_RETURN_IF_ERROR(check_binding(c, b, &checked));
         const uint64_t offset = ti.offset + a.offset;
-        if (offset % lim.min_storage_offset_alignment) {
-          return Status::error(StatusCode::kInvalidArgument,
-                               "kernel '%s' binding %u: offset %llu into '%s' is not %llu-byte aligned",
-                               c.kernel->name.c_str(), b, static_cast<unsigned long long>(a.offset), ti.name.c_str(),
-                               static_cast<unsigned long long>(lim.min_storage_offset_alignment));
-        }
         infos.push_back({graph->blocks_[ti.block].buffer, offset, range});
         VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
         w.dstSet = sets[i];

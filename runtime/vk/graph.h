@@ -91,6 +91,22 @@ struct Footprint {
   }
 };
 
+// What build() would allocate, computed without allocating (GraphBuilder::plan()): a dry run
+// for models larger than the device, and the footprint report.
+struct PlannedBlock {
+  MemoryCategory category = MemoryCategory::kActivations;
+  uint64_t bytes = 0;
+  uint32_t tensors = 0;
+};
+struct MemoryPlan {
+  Footprint footprint;               // bytes, blocks, tensors, dispatches, descriptor sets (no barriers)
+  std::vector<PlannedBlock> blocks;  // in allocation order
+  uint64_t largest_tensor[kCategoryCount] = {};
+  uint64_t largest_binding = 0;      // bytes of the largest storage binding of any dispatch
+  uint64_t bindings = 0;             // descriptor bindings over all dispatches
+  uint64_t max_allocation_bytes = 0, max_binding_bytes = 0;  // the limits planned against
+};
+
 class Graph;
 
 class GraphBuilder {
@@ -122,6 +138,9 @@ class GraphBuilder {
 
   // Plans, allocates and records. The builder must not be reused afterwards.
   Expected<std::unique_ptr<Graph>> build();
+  // Plans as build() does (placement, every limit check) but allocates and records nothing;
+  // initial data is not read. The builder must not be reused afterwards.
+  Expected<MemoryPlan> plan();
 
  private:
   friend class Graph;
@@ -153,6 +172,10 @@ class GraphBuilder {
     std::string name;
     uint32_t segment = 0;
   };
+  // Steps 1-2 of build(): lifetimes and placement of every tensor into blocks.
+  Status place(std::vector<PlannedBlock>* blocks, uint64_t* activations_unplanned);
+  // Binding `b` of dispatch `c` against the device's range and alignment limits.
+  Status check_binding(const Command& c, uint32_t b, uint64_t* range) const;
   Status add_dispatch(Kind kind, std::string_view shader, const SpecConstants& spec, std::span<const Arg> args,
                       const void* push, uint32_t push_bytes, Groups groups, TensorId counts, uint64_t offset);
   Status check_tensor(TensorId t, uint64_t offset, uint64_t bytes, const char* what) const;

@@ -19,3 +19,23 @@ add_test(NAME parity_embodied_run
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_detection_run.py $<TARGET_FILE:embodied> ${EP_PARITY_DIR})
 set_tests_properties(parity_embodied_run PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
   ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# Occupancy: a tiny random checkpoint, its model file and the reference's dumps (multi-view on
+# 3 views, continuous on 5 with a 2-view image window), then the layers on the device and the
+# whole `embodied run --task occupancy` against them.
+set(EP_OCC_PARITY_DIR ${CMAKE_CURRENT_BINARY_DIR}/occupancy_fixture)
+add_test(NAME parity_occupancy_fixture
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_occupancy_fixture.py --out ${EP_OCC_PARITY_DIR})
+set_tests_properties(parity_occupancy_fixture PROPERTIES FIXTURES_SETUP occupancy_fixture SKIP_RETURN_CODE 77
+                     TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")
+
+add_executable(test_occupancy_parity test_occupancy_parity.cpp npy_rows.cpp)
+target_link_libraries(test_occupancy_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
+add_test(NAME parity_occupancy COMMAND test_occupancy_parity)
+set_tests_properties(parity_occupancy PROPERTIES FIXTURES_REQUIRED occupancy_fixture TIMEOUT 900
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};EP_PARITY_DIR=${EP_OCC_PARITY_DIR}")
+
+add_test(NAME parity_occupancy_run
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_occupancy_run.py $<TARGET_FILE:embodied> ${EP_OCC_PARITY_DIR})
+set_tests_properties(parity_occupancy_run PROPERTIES FIXTURES_REQUIRED occupancy_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -19,6 +19,7 @@
 #include "perception/detector.h"
 #include "source_factory.h"
 #include "tools/embodied/command.h"
+#include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"
 #include "vk/context.h"
 #include "vk/kernel_cache.h"
@@ -27,37 +28,6 @@ namespace ep::cli {
 namespace {
 
 using drivers::Frame;
-
-std::array<double, 16> to_array(const Eigen::Matrix4d& m) {
-  std::array<double, 16> a;
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) a[i * 4 + j] = m(i, j);
-  return a;
-}
-
-perception::FrameInput to_input(const Frame& f) {
-  perception::FrameInput in;
-  in.bgr = f.colour();
-  in.width = f.colour_width;
-  in.height = f.colour_height;
-  in.stride = size_t(f.colour_width) * 3;
-  in.depth = f.has_depth() ? f.depth() : nullptr;
-  in.depth_width = f.depth_width;
-  in.depth_height = f.depth_height;
-  in.depth_shift = f.depth_shift;
-  if (f.has_points) {
-    in.points = f.points().data();
-    in.point_count = f.point_count;
-  }
-  in.cam2img = to_array(f.cam2img);
-  in.depth_cam2img = to_array(f.depth_cam2img);
-  in.cam2global = to_array(f.cam2global);
-  in.axis_align = to_array(f.axis_align);
-  in.timestamp = f.timestamp;
-  in.has_timestamp = f.has_timestamp;
-  in.index = static_cast<int64_t>(f.index);
-  return in;
-}
 
 class AnswerWriter {
  public:
@@ -129,12 +99,6 @@ class AnswerWriter {
   std::vector<uint32_t> labels_;
 };
 
-std::string frame_dir(const std::string& dump, int64_t frame) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "/frame_%06lld", static_cast<long long>(frame));
-  return dump + buf;
-}
-
 int fail(const char* what, const Status& s) {
   std::fprintf(stderr, "embodied run: %s: %s\n", what, s.message());
   return 1;
@@ -154,6 +118,7 @@ int cmd_run(int argc, char** argv) {
     print_run_usage("run");
     return 0;
   }
+  if (o.task == "occupancy") return run_occupancy(o);
   auto model = model::ModelFile::open(o.model);
   if (!model) return fail("model", model.status());
 

@@ -19,12 +19,15 @@ bool parse_u32(const char* s, uint32_t* out) {
 
 void print_run_usage(const char* command) {
   std::fprintf(stderr,
-               "usage: embodied %s --model FILE [--source SOURCE] [--task detect] [--mode continuous|multiview]\n"
+               "usage: embodied %s --model FILE [--source SOURCE] [--task detect|occupancy] [--mode continuous|multiview]\n"
                "                    [--out FILE.jsonl|-] [--dump DIR] [--max-frames N] [--every K]\n"
                "                    [--poses POSES] [--axis-align source|identity|FILE|16 numbers] [--up +z|-y|x,y,z]\n"
                "                    [--window N] [--voxels N] [--max-boxes N] [--keep-pitch-roll] [--quiet]\n"
                "  SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
                "          openni2:[URI], libcamera:ID, synthetic:[?frames=N] (default synthetic:)\n"
+               "  occupancy: [--fp16-weights] [--png DIR] [--ply DIR] [--recompute-volume] [--plan]\n"
+               "             (--plan prints the memory plan without allocating; --model may then be\n"
+               "              definition:models/occupancy.json[:variant], default variant official)\n"
                "  Writes one JSON object per answer (continuous: per frame; multiview: one for the source).\n",
                command);
 }
@@ -48,6 +51,12 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       o->keep_pitch_roll = true;
     } else if (!std::strcmp(a, "--quiet")) {
       o->quiet = true;
+    } else if (!std::strcmp(a, "--fp16-weights")) {
+      o->fp16_weights = true;
+    } else if (!std::strcmp(a, "--recompute-volume")) {
+      o->recompute_volume = true;
+    } else if (!std::strcmp(a, "--plan")) {
+      o->plan = true;
     } else {
       const char* v = value(a);
       EP_RETURN_IF_ERROR(need(v, a));
@@ -60,6 +69,8 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       else if (!std::strcmp(a, "--poses")) o->poses = v;
       else if (!std::strcmp(a, "--axis-align")) o->axis_align = v;
       else if (!std::strcmp(a, "--up")) o->up = v;
+      else if (!std::strcmp(a, "--png")) o->png = v;
+      else if (!std::strcmp(a, "--ply")) o->ply = v;
       else if (!std::strcmp(a, "--max-frames")) {
         uint32_t n;
         if (!parse_u32(v, &n)) return Status::error(StatusCode::kInvalidArgument, "--max-frames: '%s' is not a count", v);
@@ -69,7 +80,7 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
         uint32_t n;
         if (!parse_u32(v, &n) || n == 0) return Status::error(StatusCode::kInvalidArgument, "%s: '%s' is not a positive count", a, v);
         if (!std::strcmp(a, "--every")) o->every = n;
-        else if (!std::strcmp(a, "--window")) o->window = n;
+        else if (!std::strcmp(a, "--window")) o->window = n, o->window_given = true;
         else if (!std::strcmp(a, "--voxels")) o->voxels = n;
         else o->max_boxes = n;
       } else {
@@ -78,8 +89,12 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
     }
   }
   if (o->model.empty()) return Status(StatusCode::kInvalidArgument, "--model FILE is required");
-  if (o->task != "detect") {
-    return Status::error(StatusCode::kUnsupported, "--task %s is not available in this build (detect is)", o->task.c_str());
+  if (o->task != "detect" && o->task != "occupancy") {
+    return Status::error(StatusCode::kUnsupported, "--task %s is not available in this build (detect and occupancy are)",
+                         o->task.c_str());
+  }
+  if (o->task != "occupancy" && (o->fp16_weights || o->recompute_volume || o->plan || !o->png.empty() || !o->ply.empty())) {
+    return Status(StatusCode::kInvalidArgument, "--fp16-weights, --recompute-volume, --plan, --png and --ply are for --task occupancy");
   }
   if (o->mode != "continuous" && o->mode != "multiview") {
     return Status::error(StatusCode::kInvalidArgument, "--mode must be continuous or multiview, not '%s'", o->mode.c_str());

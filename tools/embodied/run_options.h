@@ -23,8 +23,15 @@ struct RunOptions {
   uint32_t window = 50;
   uint32_t voxels = 0;              // 0 = the mode's default
   uint32_t max_boxes = 0xFFFFFFFFu;
+  bool window_given = false;        // --window was on the command line (tasks differ in the default)
   bool keep_pitch_roll = false;
   bool quiet = false;
+  // --task occupancy
+  bool fp16_weights = false;        // the 3D neck and head weights stored as halves
+  bool recompute_volume = false;    // rebuild the image volume from every window view each frame
+  bool plan = false;                // print the memory plan and exit, allocating nothing
+  std::string png;                  // directory for a top-down PNG per answer
+  std::string ply;                  // directory for a PLY of the occupied cells per answer
 };
 
 // argv[0] is the subcommand's name. kInvalidArgument with a message on a bad option; `help` set

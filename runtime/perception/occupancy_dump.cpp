@@ -1,0 +1,136 @@
+// OccupancyPredictor::write_dump: the last answer's intermediate tensors under the names of
+// docs/dump-names.md (occupancy), so they compare file by file with the PyTorch reference's. A
+// debugging path (it allocates); the tensors were copied out of the activation arena when the
+// predictor was created with OccupancyOptions::dump.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "io/npy.h"
+#include "ops/conv2d.h"
+#include "ops/conv3d.h"
+#include "perception/occupancy_impl.h"
+
+namespace ep::perception {
+namespace {
+
+Status write_f32(const std::string& path, std::vector<uint64_t> shape, const std::vector<float>& v) {
+  return io::write_npy(path, io::NpyType::kFloat32, shape, v.data());
+}
+Status write_i32(const std::string& path, std::vector<uint64_t> shape, const std::vector<int32_t>& v) {
+  return io::write_npy(path, io::NpyType::kInt32, shape, v.data());
+}
+
+// A C4 volume of `channels` channels -> [C][X][Y][Z].
+Status write_volume(vk::Graph& g, vk::TensorId t, uint64_t offset, uint32_t channels, std::array<uint32_t, 3> size,
+                    const std::string& path) {
+  const uint64_t cells = uint64_t(size[0]) * size[1] * size[2];
+  std::vector<float> c4(ops::conv3d_volume_bytes(channels, size[0], size[1], size[2]) / 4), out(channels * cells);
+  EP_RETURN_IF_ERROR(g.download(t, c4.data(), c4.size() * 4, offset));
+  ops::c4_to_cxyz(channels, cells, c4.data(), out.data());
+  return write_f32(path, {channels, size[0], size[1], size[2]}, out);
+}
+
+Expected<std::vector<int32_t>> coords(vk::Graph& g, vk::TensorId t, uint32_t rows) {
+  std::vector<int32_t> c4(size_t(rows) * 4), c3(size_t(rows) * 3);
+  if (rows) EP_RETURN_IF_ERROR(g.download(t, c4.data(), c4.size() * 4));
+  for (uint32_t r = 0; r < rows; ++r)
+    for (int a = 0; a < 3; ++a) c3[r * 3 + a] = c4[r * 4 + a];
+  return c3;
+}
+
+Expected<std::vector<float>> rows_of(vk::Graph& g, vk::TensorId t, uint32_t rows, uint32_t channels) {
+  const uint32_t c4 = (channels + 3) / 4;
+  std::vector<float> p(size_t(rows) * c4 * 4), out(size_t(rows) * channels);
+  if (rows) EP_RETURN_IF_ERROR(g.download(t, p.data(), p.size() * 4));
+  for (uint32_t r = 0; r < rows; ++r)
+    for (uint32_t c = 0; c < channels; ++c) out[size_t(r) * channels + c] = p[size_t(r) * c4 * 4 + c];
+  return out;
+}
+
+}  // namespace
+
+Status OccupancyPredictor::write_dump(const std::string& dir) const {
+  const Impl& d = *impl_;
+  if (!d.opt.dump) return Status(StatusCode::kFailedPrecondition, "the predictor was created without dumps");
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::error(StatusCode::kIoError, "cannot create '%s'", dir.c_str());
+  vk::Graph& g = *d.graph;
+  const std::string p = dir + "/";
+  const OccupancyGrid& grid = d.rules.grid;
+  const auto size = grid.shape;
+  const uint64_t cells = grid.cells();
+  const std::span<const uint32_t> cnt = d.counts_host;
+
+  // The grid and the image volume.
+  {
+    const std::vector<float> c4 = occupancy_cell_centres(d.rules);
+    std::vector<float> c3(cells * 3);
+    for (uint64_t i = 0; i < cells; ++i)
+      for (int a = 0; a < 3; ++a) c3[i * 3 + a] = c4[i * 4 + a];
+    EP_RETURN_IF_ERROR(write_f32(p + "grid_centres.npy", {size[0], size[1], size[2], 3}, c3));
+  }
+  const uint32_t F = d.fusion.channels;
+  EP_RETURN_IF_ERROR(write_volume(g, d.dumps.image, 0, F, size, p + "image_volume.npy"));
+  {
+    std::vector<uint32_t> v(cells);
+    EP_RETURN_IF_ERROR(g.download(d.views, v.data(), cells * 4));
+    std::vector<int32_t> c(v.begin(), v.end());
+    EP_RETURN_IF_ERROR(write_i32(p + "image_count.npy", {size[0], size[1], size[2]}, c));
+  }
+  {
+    const nets::FeatureMap m = d.fpn->output_shape();
+    std::vector<float> c4(m.bytes() / 4), out(size_t(m.channels) * m.height * m.width);
+    EP_RETURN_IF_ERROR(g.download(d.dumps.p2, c4.data(), c4.size() * 4));
+    ops::c4_to_nchw(1, m.channels, m.height, m.width, c4.data(), out.data());
+    EP_RETURN_IF_ERROR(write_f32(p + "fpn_p2.npy", {m.channels, m.height, m.width}, out));
+  }
+
+  // Points (multi-view: the sampled cloud; continuous: this frame's inserted points).
+  {
+    const uint32_t n = d.answer.points;
+    std::vector<float> pts(size_t(n) * 3);
+    const auto* src = static_cast<const float*>(g.host_pointer(d.points_in));
+    for (uint32_t i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a) pts[i * 3 + a] = src[size_t(i) * 4 + a];
+    EP_RETURN_IF_ERROR(write_f32(p + (d.mode == OccupancyMode::kMultiview ? "points.npy" : "frame_points.npy"), {n, 3}, pts));
+  }
+  const uint32_t n0 = cnt[d.l0.count_index];
+  EP_ASSIGN_OR_RETURN(auto ic, coords(g, d.l0.coords.tensor, n0));
+  EP_RETURN_IF_ERROR(write_i32(p + "input_coords.npy", {n0, 3}, ic));
+  EP_ASSIGN_OR_RETURN(auto ifs, rows_of(g, d.l0.feats.tensor, n0, 3));
+  EP_RETURN_IF_ERROR(write_f32(p + "input_feats.npy", {n0, 3}, ifs));
+  for (int l = 0; l < 4; ++l) {
+    const nets::SparseTensor& sp = d.mink->outputs()[l];
+    const uint32_t n = std::min(cnt[sp.count_index], sp.capacity);
+    const std::string L = std::to_string(l);
+    EP_ASSIGN_OR_RETURN(auto c, coords(g, d.dumps.sparse_coords[l], n));
+    EP_RETURN_IF_ERROR(write_i32(p + "sparse_level" + L + "_coords.npy", {n, 3}, c));
+    EP_ASSIGN_OR_RETURN(auto f, rows_of(g, d.dumps.sparse_feats[l], n, sp.channels));
+    EP_RETURN_IF_ERROR(write_f32(p + "sparse_level" + L + "_feats.npy", {n, sp.channels}, f));
+  }
+  const uint32_t P = d.mink->outputs()[3].channels;
+  EP_RETURN_IF_ERROR(write_volume(g, d.dumps.points, 0, P, size, p + "point_volume.npy"));
+  EP_RETURN_IF_ERROR(write_volume(g, d.dumps.input, 0, F + P, size, p + "neck_input.npy"));
+
+  // Neck, head, labels.
+  const nets::ImVoxelNeck& nk = *d.neck;
+  for (uint32_t i = 0; i < nk.levels(); ++i) {
+    const std::string I = std::to_string(i);
+    EP_RETURN_IF_ERROR(write_volume(g, d.dumps.x[i], 0, nk.level_channels(i), nk.level_size(i), p + "neck_x" + I + ".npy"));
+    if (d.dumps.y[i] != vk::kNoTensor) {
+      EP_RETURN_IF_ERROR(write_volume(g, d.dumps.y[i], 0, nk.level_channels(i), nk.level_size(i), p + "neck_y" + I + ".npy"));
+    }
+    if (d.dumps.up[i] != vk::kNoTensor) {
+      EP_RETURN_IF_ERROR(
+          write_volume(g, d.dumps.up[i], 0, nk.level_channels(i - 1), nk.level_size(i - 1), p + "neck_up" + I + ".npy"));
+    }
+  }
+  EP_RETURN_IF_ERROR(write_volume(g, d.dumps.out0, 0, nk.spec().out_channels, size, p + "neck_out0.npy"));
+  EP_RETURN_IF_ERROR(write_volume(g, d.dumps.logits, 0, d.head->classes(), size, p + "occ_logits.npy"));
+  std::vector<int32_t> labels(d.labels.begin(), d.labels.end());
+  return write_i32(p + "occ_labels.npy", {size[0], size[1], size[2]}, labels);
+}
+
+}  // namespace ep::perception

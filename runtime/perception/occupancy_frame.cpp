@@ -1,0 +1,283 @@
+// OccupancyPredictor: the per-frame host work (checks, resize, parameter blocks, the range
+// filter and its fallback, read-back). Nothing here allocates: every buffer comes from the arena
+// planned at create().
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "core/log.h"
+#include "ops/image_resize.h"
+#include "perception/occupancy_impl.h"
+#include "perception/view_geometry.h"
+
+namespace ep::perception {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+Status check_frame(const FrameInput& f, const OccupancyCapacities& cap, const OccupancyOptions& opt) {
+  if (!f.bgr || !f.width || !f.height || f.stride < size_t(f.width) * 3) {
+    return Status(StatusCode::kInvalidArgument, "frame has no colour image");
+  }
+  if (f.width > cap.image_width || f.height > cap.image_height) {
+    return Status::error(StatusCode::kInvalidArgument, "colour image %ux%u exceeds the planned %ux%u", f.width, f.height,
+                         cap.image_width, cap.image_height);
+  }
+  EP_RETURN_IF_ERROR(check_rigid(f.cam2global, 1e-3, "camera pose"));
+  for (double v : f.axis_align) {
+    if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "axis-align matrix has a non-finite entry");
+  }
+  for (double v : f.cam2img) {
+    if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "intrinsics have a non-finite entry");
+  }
+  if (opt.explicit_points) {
+    if (f.point_count > cap.points_per_frame) {
+      return Status::error(StatusCode::kCapacityExceeded, "%u points exceed the planned %u per frame", f.point_count,
+                           cap.points_per_frame);
+    }
+    if (f.point_count && !f.points) return Status(StatusCode::kInvalidArgument, "frame points missing");
+    for (uint32_t i = 0; i < f.point_count * 3; ++i) {
+      if (!std::isfinite(f.points[i])) return Status(StatusCode::kInvalidArgument, "a point is not finite");
+    }
+  } else {
+    if (!f.depth || !f.depth_width || !f.depth_height) return Status(StatusCode::kInvalidArgument, "frame has no depth");
+    if (f.depth_width > cap.depth_width || f.depth_height > cap.depth_height) {
+      return Status::error(StatusCode::kInvalidArgument, "depth image %ux%u exceeds the planned %ux%u", f.depth_width,
+                           f.depth_height, cap.depth_width, cap.depth_height);
+    }
+    if (!(f.depth_shift > 0)) return Status(StatusCode::kInvalidArgument, "depth_shift must be positive");
+  }
+  return Status::ok();
+}
+
+// Strictly inside the point-cloud range, in float32 comparisons (the official in_range_3d).
+bool in_range(const std::array<float, 6>& r, const float* p) {
+  return p[0] > r[0] && p[1] > r[1] && p[2] > r[2] && p[0] < r[3] && p[1] < r[4] && p[2] < r[5];
+}
+
+}  // namespace
+
+Status OccupancyPredictor::Impl::stage_frame(const FrameInput& f, uint32_t slot, uint32_t evict) {
+  auto* img = static_cast<uint8_t*>(graph->host_pointer(image_words));
+  if (!img) return Status(StatusCode::kInternal, "image staging is not host-visible");
+  EP_RETURN_IF_ERROR(
+      ops::resize_bgr8({f.bgr, f.width, f.height, f.stride}, {img, kOccInputSize, kOccInputSize, kOccInputSize * 3}));
+  if (!opt.explicit_points) {
+    ops::DepthFrame df;
+    df.width = f.depth_width;
+    df.height = f.depth_height;
+    df.fx = f.depth_cam2img[0];
+    df.fy = f.depth_cam2img[5];
+    df.cx = f.depth_cam2img[2];
+    df.cy = f.depth_cam2img[6];
+    df.world_from_camera = ops::world_from_camera(f.axis_align, f.cam2global);
+    df.depth_shift = f.depth_shift;
+    df.invalid_raw = f.invalid_depth;
+    df.budget = cap.points_per_frame;
+    ops::DepthPointsParamBlock block;
+    EP_RETURN_IF_ERROR(ops::encode_depth_frame(depth_cfg, df, &block));
+    EP_RETURN_IF_ERROR(graph->write(depth_params, &block, sizeof(block)));
+    EP_RETURN_IF_ERROR(graph->write(depth_words, f.depth, uint64_t(f.depth_width) * f.depth_height * 2));
+  }
+  // The view in the window: projection into the original colour image, then the resize. The
+  // evicted view's parameters move to the extra entry: its subtraction still needs them.
+  EP_ASSIGN_OR_RETURN(Mat4f proj, projection_matrix(f.cam2img, f.axis_align, f.cam2global));
+  const uint32_t N = cap.window_views;
+  if (evict != ops::kNoSlot) slot_params[N] = slot_params[evict];
+  ops::ViewSlotParams& sp = slot_params[slot];
+  sp.active = true;
+  sp.projection = proj;
+  sp.scale_x = float(kOccInputSize) / float(f.width);
+  sp.scale_y = float(kOccInputSize) / float(f.height);
+  slot_frame[slot] = f.index;
+  auto* words = static_cast<uint32_t*>(graph->host_pointer(view_params));
+  if (!words) return Status(StatusCode::kInternal, "view parameters are not host-visible");
+  std::span<uint32_t> params(words, ops::view_params_bytes(N) / 4);
+  ops::write_view_params_header(params, slot, evict, evict != ops::kNoSlot ? N : ops::kNoSlot);
+  for (uint32_t s = 0; s <= N; ++s) ops::write_view_params_slot(params, s, slot_params[s]);
+  return Status::ok();
+}
+
+uint32_t OccupancyPredictor::Impl::stage_points(const float* xyz, uint32_t n, bool vec4, bool in_range_only, uint32_t at) {
+  auto* dst = static_cast<float*>(graph->host_pointer(points_in));
+  const uint32_t capacity = static_cast<uint32_t>(graph->tensor_bytes(points_in) / 16);
+  const uint32_t step = vec4 ? 4 : 3;
+  uint32_t w = at;
+  for (uint32_t i = 0; i < n; ++i) {
+    const float* p = xyz + size_t(i) * step;
+    if (in_range_only && !in_range(rules.range, p)) continue;
+    if (w >= capacity) {
+      ++counters.dropped_points;
+      continue;
+    }
+    dst[size_t(w) * 4] = p[0];
+    dst[size_t(w) * 4 + 1] = p[1];
+    dst[size_t(w) * 4 + 2] = p[2];
+    dst[size_t(w) * 4 + 3] = 0.f;
+    ++w;
+  }
+  return w - at;
+}
+
+Status OccupancyPredictor::Impl::run_answer(int64_t frame, const FrameInput* f, uint32_t points, bool reset, bool fallback) {
+  const uint32_t words[4] = {points, 0, 0, 0};
+  EP_RETURN_IF_ERROR(graph->write(frame_words, words, sizeof(words)));
+  const auto t0 = Clock::now();
+  if (reset) EP_RETURN_IF_ERROR(graph->run(seg_reset));
+  EP_RETURN_IF_ERROR(graph->run(seg_answer));
+  latency[latency_count++] = {"device_answer", ms_since(t0)};
+  const auto t1 = Clock::now();
+  EP_RETURN_IF_ERROR(graph->read(counts, counts_host.data(), kOccCountWords * 4));
+  EP_RETURN_IF_ERROR(graph->read(labels_out, labels_u32.data(), labels_u32.size() * 4));
+  uint32_t occupied = 0;
+  for (size_t i = 0; i < labels.size(); ++i) {
+    labels[i] = static_cast<uint8_t>(labels_u32[i]);
+    occupied += labels[i] != 0;
+  }
+  latency[latency_count++] = {"host_output", ms_since(t1)};
+  for (const vk::StageTiming& t : graph->timings()) {
+    if (latency_count < latency.size() && t.gpu_ms > 0) latency[latency_count++] = {t.name.c_str(), t.gpu_ms};
+  }
+  counters.voxel_overflow = counts_host[c_overflow];
+  answer.frame = frame;
+  answer.has_timestamp = f && f->has_timestamp;
+  answer.timestamp = f ? f->timestamp : 0;
+  answer.labels = labels;
+  answer.occupied = occupied;
+  answer.latency = std::span<const StageTime>(latency.data(), latency_count);
+  answer.points = points;
+  answer.voxels = counts_host[l0.count_index];
+  answer.range_fallback = fallback;
+  return Status::ok();
+}
+
+Status OccupancyPredictor::push_frame(const FrameInput& f) {
+  Impl& d = *impl_;
+  const auto t0 = Clock::now();
+  Status ok = check_frame(f, d.cap, d.opt);
+  if (ok.is_ok() && f.has_timestamp && d.have_timestamp && f.timestamp < d.last_timestamp) {
+    ok = Status::error(StatusCode::kInvalidArgument, "timestamp %.6f goes back (last %.6f)", f.timestamp, d.last_timestamp);
+  }
+  if (ok.is_ok() && d.mode == OccupancyMode::kMultiview && d.views_pushed >= d.cap.window_views) {
+    ok = Status::error(StatusCode::kCapacityExceeded, "more than %u views for one multi-view answer", d.cap.window_views);
+  }
+  if (!ok.is_ok()) {
+    ++d.counters.refused_frames;
+    return ok.with_context("frame %lld refused", static_cast<long long>(f.index));
+  }
+  const uint32_t N = d.cap.window_views;
+  const uint32_t slot = d.views_pushed % N;
+  const bool evicting = d.mode == OccupancyMode::kContinuous && d.views_pushed >= N && !d.opt.recompute_image_volume;
+  const uint32_t evict = evicting ? slot : ops::kNoSlot;
+  EP_RETURN_IF_ERROR(d.stage_frame(f, slot, evict));
+  d.latency_count = 0;
+  d.latency[d.latency_count++] = {"host_input", ms_since(t0)};
+  if (f.has_timestamp) {
+    d.have_timestamp = true;
+    d.last_timestamp = f.timestamp;
+  }
+  ++d.views_pushed;
+  ++d.counters.frames;
+  const auto t1 = Clock::now();
+  EP_RETURN_IF_ERROR(d.graph->run(d.seg_view));
+  d.latency[d.latency_count++] = {"device_view", ms_since(t1)};
+
+  // This view's points: explicit, or read back from the device.
+  const auto t2 = Clock::now();
+  const float* pts = f.points;
+  uint32_t n = f.point_count;
+  bool vec4 = false;
+  if (!d.opt.explicit_points) {
+    EP_RETURN_IF_ERROR(d.graph->read(d.counts, d.counts_host.data(), kOccCountWords * 4));
+    n = std::min(d.counts_host[d.c_points], d.cap.points_per_frame);
+    pts = static_cast<const float*>(d.graph->host_pointer(d.points_out));
+    vec4 = true;
+    if (!n) {
+      ++d.counters.frames_without_depth;
+      EP_LOG_WARNING("frame %lld has no valid depth: its image is fused, it adds no points", static_cast<long long>(f.index));
+    }
+  }
+  const uint32_t step = vec4 ? 4 : 3;
+  if (d.mode == OccupancyMode::kMultiview) {
+    for (uint32_t i = 0; i < n; ++i) {
+      if (d.host_point_count >= d.host_points.size() / 3) {
+        d.counters.dropped_points += n - i;
+        break;
+      }
+      std::memcpy(&d.host_points[size_t(d.host_point_count++) * 3], pts + size_t(i) * step, 12);
+    }
+    d.latency[d.latency_count++] = {"host_points", ms_since(t2)};
+    return Status::ok();
+  }
+  // Continuous: the points of frames 0..k, range-filtered as a whole (NOTES.md 9.4). While
+  // fewer than min_points of them are in range, the set holds every point (clamped) and the
+  // in-range ones wait in `pending`; the frame that reaches min_points rebuilds the set from
+  // the in-range points alone, which the later frames extend.
+  uint32_t n_in = 0;
+  for (uint32_t i = 0; i < n; ++i) n_in += in_range(d.rules.range, pts + size_t(i) * step);
+  d.in_range_total += n_in;
+  uint32_t staged = 0;
+  bool reset = false, fallback = false;
+  if (d.in_range_total < d.rules.min_points) {
+    fallback = true;
+    staged = d.stage_points(pts, n, vec4, false, 0);
+    for (uint32_t i = 0; i < n; ++i) {
+      const float* p = pts + size_t(i) * step;
+      if (in_range(d.rules.range, p) && d.pending_count < d.pending.size() / 3) {
+        std::memcpy(&d.pending[size_t(d.pending_count++) * 3], p, 12);
+      }
+    }
+    d.set_has_fallback_points = true;
+  } else if (d.set_has_fallback_points) {
+    reset = true;
+    staged = d.stage_points(d.pending.data(), d.pending_count, false, false, 0);
+    staged += d.stage_points(pts, n, vec4, true, staged);
+    d.pending_count = 0;
+    d.set_has_fallback_points = false;
+  } else {
+    staged = d.stage_points(pts, n, vec4, true, 0);
+  }
+  d.latency[d.latency_count++] = {"host_points", ms_since(t2)};
+  return d.run_answer(f.index, &f, staged, reset, fallback);
+}
+
+Status OccupancyPredictor::finish() {
+  Impl& d = *impl_;
+  if (d.mode != OccupancyMode::kMultiview) return Status(StatusCode::kFailedPrecondition, "finish() is for multi-view mode");
+  if (d.views_pushed == 0) return Status(StatusCode::kFailedPrecondition, "no views pushed");
+  const auto t0 = Clock::now();
+  // Range filter over all the views' points (all of them when fewer than min_points are in
+  // range), then the deterministic sample stride_sample(n, scene_points) (NOTES.md 9.3).
+  uint32_t m = 0;
+  for (uint32_t i = 0; i < d.host_point_count; ++i) m += in_range(d.rules.range, &d.host_points[size_t(i) * 3]);
+  const bool fallback = m < d.rules.min_points;
+  if (!fallback) {  // compact the in-range points in place, in order
+    uint32_t w = 0;
+    for (uint32_t i = 0; i < d.host_point_count; ++i) {
+      const float* p = &d.host_points[size_t(i) * 3];
+      if (in_range(d.rules.range, p)) std::memmove(&d.host_points[size_t(w++) * 3], p, 12);
+    }
+  } else {
+    m = d.host_point_count;
+  }
+  const uint32_t budget = d.rules.scene_points, kept = std::min(m, budget);
+  auto* dst = static_cast<float*>(d.graph->host_pointer(d.points_in));
+  for (uint32_t i = 0; i < kept; ++i) {
+    const uint64_t src = m <= budget ? i : (uint64_t(i) * m) / budget;
+    std::memcpy(dst + size_t(i) * 4, &d.host_points[src * 3], 12);
+    dst[size_t(i) * 4 + 3] = 0.f;
+  }
+  d.latency_count = 0;
+  d.latency[d.latency_count++] = {"host_input", ms_since(t0)};
+  const int64_t last = d.slot_frame[(d.views_pushed - 1) % d.cap.window_views];
+  Status s = d.run_answer(last, nullptr, kept, true, fallback);
+  // The next answer starts from an empty window.
+  d.views_pushed = 0;
+  d.host_point_count = 0;
+  for (auto& sp : d.slot_params) sp.active = false;
+  return s;
+}
+
+}  // namespace ep::perception

@@ -1,0 +1,96 @@
+#include "perception/occupancy_json.h"
+
+#include <algorithm>
+
+#include "io/base64.h"
+#include "io/json_writer.h"
+
+namespace ep::perception {
+
+size_t occupancy_json_bytes(size_t cells, std::span<const std::string_view> class_names) {
+  size_t n = 4096 + io::base64_size(cells);
+  for (std::string_view s : class_names) n += 6 * s.size() + 4;
+  return n;
+}
+
+Expected<size_t> write_occupancy_json_line(const OccupancyAnswerJson& a, std::span<char> out) {
+  const size_t cells = size_t(a.shape[0]) * a.shape[1] * a.shape[2];
+  if (a.labels.size() != cells) {
+    return Status::error(StatusCode::kInvalidArgument, "occupancy json: %zu labels for a %ux%ux%u grid", a.labels.size(),
+                         a.shape[0], a.shape[1], a.shape[2]);
+  }
+  if (out.empty()) return Status(StatusCode::kCapacityExceeded, "occupancy json: empty output buffer");
+  io::JsonWriter w(out.first(out.size() - 1));
+  w.begin_object();
+  w.key("frame");
+  w.integer(a.frame);
+  w.key("timestamp");
+  if (a.timestamp) {
+    w.number(*a.timestamp);
+  } else {
+    w.null();
+  }
+  w.key("occupancy");
+  w.begin_object();
+  w.key("shape");
+  w.begin_array();
+  for (uint32_t s : a.shape) w.unsigned_integer(s);
+  w.end_array();
+  w.key("origin");
+  w.begin_array();
+  for (float o : a.origin) w.number(o);
+  w.end_array();
+  w.key("cell_size");
+  w.number(a.cell_size);
+  w.key("labels_b64");
+  // The base64 text, encoded 768 bytes at a time through a stack buffer.
+  w.raw("\"");
+  for (size_t i = 0; i < cells; i += 768) {
+    char chunk[1024];
+    const size_t n = io::base64_encode(a.labels.subspan(i, std::min<size_t>(768, cells - i)), chunk);
+    w.append(std::string_view(chunk, n));
+  }
+  w.append("\"");
+  w.key("class_names");
+  w.begin_array();
+  for (std::string_view s : a.class_names) w.string(s);
+  w.end_array();
+  w.end_object();
+  w.key("latency_ms");
+  w.begin_object();
+  for (const StageLatency& s : a.latency_ms) {
+    w.key(s.stage);
+    w.number(s.ms);
+  }
+  w.end_object();
+  w.key("memory");
+  w.begin_object();
+  w.key("host_bytes");
+  w.unsigned_integer(a.host_bytes);
+  w.key("device_bytes");
+  w.unsigned_integer(a.device_bytes);
+  w.end_object();
+  w.key("counters");
+  w.begin_object();
+  w.key("dropped_frames");
+  w.unsigned_integer(a.dropped_frames);
+  w.key("refused_frames");
+  w.unsigned_integer(a.refused_frames);
+  w.key("voxel_overflow");
+  w.unsigned_integer(a.voxel_overflow);
+  for (const NamedCounter& c : a.extra_counters) {
+    w.key(c.name);
+    w.unsigned_integer(c.value);
+  }
+  w.end_object();
+  w.end_object();
+  w.append("\n");
+  if (w.overflowed()) {
+    return Status::error(StatusCode::kCapacityExceeded, "occupancy json: frame %lld does not fit in %zu bytes",
+                         static_cast<long long>(a.frame), out.size());
+  }
+  out[w.size()] = '\0';
+  return w.size();
+}
+
+}  // namespace ep::perception

@@ -1,0 +1,388 @@
+// embodied run --task occupancy: the capture loop around perception::OccupancyPredictor, one JSON
+// line per answer (perception/occupancy_json.h), optional top-down PNGs and PLYs of the occupied
+// cells, dumps; and --plan, the memory plan of a model without allocating it.
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "capture/capture_thread.h"
+#include "capture/frame_queue.h"
+#include "capture/shutdown.h"
+#include "model/model_file.h"
+#include "perception/occupancy.h"
+#include "perception/occupancy_json.h"
+#include "source_factory.h"
+#include "tools/embodied/run_common.h"
+#include "vk/context.h"
+#include "vk/kernel_cache.h"
+
+namespace ep::cli {
+namespace {
+
+int fail(const char* what, const Status& s) {
+  std::fprintf(stderr, "embodied run: %s: %s\n", what, s.message());
+  return 1;
+}
+
+// A class colour (BGR): 0 (empty) black, the others spread over the hue circle.
+cv::Vec3b class_colour(uint32_t label) {
+  if (label == 0) return {0, 0, 0};
+  const double h = std::fmod(label * 0.618033988749895, 1.0) * 179.0;
+  const uint8_t s = label % 2 ? 200 : 255, v = label % 3 ? 255 : 190;
+  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(h, s, v)), bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  return bgr.at<cv::Vec3b>(0, 0);
+}
+
+std::string answer_file(const std::string& dir, int64_t frame, const char* ext) {
+  char buf[48];
+  std::snprintf(buf, sizeof(buf), "/occupancy_%06lld.%s", static_cast<long long>(frame), ext);
+  return dir + buf;
+}
+
+// Top-down: per (x, y) column the label of the highest occupied cell, 8 x 8 pixels per cell,
+// +x to the right and +y up (the image's first row is the largest y).
+Status write_png(const std::string& path, const perception::OccupancyGrid& g, std::span<const uint8_t> labels) {
+  const int s = 8, X = int(g.shape[0]), Y = int(g.shape[1]), Z = int(g.shape[2]);
+  try {
+    cv::Mat img(Y * s, X * s, CV_8UC3, cv::Scalar(0, 0, 0));
+    for (int x = 0; x < X; ++x)
+      for (int y = 0; y < Y; ++y) {
+        uint32_t top = 0;
+        for (int z = Z - 1; z >= 0 && !top; --z) top = labels[(size_t(x) * Y + y) * Z + z];
+        img(cv::Rect(x * s, (Y - 1 - y) * s, s, s)).setTo(class_colour(top));
+      }
+    if (!cv::imwrite(path, img)) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
+  } catch (const cv::Exception& e) {
+    return Status::error(StatusCode::kIoError, "writing '%s': %s", path.c_str(), e.what());
+  }
+  return Status::ok();
+}
+
+// ASCII PLY: one vertex per occupied cell centre, coloured by class, with its label.
+Status write_ply(const std::string& path, const perception::OccupancyGrid& g, std::span<const uint8_t> labels) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
+  size_t n = 0;
+  for (uint8_t l : labels) n += l != 0;
+  std::fprintf(f,
+               "ply\nformat ascii 1.0\ncomment occupied cells of a %ux%ux%u grid, %.3f m, min corner %.3f %.3f %.3f\n"
+               "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
+               "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar label\nend_header\n",
+               g.shape[0], g.shape[1], g.shape[2], g.cell_size, g.origin[0], g.origin[1], g.origin[2], n);
+  for (uint32_t x = 0; x < g.shape[0]; ++x)
+    for (uint32_t y = 0; y < g.shape[1]; ++y)
+      for (uint32_t z = 0; z < g.shape[2]; ++z) {
+        const uint8_t l = labels[(size_t(x) * g.shape[1] + y) * g.shape[2] + z];
+        if (!l) continue;
+        const cv::Vec3b c = class_colour(l);
+        std::fprintf(f, "%.4f %.4f %.4f %u %u %u %u\n", g.origin[0] + g.cell_size * (x + 0.5f),
+                     g.origin[1] + g.cell_size * (y + 0.5f), g.origin[2] + g.cell_size * (z + 0.5f), c[2], c[1], c[0], l);
+      }
+  const bool ok = std::fclose(f) == 0;
+  return ok ? Status::ok() : Status::error(StatusCode::kIoError, "writing '%s' failed", path.c_str());
+}
+
+// Hyper-parameters of a model definition (models/<kind>.json, FORMAT.md section 8 keys): the
+// `hyper` object with the variant's members on top.
+Expected<model::HyperTable> definition_hyper(const std::string& spec) {
+  std::string path = spec, variant = "official";
+  if (const size_t colon = spec.rfind(':'); colon != std::string::npos && spec.find(".json", colon) == std::string::npos) {
+    path = spec.substr(0, colon);
+    variant = spec.substr(colon + 1);
+  }
+  nlohmann::json j;
+  try {
+    std::ifstream in(path);
+    if (!in) return Status::error(StatusCode::kNotFound, "cannot read '%s'", path.c_str());
+    j = nlohmann::json::parse(in);
+    if (j.value("kind", "") != "occupancy") return Status::error(StatusCode::kInvalidArgument, "'%s' is not an occupancy definition", path.c_str());
+    if (!j.contains("variants") || !j["variants"].contains(variant)) {
+      return Status::error(StatusCode::kNotFound, "'%s' has no variant '%s'", path.c_str(), variant.c_str());
+    }
+    nlohmann::json h = j["hyper"];
+    for (auto& [k, v] : j["variants"][variant].items()) h[k] = v;
+    model::HyperTable t;
+    for (auto& [k, v] : h.items()) {
+      model::HyperValue hv;
+      hv.key = k;
+      if (v.is_number_integer()) {
+        hv.type = model::HyperType::kInt, hv.ints = {v.get<int64_t>()};
+      } else if (v.is_number()) {
+        hv.type = model::HyperType::kFloat, hv.floats = {v.get<double>()};
+      } else if (v.is_string()) {
+        hv.type = model::HyperType::kString, hv.strings = {v.get<std::string>()};
+      } else if (v.is_array() && !v.empty() && v[0].is_string()) {
+        hv.type = model::HyperType::kStringList;
+        for (auto& e : v) hv.strings.push_back(e.get<std::string>());
+      } else if (v.is_array()) {
+        bool all_int = true;
+        for (auto& e : v) all_int = all_int && e.is_number_integer();
+        hv.type = all_int ? model::HyperType::kIntList : model::HyperType::kFloatList;
+        for (auto& e : v) all_int ? hv.ints.push_back(e.get<int64_t>()) : hv.floats.push_back(e.get<double>());
+      } else {
+        continue;
+      }
+      EP_RETURN_IF_ERROR(t.add(std::move(hv)));
+    }
+    return t;
+  } catch (const std::exception& e) {
+    return Status::error(StatusCode::kCorruptData, "'%s': %s", path.c_str(), e.what());
+  }
+}
+
+double mib(uint64_t b) { return double(b) / (1 << 20); }
+
+int print_plan(const RunOptions& o, const perception::OccupancyCapacities& cap, const perception::OccupancyOptions& opt,
+               perception::OccupancyMode mode) {
+  Expected<model::HyperTable> hyper = Status(StatusCode::kInternal, "unset");
+  std::unique_ptr<model::ModelFile> file;
+  if (o.model.rfind("definition:", 0) == 0) {
+    hyper = definition_hyper(o.model.substr(11));
+  } else {
+    auto m = model::ModelFile::open(o.model);
+    if (!m) return fail("model", m.status());
+    file = std::make_unique<model::ModelFile>(std::move(m).value());
+    hyper = file->hyper();
+  }
+  if (!hyper) return fail("model", hyper.status());
+  auto ctx = vk::Context::create(vk::options_from_environment());
+  if (!ctx) return fail("Vulkan", ctx.status());
+  auto kernels = vk::KernelCache::create(**ctx);
+  if (!kernels) return fail("Vulkan", kernels.status());
+  auto plan = perception::OccupancyPredictor::plan(**ctx, **kernels, *hyper, mode, cap, opt);
+  if (!plan) return fail("plan", plan.status());
+  const vk::MemoryPlan& m = plan->memory;
+  std::printf("occupancy memory plan (%s mode, %s weights, %u-view window) on %s\n",
+              mode == perception::OccupancyMode::kMultiview ? "multiview" : "continuous", opt.fp16_weights ? "fp16" : "fp32",
+              cap.window_views, (*ctx)->device_name().c_str());
+  std::printf("  limits: %.0f MiB per allocation, %.0f MiB per storage binding\n", mib(m.max_allocation_bytes),
+              mib(m.max_binding_bytes));
+  std::printf("  %-12s %14s %8s %8s %18s\n", "category", "bytes", "MiB", "blocks", "largest tensor MiB");
+  for (int c = 0; c < vk::kCategoryCount; ++c) {
+    std::printf("  %-12s %14" PRIu64 " %8.1f %8u %18.1f\n", vk::category_name(vk::MemoryCategory(c)), m.footprint.bytes[c],
+                mib(m.footprint.bytes[c]), m.footprint.blocks[c], mib(m.largest_tensor[c]));
+  }
+  std::printf("  %-12s %14" PRIu64 " %8.1f\n", "total", m.footprint.total(), mib(m.footprint.total()));
+  std::printf("  activations without aliasing: %.1f MiB\n", mib(m.footprint.activations_unplanned_bytes));
+  std::printf("  blocks:");
+  for (const vk::PlannedBlock& b : m.blocks) std::printf(" %s %.1f MiB (%u);", vk::category_name(b.category), mib(b.bytes), b.tensors);
+  std::printf("\n  %u tensors, %u dispatches, %" PRIu64 " bindings (largest %.1f MiB)\n", m.footprint.tensors,
+              m.footprint.dispatches, m.bindings, mib(m.largest_binding));
+  const char* parts[4] = {"image (ResNet-50 + FPN)", "sparse (MinkResNet-34)", "3D neck", "occupancy head"};
+  for (int i = 0; i < 4; ++i) {
+    std::printf("  weights %-24s %10.1f MiB", parts[i], mib(plan->weight_bytes[i]));
+    if (plan->macs[i] > 0) std::printf("   %8.1f GMAC", plan->macs[i] * 1e-9);
+    std::printf("\n");
+  }
+  std::printf("  host arena: %.1f MiB\n", mib(plan->host_bytes));
+  return 0;
+}
+
+}  // namespace
+
+int run_occupancy(const RunOptions& o) {
+  const bool multiview = o.mode == "multiview";
+  const perception::OccupancyMode mode = multiview ? perception::OccupancyMode::kMultiview : perception::OccupancyMode::kContinuous;
+  perception::OccupancyCapacities cap;
+  cap.window_views = o.window_given ? o.window : 20;
+  if (o.voxels) cap.voxels = o.voxels;
+  else if (multiview) cap.voxels = cap.scene_points;
+  perception::OccupancyOptions opt;
+  opt.fp16_weights = o.fp16_weights;
+  opt.recompute_image_volume = o.recompute_volume;
+  opt.dump = !o.dump.empty();
+  if (o.plan) return print_plan(o, cap, opt, mode);
+
+  auto model = model::ModelFile::open(o.model);
+  if (!model) return fail("model", model.status());
+  drivers::SourceOptions so;
+  if (!o.axis_align.empty()) {
+    auto a = drivers::parse_axis_align_option(o.axis_align);
+    if (!a) return fail("--axis-align", a.status());
+    so.axis_align = *a;
+  } else if (!o.up.empty()) {
+    auto a = drivers::parse_up_option(o.up);
+    if (!a) return fail("--up", a.status());
+    so.axis_align = *a;
+  }
+  auto source = drivers::make_frame_source(o.source, so);
+  if (!source) return fail("source", source.status());
+  if (Status s = (*source)->open(drivers::FrameCapacities{1920, 1080, 1920, 1080, 200000}); !s.is_ok()) {
+    return fail("opening the source", s);
+  }
+  const drivers::SourceInfo& info = (*source)->info();
+  std::unique_ptr<drivers::PoseSource> poses;
+  if (!o.poses.empty()) {
+    auto p = drivers::make_pose_source(o.poses);
+    if (!p) return fail("--poses", p.status());
+    if (Status s = (*p)->open(); !s.is_ok()) return fail("opening the pose source", s);
+    poses = std::move(p).value();
+  }
+  auto ctx = vk::Context::create(vk::options_from_environment());
+  if (!ctx) return fail("Vulkan", ctx.status());
+  auto kernels = vk::KernelCache::create(**ctx);
+  if (!kernels) return fail("Vulkan", kernels.status());
+  cap.image_width = std::max(info.colour_width, 1u);
+  cap.image_height = std::max(info.colour_height, 1u);
+  cap.depth_width = std::max(info.depth_width, 1u);
+  cap.depth_height = std::max(info.depth_height, 1u);
+  if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
+  opt.explicit_points = info.max_points > 0;
+  auto occ = perception::OccupancyPredictor::create(**ctx, **kernels, *model, mode, cap, opt);
+  if (!occ) return fail("occupancy", occ.status());
+  for (const std::string* dir : {&o.png, &o.ply}) {
+    std::error_code ec;
+    if (!dir->empty()) std::filesystem::create_directories(*dir, ec);
+    if (ec) return fail("output", Status::error(StatusCode::kIoError, "cannot create '%s'", dir->c_str()));
+  }
+
+  // The answer writer: one line buffer, sized once.
+  std::FILE* out = nullptr;
+  if (!o.out.empty()) {
+    out = o.out == "-" ? stdout : std::fopen(o.out.c_str(), "w");
+    if (!out) return fail("output", Status::error(StatusCode::kIoError, "cannot write '%s'", o.out.c_str()));
+  }
+  std::vector<std::string_view> names((*occ)->class_names().begin(), (*occ)->class_names().end());
+  std::vector<char> line(perception::occupancy_json_bytes((*occ)->grid().cells(), names));
+  auto write_answer = [&](uint64_t dropped) -> Status {
+    const perception::OccupancyResult& a = (*occ)->answer();
+    if (out) {
+      perception::StageLatency lat[20];
+      size_t nl = 0;
+      for (const perception::StageTime& t : a.latency) {
+        if (nl < 20) lat[nl++] = {t.name, t.ms};
+      }
+      const perception::OccupancyCounters& c = (*occ)->counters();
+      const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
+                                                {"points", a.points},
+                                                {"voxels", a.voxels},
+                                                {"occupied_cells", a.occupied},
+                                                {"range_fallback", a.range_fallback ? 1u : 0u},
+                                                {"dropped_points", c.dropped_points}};
+      perception::OccupancyAnswerJson j;
+      j.frame = a.frame;
+      if (a.has_timestamp) j.timestamp = a.timestamp;
+      const perception::OccupancyGrid& g = (*occ)->grid();
+      j.shape = g.shape;
+      j.origin = g.origin;
+      j.cell_size = g.cell_size;
+      j.labels = a.labels;
+      j.class_names = names;
+      j.latency_ms = std::span<const perception::StageLatency>(lat, nl);
+      j.host_bytes = (*occ)->host_bytes();
+      j.device_bytes = (*occ)->device_footprint().total();
+      j.dropped_frames = dropped;
+      j.refused_frames = c.refused_frames;
+      j.voxel_overflow = c.voxel_overflow;
+      j.extra_counters = extra;
+      EP_ASSIGN_OR_RETURN(size_t n, perception::write_occupancy_json_line(j, line));
+      if (std::fwrite(line.data(), 1, n, out) != n || std::fflush(out) != 0) {
+        return Status(StatusCode::kIoError, "writing the answer failed");
+      }
+    }
+    if (!o.png.empty()) EP_RETURN_IF_ERROR(write_png(answer_file(o.png, a.frame, "png"), (*occ)->grid(), a.labels));
+    if (!o.ply.empty()) EP_RETURN_IF_ERROR(write_ply(answer_file(o.ply, a.frame, "ply"), (*occ)->grid(), a.labels));
+    return Status::ok();
+  };
+
+  auto queue = drivers::FrameQueue::create(4, info.capacities(),
+                                           info.live ? drivers::QueuePolicy::kDropOldest : drivers::QueuePolicy::kWait);
+  if (!queue) return fail("queue", queue.status());
+  drivers::CaptureOptions copt;
+  copt.max_frames = o.max_frames;
+  copt.every = o.every;
+  drivers::CaptureThread capture(**source, **queue, poses.get(), copt);
+  drivers::install_shutdown_handlers();
+  if (Status s = capture.start(); !s.is_ok()) return fail("capture", s);
+  if (!o.quiet) {
+    std::fprintf(stderr, "embodied run: occupancy, %s on %s, %s mode, device %s\n", o.source.c_str(), info.kind.c_str(),
+                 o.mode.c_str(), (*ctx)->device_name().c_str());
+  }
+  int exit_code = 0;
+  uint64_t answers = 0, frames = 0;
+  const auto t_start = std::chrono::steady_clock::now();
+  for (;;) {
+    if (drivers::shutdown_requested()) break;
+    drivers::Frame* f = (*queue)->begin_read(std::chrono::milliseconds(200));
+    if (!f) {
+      if ((*queue)->closed()) break;
+      continue;
+    }
+    ++frames;
+    Status s = (*occ)->push_frame(to_input(*f));
+    const int64_t index = static_cast<int64_t>(f->index);
+    (*queue)->end_read();
+    if (!s.is_ok()) {
+      if (s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kCapacityExceeded) {
+        std::fprintf(stderr, "embodied run: %s\n", s.message());
+        continue;
+      }
+      exit_code = fail("inference", s);
+      break;
+    }
+    if (multiview) continue;
+    if (Status w = write_answer((*queue)->stats().dropped); !w.is_ok()) {
+      exit_code = fail("output", w);
+      break;
+    }
+    ++answers;
+    if (!o.dump.empty()) {
+      if (Status d = (*occ)->write_dump(frame_dir(o.dump, index)); !d.is_ok()) {
+        exit_code = fail("dump", d);
+        break;
+      }
+    }
+    if (!o.quiet) {
+      const perception::OccupancyResult& a = (*occ)->answer();
+      double ms = 0;
+      for (const perception::StageTime& t : a.latency) {
+        if (!std::strcmp(t.name, "device_view") || !std::strcmp(t.name, "device_answer")) ms += t.ms;
+      }
+      std::fprintf(stderr, "frame %lld: %u occupied cells, %u voxels, %.0f ms\n", static_cast<long long>(index), a.occupied,
+                   a.voxels, ms);
+    }
+  }
+  capture.request_stop();
+  (*queue)->close();
+  capture.join();
+  if (exit_code == 0 && multiview && !drivers::shutdown_requested()) {
+    if (Status s = (*occ)->finish(); !s.is_ok()) {
+      exit_code = fail("multi-view answer", s);
+    } else if (Status w = write_answer((*queue)->stats().dropped); !w.is_ok()) {
+      exit_code = fail("output", w);
+    } else {
+      ++answers;
+      if (!o.dump.empty()) {
+        if (Status d = (*occ)->write_dump(o.dump); !d.is_ok()) exit_code = fail("dump", d);
+      }
+    }
+  }
+  if (exit_code == 0 && capture.end_status().code() != StatusCode::kOk &&
+      capture.end_status().code() != StatusCode::kUnavailable) {
+    exit_code = fail("source", capture.end_status());
+  }
+  if (out && out != stdout) std::fclose(out);
+  if (!o.quiet) {
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    std::fprintf(stderr,
+                 "embodied run: %" PRIu64 " frames, %" PRIu64 " answers, %" PRIu64 " refused, %.1f s; device memory %.1f MiB, "
+                 "host arena %.1f MiB\n",
+                 frames, answers, (*occ)->counters().refused_frames, secs, mib((*occ)->device_footprint().total()),
+                 mib((*occ)->host_bytes()));
+  }
+  return exit_code;
+}
+
+}  // namespace ep::cli

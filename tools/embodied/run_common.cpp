@@ -1,0 +1,47 @@
+#include "tools/embodied/run_common.h"
+
+#include <cstdio>
+
+namespace ep::cli {
+namespace {
+
+std::array<double, 16> to_array(const Eigen::Matrix4d& m) {
+  std::array<double, 16> a;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) a[i * 4 + j] = m(i, j);
+  return a;
+}
+
+}  // namespace
+
+perception::FrameInput to_input(const drivers::Frame& f) {
+  perception::FrameInput in;
+  in.bgr = f.colour();
+  in.width = f.colour_width;
+  in.height = f.colour_height;
+  in.stride = size_t(f.colour_width) * 3;
+  in.depth = f.has_depth() ? f.depth() : nullptr;
+  in.depth_width = f.depth_width;
+  in.depth_height = f.depth_height;
+  in.depth_shift = f.depth_shift;
+  if (f.has_points) {
+    in.points = f.points().data();
+    in.point_count = f.point_count;
+  }
+  in.cam2img = to_array(f.cam2img);
+  in.depth_cam2img = to_array(f.depth_cam2img);
+  in.cam2global = to_array(f.cam2global);
+  in.axis_align = to_array(f.axis_align);
+  in.timestamp = f.timestamp;
+  in.has_timestamp = f.has_timestamp;
+  in.index = static_cast<int64_t>(f.index);
+  return in;
+}
+
+std::string frame_dir(const std::string& dump, int64_t frame) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "/frame_%06lld", static_cast<long long>(frame));
+  return dump + buf;
+}
+
+}  // namespace ep::cli

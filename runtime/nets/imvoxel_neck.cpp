@@ -39,7 +39,7 @@ void tap(vk::GraphBuilder& g, vk::View to, vk::View from, uint64_t bytes) {
 }  // namespace
 
 uint64_t Conv3dLayer::weight_bytes() const {
-  uint64_t b = 0;
+  uint64_t b = bias_bytes;
   for (size_t i = 0; i < chunks.size(); ++i) b += chunks.bytes(i);
   return b;
 }
@@ -68,9 +68,10 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
   EP_ASSIGN_OR_RETURN(layer.chunks, ops::conv3d_chunks(shape, t, options.fp16_weights,
                                                        g.context().limits().max_storage_buffer_range));
   const uint64_t block_floats = ops::conv3d_block_floats(shape, t);
+  layer.bias_bytes = ops::conv3d_packed_bias_floats(shape, t) * 4;
   if (store.plan_only()) {
     for (size_t i = 0; i < layer.chunks.size(); ++i) layer.weights.push_back(store.reserve(g, wkey, layer.chunks.bytes(i)));
-    layer.bias = store.reserve(g, bkey, ops::conv3d_packed_bias_floats(shape, t) * 4);
+    layer.bias = store.reserve(g, bkey, layer.bias_bytes);
     return layer;
   }
   std::vector<float> bias(shape.cout, 0.f);

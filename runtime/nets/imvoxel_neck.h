@@ -29,9 +29,10 @@ struct Conv3dLayer {
   ops::Conv3dChunks chunks;
   std::vector<vk::TensorId> weights;  // one per chunk
   vk::TensorId bias = vk::kNoTensor;
+  uint64_t bias_bytes = 0;            // the packed bias (output channels padded to the tile)
 
   uint64_t output_bytes() const { return ops::conv3d_output_bytes(shape); }
-  uint64_t weight_bytes() const;
+  uint64_t weight_bytes() const;  // kernel chunks and bias, as stored
   Status record(vk::GraphBuilder& g, vk::View input, vk::View output, vk::View residual = {}) const;
 };
 

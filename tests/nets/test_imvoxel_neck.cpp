@@ -180,7 +180,7 @@ TEST(NeckPlan, PlanOnlyLoadReadsNoWeights) {
   WeightStore store(true);
   auto neck = ImVoxelNeck::load(g, store, src, *spec);
   ASSERT_TRUE(neck.has_value()) << neck.status().message();
-  EXPECT_EQ(neck->weight_bytes(), store.bytes() - 0);
+  EXPECT_EQ(neck->weight_bytes(), store.bytes());
   EXPECT_GT(store.bytes(), 2 * C * C * 27 * 4);  // two 768^2 x 27 kernels in fp32, plus out_block_0
   auto input = g.tensor("input", neck->input_bytes(), vk::MemoryCategory::kActivations);
   auto out = g.tensor("out", neck->output_bytes(), vk::MemoryCategory::kActivations);
@@ -189,7 +189,8 @@ TEST(NeckPlan, PlanOnlyLoadReadsNoWeights) {
   ASSERT_TRUE(plan.has_value()) << plan.status().message();
   EXPECT_GE(plan->footprint.bytes[int(vk::MemoryCategory::kWeights)], store.bytes());
   EXPECT_LE(plan->largest_binding, test::device().limits().max_storage_buffer_range);
-  EXPECT_GT(plan->footprint.dispatches, 3u);  // the 63.7 MB kernels need one chunk each at most
+  // Three layers; a 63.7 MB kernel is one chunk under a 128 MiB binding, several under less.
+  EXPECT_GE(plan->footprint.dispatches, 3u);
 }
 
 }  // namespace

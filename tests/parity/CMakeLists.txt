@@ -39,3 +39,18 @@ add_test(NAME parity_occupancy_run
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_occupancy_run.py $<TARGET_FILE:embodied> ${EP_OCC_PARITY_DIR})
 set_tests_properties(parity_occupancy_run PROPERTIES FIXTURES_REQUIRED occupancy_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
   ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# Many frames through the whole occupancy predictor at micro widths on generated views (no data
+# set needed): no allocation after start-up over 100+ frames; incremental against recomputed.
+set(EP_OCC_MICRO_DIR ${CMAKE_CURRENT_BINARY_DIR}/occupancy_micro)
+add_test(NAME occupancy_micro_fixture
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_occupancy_micro.py --out ${EP_OCC_MICRO_DIR})
+set_tests_properties(occupancy_micro_fixture PROPERTIES FIXTURES_SETUP occupancy_micro TIMEOUT 300
+                     ENVIRONMENT "OMP_NUM_THREADS=1")
+add_executable(test_occupancy_frames test_occupancy_frames.cpp)
+target_link_libraries(test_occupancy_frames PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
+foreach(t ContinuousFramesAfterStartUpAllocateNothing IncrementalVolumeAnswersAsRecomputedOverWrapArounds)
+  add_test(NAME OccupancyFrames.${t} COMMAND test_occupancy_frames --gtest_filter=OccupancyFrames.${t})
+  set_tests_properties(OccupancyFrames.${t} PROPERTIES FIXTURES_REQUIRED occupancy_micro TIMEOUT 600
+    ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_OCC_MICRO_DIR=${EP_OCC_MICRO_DIR}")
+endforeach()

@@ -34,6 +34,17 @@ mutations=(
   "shaders/depth_points.comp|s/raw != 0u \&\& raw != p.invalid_raw \&\& /raw != 0u \&\& /|*DepthPoints*"
   "shaders/depth_points.comp|s/if (prefix\[mid\] <= r) lo = mid;/if (prefix[mid] < r) lo = mid;/|*DepthPoints*"
   "shaders/depth_points.comp|s/if (i + 1u < pixels \&\& valid_raw(word >> 16))/if (valid_raw(word >> 16))/|*DepthPoints*"
+  "shaders/conv3d.comp|s/      vec4 v = acc\[i\]\[j\] + b;/      vec4 v = acc[i][j];/|*Conv3d*"
+  "shaders/conv3d.comp|s/row\[s\] = (col_ok \&\& iz >= 0 \&\& iz < int(p.zi))/row[s] = (col_ok \&\& iz >= 0 \&\& iz <= int(p.zi))/|*Conv3d*"
+  "shaders/conv3d.comp|s/      if (RESIDUAL == 2) v += res\[out_base + oz\];/      if (RESIDUAL == 2) v += res[out_base];/|*Conv3d*"
+  "shaders/conv3d.comp|s/return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y));/return vec4(unpackHalf2x16(h.y), unpackHalf2x16(h.x));/|*Conv3d*"
+  "shaders/conv3d.comp|s/const uint oc4 = (p.block_offset + block) \* OCV + j;/const uint oc4 = block * OCV + j;/|*Conv3d*"
+  "shaders/conv_transpose3d.comp|s/const uint a = tap >> 2, b = (tap >> 1) \& 1u, cz = tap \& 1u;/const uint a = tap \& 1u, b = (tap >> 1) \& 1u, cz = tap >> 2;/|*Conv3d*"
+  "shaders/conv_transpose3d.comp|s/const uint o = out_base + 2 \* (iz0 + i);/const uint o = out_base + 2 * iz0 + i;/|*Conv3d*"
+  "shaders/dense_grid.comp|s/    if (v > best) {/    if (v >= best) {/|*DenseGrid*"
+  "shaders/dense_grid.comp|s/volume\[(p.c4_offset + ch) \* cells + idx\]/volume[ch * cells + idx]/|*DenseGrid*"
+  "shaders/view_fusion.comp|s/fused\[ch \* p.capacity + r\] = n > 0u ? sums\[r \* p.c4 + ch\] \/ float(n)/fused[ch * p.capacity + r] = n > 0u ? sums[r * p.c4 + ch] \/ float(n + 1u)/|*GridFusion*"
+  "shaders/view_fusion.comp|s/CENTRES != 0 ? intBitsToFloat(c) :/CENTRES != 0 ? intBitsToFloat(c) + vec3(0.02) :/|*GridFusion*"
 )
 status=0
 for m in "${mutations[@]}"; do

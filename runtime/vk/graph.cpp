@@ -291,10 +291,11 @@ Expected<MemoryPlan> GraphBuilder::plan() {
   MemoryPlan mp;
   mp.max_allocation_bytes = ctx_.limits().max_allocation_bytes;
   mp.max_binding_bytes = ctx_.limits().max_storage_buffer_range;
-  // The upload window build() adds: the largest initial data up to 8 MiB.
+  // The upload window build() adds: the largest initial data up to 8 MiB. A plan declares
+  // weights without their data; they are uploaded at build, so they count as initialised.
   uint64_t init_bytes = 0;
   for (const TensorInfo& t : tensors_) {
-    if (t.init) init_bytes = std::max(init_bytes, t.bytes);
+    if (t.init || t.category == MemoryCategory::kWeights) init_bytes = std::max(init_bytes, t.bytes);
   }
   tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16), MemoryCategory::kStaging);
   EP_RETURN_IF_ERROR(place(&mp.blocks, &mp.footprint.activations_unplanned_bytes));

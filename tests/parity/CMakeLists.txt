@@ -54,3 +54,11 @@ foreach(t ContinuousFramesAfterStartUpAllocateNothing IncrementalVolumeAnswersAs
   set_tests_properties(OccupancyFrames.${t} PROPERTIES FIXTURES_REQUIRED occupancy_micro TIMEOUT 600
     ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_OCC_MICRO_DIR=${EP_OCC_MICRO_DIR}")
 endforeach()
+
+# The dry-run planning mode: the official model's memory plan without allocating it (fp32, fp16
+# storage), and a small model's plan against what its predictor really allocates.
+add_test(NAME occupancy_plan
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_occupancy_plan.py $<TARGET_FILE:embodied>
+                 ${EP_OCC_MICRO_DIR}/micro_occ.epm)
+set_tests_properties(occupancy_plan PROPERTIES FIXTURES_REQUIRED occupancy_micro TIMEOUT 300
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

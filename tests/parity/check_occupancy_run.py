@@ -4,6 +4,8 @@ reference's: per answer the image volume and counts, the densified point volume,
 and the logits within tolerance, and >= 99.9 % of the cells with the reference's label (from the
 JSON lines' labels_b64 and the dumps). Multi-view once; continuous with a 2-view image window
 over 5 frames (three evictions: the incremental volume against the batch over each window).
+The multi-view run also writes the top-down PNG and the PLY of occupied cells: checked against
+its labels.
 
     check_occupancy_run.py EMBODIED FIXTURE_DIR
 """
@@ -63,6 +65,26 @@ def compare(ref_lines, got_lines, ref_dump, got_dump, per_frame):
     return failures
 
 
+def check_png_ply(answer, png_dir, ply_dir):
+    import cv2
+    labels = labels_of(answer)
+    name = f"occupancy_{answer['frame']:06d}"
+    img = cv2.imread(os.path.join(png_dir, name + ".png"))
+    ok = img is not None and img.shape == (labels.shape[1] * 8, labels.shape[0] * 8, 3)
+    with open(os.path.join(ply_dir, name + ".ply")) as f:
+        text = f.read()
+    head, body = text.split("end_header\n")
+    vertices = int(head.split("element vertex ")[1].split()[0])
+    rows = [r.split() for r in body.splitlines()]
+    ok &= vertices == int((labels > 0).sum()) == len(rows)
+    o = answer["occupancy"]
+    for r in rows[:50]:
+        cell = [int((float(r[a]) - o["origin"][a]) / o["cell_size"]) for a in range(3)]
+        ok &= int(r[6]) == int(labels[cell[0], cell[1], cell[2]]) != 0
+    print(f"png {None if img is None else img.shape}, ply {vertices} vertices:", "ok" if ok else "MISMATCH")
+    return 0 if ok else 1
+
+
 def main():
     embodied, fixture = sys.argv[1], sys.argv[2]
     model = os.path.join(fixture, "tiny_occ.epm")
@@ -71,8 +93,9 @@ def main():
         return 77
     env = dict(os.environ, EP_VK_DEVICE=os.environ.get("EP_VK_DEVICE", "llvmpipe"), LTTNG_UST_REGISTER_TIMEOUT="0")
     failures = 0
+    png, ply = os.path.join(fixture, "runtime_png"), os.path.join(fixture, "runtime_ply")
     for mode, extra, ref_name, ref_dump in (
-            ("multiview", ["--every", "20", "--max-frames", "3"], "reference.jsonl", "dump"),
+            ("multiview", ["--every", "20", "--max-frames", "3", "--png", png, "--ply", ply], "reference.jsonl", "dump"),
             ("continuous", ["--every", "10", "--max-frames", "5", "--window", "2"], "reference_continuous.jsonl",
              "dump_continuous")):
         out = os.path.join(fixture, f"runtime_{mode}.jsonl")
@@ -83,6 +106,8 @@ def main():
         got = [json.loads(l) for l in open(out)]
         print(f"== {mode}")
         failures += compare(ref, got, os.path.join(fixture, ref_dump), dump, mode == "continuous")
+        if mode == "multiview":
+            failures += check_png_ply(got[0], png, ply)
     return 1 if failures else 0
 
 

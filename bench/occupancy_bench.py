@@ -6,6 +6,7 @@ by category (the dry-run planner, fp32 and fp16).
 
     bench/occupancy_bench.py [--width tiny|full] [--frames N] [--every K] [--window W]
         [--source frames:DIR] [--embodied build/tools/embodied] [--work DIR] [--skip-reference]
+        [--runs fp32,fp16,recompute]
 
 A seeded random checkpoint of the chosen width is generated and converted under --work (a
 fresh temporary folder by default; the full width is a ~3 GB file, keep it out of the
@@ -53,6 +54,7 @@ def main():
     ap.add_argument("--embodied", default=os.path.join(ROOT, "build", "tools", "embodied"))
     ap.add_argument("--work", help="folder for the checkpoint, model file and outputs (default: a new temporary one)")
     ap.add_argument("--skip-reference", action="store_true")
+    ap.add_argument("--runs", default="fp32,fp16,recompute", help="runtime configurations (fp32, fp16, recompute)")
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch threads of the reference")
     args = ap.parse_args()
     work = args.work or tempfile.mkdtemp(prefix="occ-bench-")
@@ -66,9 +68,10 @@ def main():
     env = dict(os.environ, EP_VK_DEVICE=os.environ.get("EP_VK_DEVICE", "llvmpipe"), LTTNG_UST_REGISTER_TIMEOUT="0")
     common = ["run", "--task", "occupancy", "--model", model, "--source", args.source, "--mode", "continuous",
               "--every", str(args.every), "--max-frames", str(args.frames), "--window", str(args.window), "--quiet"]
-    configs = [("fp32", []), ("fp16 storage", ["--fp16-weights"]), ("fp32, volume recomputed", ["--recompute-volume"])]
+    configs = {"fp32": ("fp32", []), "fp16": ("fp16 storage", ["--fp16-weights"]),
+               "recompute": ("fp32, volume recomputed", ["--recompute-volume"])}
     results = []
-    for name, extra in configs:
+    for name, extra in (configs[c] for c in args.runs.split(",") if c):
         out = os.path.join(work, re.sub(r"\W+", "_", name) + ".jsonl")
         t0 = time.perf_counter()
         run([args.embodied] + common + extra + ["--out", out], env=env)

@@ -24,6 +24,7 @@
 #include "tools/embodied/box_outputs.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/frame_input.h"
+#include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"
 #include "vk/context.h"
 #include "vk/kernel_cache.h"
@@ -266,12 +267,6 @@ class GroundTask : public Task {
   bool own_ = false;
 };
 
-std::string frame_dir(const std::string& dump, int64_t frame) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "/frame_%06lld", static_cast<long long>(frame));
-  return dump + buf;
-}
-
 int fail(const char* what, const Status& s) {
   std::fprintf(stderr, "embodied run: %s: %s\n", what, s.message());
   return 1;
@@ -291,6 +286,7 @@ int cmd_run(int argc, char** argv) {
     print_run_usage("run");
     return 0;
   }
+  if (o.task == "occupancy") return run_occupancy(o);
   auto model = model::ModelFile::open(o.model);
   if (!model) return fail("model", model.status());
 
@@ -340,7 +336,7 @@ int cmd_run(int argc, char** argv) {
     gcap.top_k = o.top_k;
     perception::GrounderOptions gopt;
     gopt.explicit_points = info.max_points > 0;
-    gopt.fp16_weights = o.fp16;
+    gopt.fp16_weights = o.fp16_weights;
     gopt.dump = !o.dump.empty();
     auto gr = perception::Grounder::create(**ctx, **kernels, *model, dmode, gcap, gopt);
     if (!gr) return fail("grounder", gr.status());

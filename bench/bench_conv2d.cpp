@@ -24,11 +24,11 @@ const Layer kLayers[] = {
     {"l4_3x3_512_15", 512, 15, 512, 3, 1},    {"l4_1x1_2048_512_15", 2048, 15, 512, 1, 1},
 };
 
-void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile) {
+void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texel, bool shared) {
   ops::Conv2dShape s;
   s.cin = l.cin; s.height = s.width = l.hw; s.cout = l.cout;
   s.kernel_h = s.kernel_w = l.k; s.stride = l.stride; s.pad_h = s.pad_w = l.k / 2;
-  ops::Conv2dOptions opt{ops::Activation::kRelu, false, tile};
+  ops::Conv2dOptions opt{ops::Activation::kRelu, false, tile, shared, texel};
   const ops::Conv2dTile t = ops::conv2d_tile(s, opt);
   std::vector<float> w(size_t(s.cout) * s.cin * l.k * l.k, 0.01f), b(s.cout, 0.f);
   std::vector<float> pw(ops::conv2d_packed_weight_floats(s, t)), pb(ops::conv2d_packed_bias_floats(s, t));
@@ -51,17 +51,29 @@ void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile) {
   report_flops(state, flops, process_cpu_seconds() - cpu0);
   state.counters["px"] = t.px;
   state.counters["ocv"] = t.ocv;
+  state.counters["texel"] = ops::conv2d_texel_path(device().limits(), device().features(), s, opt, 0, 0);
 }
 
-const ops::Conv2dTile kVariants[] = {{0, 0}, {4, 2}, {2, 4}, {4, 1}, {2, 2}, {1, 4}, {8, 1}};
+// Tiles with a storage-buffer variant, then the texel-only ones.
+const ops::Conv2dTile kVariants[] = {{0, 0}, {4, 2}, {2, 4}, {4, 1}, {2, 2}, {1, 4}, {8, 1}, {8, 2}, {4, 4}, {2, 8}};
 
+// EP_BENCH_ALL_TILES=1: every tile, texel and storage-buffer reads, shuffled and plain weights;
+// otherwise the automatic choice with both read paths.
 int register_all() {
   const bool all = std::getenv("EP_BENCH_ALL_TILES") != nullptr;
   for (const Layer& l : kLayers) {
     for (const ops::Conv2dTile& t : kVariants) {
       if (!all && t.px) continue;
-      std::string name = std::string("conv2d/") + l.name + "/tile" + std::to_string(t.px) + "x" + std::to_string(t.ocv);
-      benchmark::RegisterBenchmark(name.c_str(), BM_Conv2d, l, t)->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+      const bool texel_only = t.px * t.ocv >= 16;
+      for (int texel = 1; texel >= 0; --texel) {
+        if (!texel && texel_only) continue;
+        for (int shared = 1; shared >= (all ? 0 : 1); --shared) {
+          std::string name = std::string("conv2d/") + l.name + "/tile" + std::to_string(t.px) + "x" + std::to_string(t.ocv) +
+                             (texel ? "/texel" : "/ssbo") + (shared ? "" : "/plain");
+          benchmark::RegisterBenchmark(name.c_str(), BM_Conv2d, l, t, texel == 1, shared == 1)
+              ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+        }
+      }
     }
   }
   return 0;

@@ -4,7 +4,8 @@
 //   Load/<mode>         vec4 loads per second inside a loop, by kind (SSBO, UBO, shared) and
 //                       address (uniform across the workgroup or per invocation);
 //   LoadStraight/<mode> the same without a loop around the loads;
-//   LoadWide/<mode>     a vec4 per lane read as one vec4 or as two 64-bit words;
+//   LoadWide/<mode>     a vec4 per lane read as one vec4, as two 64-bit words or through a
+//                       texel buffer (texelFetch, per lane or uniform);
 //   Matmul/M/K/N/...    the op at the networks' sizes, fp32 and fp16 weights, with the FMA peak
 //                       measured right beside it and its share of it;
 //   MatmulTile/...      register tiles at one size (best of 3).
@@ -192,6 +193,8 @@ void BM_LoadWide(benchmark::State& state, const char* shader) {
 }
 BENCHMARK_CAPTURE(BM_LoadWide, vec4, "bench_load_vec4")->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_LoadWide, two_u64, "bench_load_wide64")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LoadWide, texel_per_lane, "bench_load_texel_per_lane")->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LoadWide, texel_uniform, "bench_load_texel_uniform")->UseManualTime()->Unit(benchmark::kMillisecond);
 
 void BM_LoadStraight(benchmark::State& state, const char* shader) {
   const uint32_t groups = 4096;

@@ -14,7 +14,11 @@
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint MODE = 0;
 
+#ifdef TEXEL
+layout(binding = 0) uniform samplerBuffer dt;  // the same bytes as vec4 texels
+#else
 layout(std430, binding = 0) readonly buffer D { vec4 d[]; };
+#endif
 layout(std140, binding = 1) uniform U { vec4 u[4096]; };
 layout(std430, binding = 2) writeonly buffer O { vec4 o[]; };
 layout(push_constant) uniform Push {
@@ -58,6 +62,17 @@ void main() {
 #else
   L16(0u) L16(16u) L16(32u) L16(48u)
 #endif
+  o[gl_GlobalInvocationID.x] = acc;
+}
+#elif defined(TEXEL)
+// Per-lane (PER_LANE 1) or uniform (0) vec4 reads through a texel buffer (texelFetch).
+void main() {
+  uint lane = gl_LocalInvocationIndex;
+  vec4 acc = vec4(0.0);
+  for (uint k = 0u; k < p.iterations; ++k) {
+    uint a = PER_LANE == 1 ? (k * 64u + lane) & p.mask : (k * 5u) & p.mask;
+    acc += texelFetch(dt, int(a));
+  }
   o[gl_GlobalInvocationID.x] = acc;
 }
 #elif defined(WIDE64)

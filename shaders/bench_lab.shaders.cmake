@@ -10,3 +10,5 @@ ep_shader(NAME bench_load_unrolled_uniform SOURCE bench_lab.comp DEFINES STRAIGH
 ep_shader(NAME bench_load_straight_ubo_uniform SOURCE bench_lab.comp DEFINES STRAIGHT FROM_UBO PER_LANE=0)
 ep_shader(NAME bench_load_vec4 SOURCE bench_lab.comp DEFINES WIDE64=0)
 ep_shader(NAME bench_load_wide64 SOURCE bench_lab.comp DEFINES WIDE64=1)
+ep_shader(NAME bench_load_texel_per_lane SOURCE bench_lab.comp DEFINES TEXEL PER_LANE=1)
+ep_shader(NAME bench_load_texel_uniform SOURCE bench_lab.comp DEFINES TEXEL PER_LANE=0)

@@ -9,7 +9,9 @@
 // SHARED_WEIGHTS each lane of a subgroup loads a share of the weights and subgroup shuffles
 // hand them to all lanes (measured: about 2x faster); SHARED_WEIGHTS=0 is the fallback for
 // devices without subgroup shuffles. Inputs of a row are loaded once per (cin4, ky) and reused
-// across the kx taps.
+// across the kx taps. With TEXEL the input and the weights are read through texel buffers
+// (texelFetch of vec4 texels): lavapipe gathers a texel per lane with vector loads, where a
+// storage-buffer load is a scalar loop over the lanes (measured: about 10x cheaper per vec4).
 //
 //   input   [N][C4in][H][W] vec4          weights [OCB][C4in][KH][KW][OCV][4] vec4
 //   bias    [OCB * OCV] vec4              output  [N][C4out][Ho][Wo] vec4 (residual alike)
@@ -18,6 +20,9 @@
 #include "activation.glsl"
 #ifndef SHARED_WEIGHTS
 #define SHARED_WEIGHTS 1
+#endif
+#ifndef TEXEL
+#define TEXEL 0
 #endif
 #if SHARED_WEIGHTS
 #extension GL_KHR_shader_subgroup_basic : require
@@ -39,8 +44,17 @@ layout(constant_id = 3) const uint ACT = 0;
 layout(constant_id = 4) const uint RESIDUAL = 0;
 layout(constant_id = 5) const uint SG = 8;  // subgroup size (SHARED_WEIGHTS variants)
 
+#if TEXEL
+layout(binding = 0) uniform samplerBuffer x_texels;
+layout(binding = 1) uniform samplerBuffer w_texels;
+#define LOAD_X(i) texelFetch(x_texels, int(i))
+#define LOAD_W(i) texelFetch(w_texels, int(i))
+#else
 layout(std430, binding = 0) readonly buffer Input { vec4 x[]; };
 layout(std430, binding = 1) readonly buffer Weights { vec4 w[]; };
+#define LOAD_X(i) x[i]
+#define LOAD_W(i) w[i]
+#endif
 layout(std430, binding = 2) readonly buffer Bias { vec4 bias[]; };
 layout(std430, binding = 3) readonly buffer Residual { vec4 res[]; };
 layout(std430, binding = 4) writeonly buffer Output { vec4 y[]; };
@@ -82,7 +96,7 @@ void main() {
       vec4 row[SPAN];
       for (uint s = 0; s < SPAN; ++s) {
         const int ix = ix0 + int(s);
-        row[s] = (row_ok && ix >= 0 && ix < int(p.w)) ? x[in_base + uint(iy) * p.w + uint(ix)] : vec4(0.0);
+        row[s] = (row_ok && ix >= 0 && ix < int(p.w)) ? LOAD_X(in_base + uint(iy) * p.w + uint(ix)) : vec4(0.0);
       }
       const uint w_base = w_base_c + ky * KW * OCV * 4;
 #if SHARED_WEIGHTS
@@ -91,7 +105,7 @@ void main() {
       vec4 mine[(KW * OCV * 4 + SG - 1) / SG];
       for (uint r = 0; r < (WCOUNT + SG - 1) / SG; ++r) {
         const uint idx = r * SG + lane;
-        mine[r] = idx < WCOUNT ? w[w_base + idx] : vec4(0.0);
+        mine[r] = idx < WCOUNT ? LOAD_W(w_base + idx) : vec4(0.0);
       }
 #endif
       for (uint kx = 0; kx < KW; ++kx) {
@@ -103,7 +117,8 @@ void main() {
           const vec4 w2 = subgroupShuffle(mine[(k + 2) / SG], (k + 2) % SG);
           const vec4 w3 = subgroupShuffle(mine[(k + 3) / SG], (k + 3) % SG);
 #else
-          const vec4 w0 = w[w_base + k], w1 = w[w_base + k + 1], w2 = w[w_base + k + 2], w3 = w[w_base + k + 3];
+          const vec4 w0 = LOAD_W(w_base + k), w1 = LOAD_W(w_base + k + 1), w2 = LOAD_W(w_base + k + 2),
+                     w3 = LOAD_W(w_base + k + 3);
 #endif
           for (uint i = 0; i < PX; ++i) {
             const vec4 v = row[i * STRIDE + kx];

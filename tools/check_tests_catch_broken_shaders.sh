@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Proves the op parity tests can fail: applies one deliberate bug at a time to a shader,
 # rebuilds, runs that op's tests, and expects them to fail; the shader is restored afterwards.
-#   tools/check_tests_catch_broken_shaders.sh [build-dir]
+#   tools/check_tests_catch_broken_shaders.sh [build-dir] [shader-substring]
+# With a shader substring (say conv2d) only the mutations of matching shaders run.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}
+only=${2:-}
 # shader | sed expression (the bug) | gtest filter
 mutations=(
   "shaders/elementwise.comp|s/if (OP == 1) x += b\[i\];/if (OP == 1) x -= b[i];/|*Elementwise*"
@@ -12,6 +14,10 @@ mutations=(
   "shaders/conv2d.comp|s/vec4 v = acc\[i\]\[j\] + b;/vec4 v = acc[i][j];/|*Conv2d*"
   "shaders/conv2d.comp|s/const int iy = int(oy \* STRIDE + ky) - int(p.pad_y);/const int iy = int(oy * STRIDE + ky) - int(p.pad_x);/|*Conv2d*"
   "shaders/conv2d.comp|s/if (ox >= p.wo) break;/if (ox > p.wo) break;/|*Conv2d*"
+  "shaders/conv2d.comp|s/#define LOAD_X(i) texelFetch(x_texels, int(i))/#define LOAD_X(i) texelFetch(x_texels, int(i) + 1)/|Texel/Conv2dParity.*"
+  "shaders/conv2d.comp|s/#define LOAD_W(i) texelFetch(w_texels, int(i))/#define LOAD_W(i) texelFetch(w_texels, int(i) ^ 1)/|Texel/Conv2dParity.*"
+  "shaders/conv2d.comp|s/#define LOAD_X(i) x\[i\]/#define LOAD_X(i) x[i + 1]/|Storage/Conv2dParity.*"
+  "shaders/conv2d.comp|s/#define LOAD_W(i) w\[i\]/#define LOAD_W(i) w[i ^ 1u]/|Storage/Conv2dParity.*"
   "shaders/prefix_scan.comp|s/if (i < p.block_count) blocks\[i\] = carry + partial\[t\];/if (i < p.block_count) blocks[i] = partial[t];/|*PrefixScan*"
   "shaders/voxel_hash.comp|s/atomicMin(vals\[s\], counts\[p.point_base\] + i);/atomicMax(vals[s], counts[p.point_base] + i);/|*VoxelHash*"
   "shaders/voxel_hash.comp|s/return float(double(x) \/ double(v));/return x * p.inv_voxel;/|*VoxelHash*"
@@ -38,6 +44,7 @@ mutations=(
 status=0
 for m in "${mutations[@]}"; do
   IFS='|' read -r file expr filter <<< "$m"
+  [[ -n "$only" && "$file" != *"$only"* ]] && continue
   cp "$file" "$file.orig"
   sed -i "$expr" "$file"
   if cmp -s "$file" "$file.orig"; then

@@ -19,6 +19,9 @@ struct Push {
 constexpr uint32_t kLocalSize = 64;
 
 uint32_t blocks(const Conv2dShape& s, Conv2dTile t) { return (c4(s.cout) + t.ocv - 1) / t.ocv; }
+uint64_t block_weight_bytes(const Conv2dShape& s, Conv2dTile t) {
+  return uint64_t((s.cin + 3) / 4) * s.kernel_h * s.kernel_w * t.ocv * 64;
+}
 
 }  // namespace
 
@@ -33,6 +36,18 @@ Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt) {
   if (c4(s.cin) == 1) return {1, 4};
   if (s.out_width() >= 16) return {4, 1};
   return {2, 2};
+}
+
+bool conv2d_texel_path(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv2dShape& s,
+                       const Conv2dOptions& opt, uint64_t input_offset, uint64_t weights_offset) {
+  if (!opt.texel || !f.texel_rgba32f) return false;
+  const Conv2dTile t = conv2d_tile(s, opt);
+  const uint64_t max_bytes = lim.max_texel_buffer_elements * 16;
+  const uint64_t align = std::max<uint64_t>(lim.min_texel_offset_alignment, 16);
+  const uint64_t block_bytes = block_weight_bytes(s, t);
+  const bool split = uint64_t(blocks(s, t)) * block_bytes > max_bytes;
+  return conv2d_input_bytes(s) <= max_bytes && block_bytes <= max_bytes && input_offset % align == 0 &&
+         weights_offset % align == 0 && (!split || block_bytes % align == 0);
 }
 
 uint64_t conv2d_input_bytes(const Conv2dShape& s) { return uint64_t(s.batch) * c4(s.cin) * s.height * s.width * 16; }
@@ -88,13 +103,17 @@ Status record_conv2d(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOpti
   const Conv2dTile t = conv2d_tile(s, opt);
   const vk::DeviceFeatures& f = g.context().features();
   const bool shared = opt.shared_weights && f.subgroup_shuffle && f.subgroup_size >= 4 && kLocalSize % f.subgroup_size == 0;
-  char shader[40];
-  std::snprintf(shader, sizeof(shader), "conv2d_px%u_oc%u%s", t.px, t.ocv, shared ? "" : "_plain");
   const uint32_t ho = s.out_height(), wo = s.out_width();
   const uint32_t tiles_x = (wo + t.px - 1) / t.px;
-  const uint64_t block_bytes = uint64_t(c4(s.cin)) * s.kernel_h * s.kernel_w * t.ocv * 64;
+  const uint64_t block_bytes = block_weight_bytes(s, t);
   const uint32_t total_blocks = blocks(s, t);
-  const uint64_t max_range = g.context().limits().max_storage_buffer_range;
+  const vk::DeviceLimits& lim = g.context().limits();
+  const uint64_t texel_limit = lim.max_texel_buffer_elements * 16;
+  const bool texel = conv2d_texel_path(lim, f, s, opt, input.offset, weights.offset);
+  char shader[48];
+  std::snprintf(shader, sizeof(shader), "conv2d_px%u_oc%u%s%s", t.px, t.ocv, texel ? "_texel" : "",
+                shared ? "" : "_plain");
+  const uint64_t max_range = texel ? texel_limit : lim.max_storage_buffer_range;
   const uint32_t blocks_per_dispatch = static_cast<uint32_t>(std::min<uint64_t>(total_blocks, max_range / block_bytes));
   if (blocks_per_dispatch == 0) {
     return Status::error(StatusCode::kUnsupported, "conv2d: one output block (%llu bytes) exceeds a binding",

@@ -2,8 +2,9 @@
 // weights and bias, optional residual add (before the activation) and fused activation.
 //
 // Weights are packed once at start-up (pack_conv2d_weights) from PyTorch's [Cout][Cin][kh][kw]
-// into the shader's blocked layout. When the packed weights exceed one storage binding, the
-// op splits them over several dispatches by output-channel blocks.
+// into the shader's blocked layout. When the packed weights exceed one binding, the op splits
+// them over several dispatches by output-channel blocks. Input and weights are read through
+// texel buffers where they fit (faster on lavapipe), through storage buffers otherwise.
 #pragma once
 
 #include <cstdint>
@@ -36,10 +37,18 @@ struct Conv2dOptions {
   bool residual = false;  // out = act(conv(x) + bias + residual)
   Conv2dTile tile;        // benchmarks force variants; packing must use the same tile
   bool shared_weights = true;  // false forces the variant without subgroup shuffles
+  bool texel = true;           // read input and weights through texel buffers when they fit
 };
 
 // The tile record_conv2d uses for this shape and these options.
 Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt);
+
+// Whether record_conv2d reads the input and weights through texel buffers: opt.texel, RGBA32F
+// uniform texel buffers on the device, the input and one output block of weights within
+// maxTexelBufferElements, and both views at texel-aligned offsets (a block boundary too, when
+// the weights are split over dispatches). Otherwise it reads them through storage buffers.
+bool conv2d_texel_path(const vk::DeviceLimits& limits, const vk::DeviceFeatures& features, const Conv2dShape& s,
+                       const Conv2dOptions& opt, uint64_t input_offset, uint64_t weights_offset);
 
 uint32_t c4(uint32_t channels);  // channels rounded up to vec4 groups
 uint64_t conv2d_input_bytes(const Conv2dShape& s);

@@ -222,6 +222,8 @@ Status Context::pick_device() {
   limits_.max_allocation_bytes = m3.maxMemoryAllocationSize;
   limits_.max_buffer_bytes = m3.maxMemoryAllocationSize;  // Vulkan 1.1 has no maxBufferSize
   limits_.min_storage_offset_alignment = l.minStorageBufferOffsetAlignment;
+  limits_.max_texel_buffer_elements = l.maxTexelBufferElements;
+  limits_.min_texel_offset_alignment = l.minTexelBufferOffsetAlignment;
   limits_.max_shared_memory_bytes = l.maxComputeSharedMemorySize;
   limits_.max_push_constant_bytes = l.maxPushConstantsSize;
   limits_.max_workgroup_invocations = l.maxComputeWorkGroupInvocations;
@@ -269,6 +271,9 @@ Status Context::init_device() {
   features_.subgroup_size = sub.subgroupSize;
   features_.subgroup_shuffle = (sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) &&
                                (sub.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT);
+  VkFormatProperties fp{};
+  vkGetPhysicalDeviceFormatProperties(physical_, VK_FORMAT_R32G32B32A32_SFLOAT, &fp);
+  features_.texel_rgba32f = (fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT) != 0;
 
   VkPhysicalDeviceFeatures enabled{};
   enabled.shaderInt64 = features_.int64;
@@ -325,6 +330,8 @@ EP_DEFINE_CREATE(VkDescriptorPool, create_descriptor_pool, VkDescriptorPoolCreat
 EP_DEFINE_CREATE(VkCommandPool, create_command_pool, VkCommandPoolCreateInfo,
                  vkCreateCommandPool(device_, &info, nullptr, &out))
 EP_DEFINE_CREATE(VkFence, create_fence, VkFenceCreateInfo, vkCreateFence(device_, &info, nullptr, &out))
+EP_DEFINE_CREATE(VkBufferView, create_buffer_view, VkBufferViewCreateInfo,
+                 vkCreateBufferView(device_, &info, nullptr, &out))
 EP_DEFINE_CREATE(VkQueryPool, create_query_pool, VkQueryPoolCreateInfo,
                  vkCreateQueryPool(device_, &info, nullptr, &out))
 #undef EP_DEFINE_CREATE

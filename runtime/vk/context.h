@@ -38,6 +38,8 @@ struct DeviceLimits {
   uint64_t max_allocation_bytes = 0;      // one VkDeviceMemory
   uint64_t max_buffer_bytes = 0;
   uint64_t min_storage_offset_alignment = 0;
+  uint64_t max_texel_buffer_elements = 0;    // texels one texel-buffer view may span
+  uint64_t min_texel_offset_alignment = 0;
   uint32_t max_shared_memory_bytes = 0;
   uint32_t max_push_constant_bytes = 0;
   uint32_t max_workgroup_invocations = 0;
@@ -56,6 +58,7 @@ struct DeviceFeatures {
   bool float64 = false;           // exact voxel division
   bool subgroup_shuffle = false;  // required by the shared-weight conv shaders
   uint32_t subgroup_size = 0;
+  bool texel_rgba32f = false;     // uniform texel buffers of R32G32B32A32_SFLOAT (ops/conv2d)
 };
 
 struct CreationCounts {
@@ -108,6 +111,7 @@ class Context {
   Status allocate_command_buffers(const VkCommandBufferAllocateInfo& info, VkCommandBuffer* out, const char* what);
   Expected<VkFence> create_fence(const VkFenceCreateInfo& info, const char* what);
   Expected<VkQueryPool> create_query_pool(const VkQueryPoolCreateInfo& info, const char* what);
+  Expected<VkBufferView> create_buffer_view(const VkBufferViewCreateInfo& info, const char* what);
 
   // Submits one command buffer and waits for `fence` (reset first) up to the fence timeout.
   // Driver allocations inside are attributed to the driver scope.

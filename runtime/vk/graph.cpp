@@ -1,6 +1,8 @@
 #include "vk/graph.h"
 
 #include <algorithm>
+#include <map>
+#include <tuple>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -19,6 +21,8 @@ constexpr uint64_t kTensorAlignment = 256;      // >= minStorageBufferOffsetAlig
 constexpr uint64_t kUploadWindowBytes = 8ull << 20;
 
 uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
+
+uint64_t texel_alignment(const DeviceLimits& l) { return std::max<uint64_t>(l.min_texel_offset_alignment, 16); }
 
 struct Range {
   uint32_t block;
@@ -95,6 +99,32 @@ Status GraphBuilder::add_dispatch(Kind kind, std::string_view shader, const Spec
     if (range == 0) {
       return Status::error(StatusCode::kInvalidArgument, "kernel '%s': empty binding of '%s'", k->name.c_str(),
                            tensors_[a.tensor].name.c_str());
+    }
+  }
+  // Texel-buffer bindings (the shader's reflection says which) are read-only views of vec4
+  // texels: whole texels, within maxTexelBufferElements, at an aligned offset (tensors are
+  // placed at texel-aligned offsets, so the view's offset into its tensor decides).
+  for (uint32_t b = 0; b < args.size(); ++b) {
+    if (k->iface.bindings[b] != DescriptorKind::kUniformTexelBuffer) continue;
+    const Arg& a = args[b];
+    const TensorInfo& ti = tensors_[a.tensor];
+    const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
+    const DeviceLimits& l = ctx_.limits();
+    if (!ctx_.features().texel_rgba32f) {
+      return Status::error(StatusCode::kUnsupported, "kernel '%s': the device has no RGBA32F uniform texel buffers",
+                           k->name.c_str());
+    }
+    if (a.access != Access::kRead) {
+      return Status::error(StatusCode::kInvalidArgument, "kernel '%s' binding %u: a texel buffer is read-only",
+                           k->name.c_str(), b);
+    }
+    if (a.offset % texel_alignment(l) || range % 16 || range / 16 > l.max_texel_buffer_elements) {
+      return Status::error(StatusCode::kInvalidArgument,
+                           "kernel '%s' binding %u: texel view of '%s' at offset %llu, %llu bytes (alignment %llu, "
+                           "at most %llu 16-byte texels)",
+                           k->name.c_str(), b, ti.name.c_str(), static_cast<unsigned long long>(a.offset),
+                           static_cast<unsigned long long>(range), static_cast<unsigned long long>(texel_alignment(l)),
+                           static_cast<unsigned long long>(l.max_texel_buffer_elements));
     }
   }
   if (kind == Kind::kDispatch) {
@@ -192,7 +222,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   if (built_) return Status(StatusCode::kFailedPrecondition, "graph already built");
   built_ = true;
   const DeviceLimits& lim = ctx_.limits();
-  const uint64_t align = std::max<uint64_t>(kTensorAlignment, lim.min_storage_offset_alignment);
+  const uint64_t align =
+      std::max({kTensorAlignment, lim.min_storage_offset_alignment, texel_alignment(lim)});
 
   // Every graph carries a small host-visible window for upload()/download() and initial data.
   uint64_t init_bytes = 0;
@@ -286,7 +317,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   for (Graph::Block& b : graph->blocks_) {
     VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
     bi.size = b.bytes;
-    bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT |
+    bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
                VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
                VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT;
     bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
@@ -343,27 +374,32 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   for (size_t i = 0; i < stages_.size(); ++i) graph->timings_[i] = {stages_[i].name, stages_[i].segment, 0.0};
   graph->query_results_.resize(stages_.size() * 2);
 
-  uint32_t n_storage = 0, n_uniform = 0, n_sets = 0;
+  uint32_t n_storage = 0, n_uniform = 0, n_texel = 0, n_sets = 0;
   for (const Command& c : commands_) {
     if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
     ++n_sets;
     for (uint32_t b = 0; b < c.arg_count; ++b) {
-      (c.kernel->iface.bindings[b] == DescriptorKind::kUniformBuffer ? n_uniform : n_storage) += 1;
+      const DescriptorKind k = c.kernel->iface.bindings[b];
+      (k == DescriptorKind::kUniformBuffer ? n_uniform : k == DescriptorKind::kUniformTexelBuffer ? n_texel : n_storage) += 1;
     }
   }
   std::vector<VkDescriptorSet> sets(commands_.size(), VK_NULL_HANDLE);
   if (n_sets) {
-    VkDescriptorPoolSize sizes[2];
+    VkDescriptorPoolSize sizes[3];
     uint32_t ns = 0;
     if (n_storage) sizes[ns++] = {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, n_storage};
     if (n_uniform) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, n_uniform};
+    if (n_texel) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, n_texel};
     VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     dpi.maxSets = n_sets;
     dpi.poolSizeCount = ns;
     dpi.pPoolSizes = sizes;
     EP_ASSIGN_OR_RETURN(graph->descriptor_pool_, ctx_.create_descriptor_pool(dpi, "descriptor pool"));
     std::vector<VkDescriptorBufferInfo> infos;
+    std::vector<VkBufferView> texels;
     std::vector<VkWriteDescriptorSet> writes;
+    // Texel-buffer views, one per distinct (block, offset, range).
+    std::map<std::tuple<uint32_t, uint64_t, uint64_t>, VkBufferView> views;
     for (size_t i = 0; i < commands_.size(); ++i) {
       const Command& c = commands_[i];
       if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
@@ -373,13 +409,52 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
       sai.pSetLayouts = &c.kernel->set_layout;
       EP_RETURN_IF_ERROR(ctx_.allocate_descriptor_sets(sai, &sets[i], "descriptor set"));
       infos.clear();
+      texels.clear();
       writes.clear();
       infos.reserve(c.arg_count);
+      texels.reserve(c.arg_count);
       for (uint32_t b = 0; b < c.arg_count; ++b) {
         const Arg& a = args_[c.first_arg + b];
         const TensorInfo& ti = tensors_[a.tensor];
         const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
-        const bool uniform = c.kernel->iface.bindings[b] == DescriptorKind::kUniformBuffer;
+        const DescriptorKind kind = c.kernel->iface.bindings[b];
+        const bool uniform = kind == DescriptorKind::kUniformBuffer;
+        VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+        w.dstSet = sets[i];
+        w.dstBinding = b;
+        w.descriptorCount = 1;
+        w.descriptorType = descriptor_type(kind);
+        if (kind == DescriptorKind::kUniformTexelBuffer) {
+          // vec4 texels: offset and range in whole texels, within the device's view limit.
+          const uint64_t offset = ti.offset + a.offset;
+          const uint64_t texels_in_range = range / 16;
+          if (offset % texel_alignment(lim) || range % 16 || texels_in_range == 0 ||
+              texels_in_range > lim.max_texel_buffer_elements) {
+            return Status::error(StatusCode::kInvalidArgument,
+                                 "kernel '%s' binding %u: texel view of '%s' at offset %llu, %llu texels (alignment %llu, "
+                                 "at most %llu texels)",
+                                 c.kernel->name.c_str(), b, ti.name.c_str(), static_cast<unsigned long long>(a.offset),
+                                 static_cast<unsigned long long>(texels_in_range),
+                                 static_cast<unsigned long long>(lim.min_texel_offset_alignment),
+                                 static_cast<unsigned long long>(lim.max_texel_buffer_elements));
+          }
+          const auto key = std::make_tuple(ti.block, offset, texels_in_range * 16);
+          auto it = views.find(key);
+          if (it == views.end()) {
+            VkBufferViewCreateInfo vi{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+            vi.buffer = graph->blocks_[ti.block].buffer;
+            vi.format = VK_FORMAT_R32G32B32A32_SFLOAT;
+            vi.offset = offset;
+            vi.range = texels_in_range * 16;
+            EP_ASSIGN_OR_RETURN(VkBufferView view, ctx_.create_buffer_view(vi, "texel buffer view"));
+            graph->buffer_views_.push_back(view);
+            it = views.emplace(key, view).first;
+          }
+          texels.push_back(it->second);
+          w.pTexelBufferView = &texels.back();
+          writes.push_back(w);
+          continue;
+        }
         if (!uniform && range > lim.max_storage_buffer_range) {
           return Status::error(StatusCode::kUnsupported,
                                "kernel '%s' binding %u: %llu bytes of '%s' exceed maxStorageBufferRange (%llu); the op must split it",
@@ -394,11 +469,6 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
                                static_cast<unsigned long long>(lim.min_storage_offset_alignment));
         }
         infos.push_back({graph->blocks_[ti.block].buffer, offset, range});
-        VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-        w.dstSet = sets[i];
-        w.dstBinding = b;
-        w.descriptorCount = 1;
-        w.descriptorType = uniform ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         w.pBufferInfo = &infos.back();
         writes.push_back(w);
       }
@@ -407,6 +477,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     }
   }
   fp.descriptor_sets = n_sets;
+  fp.texel_views = static_cast<uint32_t>(graph->buffer_views_.size());
 
   graph->tensors_ = tensors_;
   graph->upload_window_ = window;
@@ -586,6 +657,7 @@ Graph::~Graph() {
   if (query_pool_) vkDestroyQueryPool(dev, query_pool_, nullptr);
   if (descriptor_pool_) vkDestroyDescriptorPool(dev, descriptor_pool_, nullptr);
   if (pool_) vkDestroyCommandPool(dev, pool_, nullptr);
+  for (VkBufferView v : buffer_views_) vkDestroyBufferView(dev, v, nullptr);
   for (Block& b : blocks_) {
     if (b.buffer) vkDestroyBuffer(dev, b.buffer, nullptr);
     if (b.memory) vkFreeMemory(dev, b.memory, nullptr);

@@ -84,6 +84,7 @@ struct Footprint {
   uint32_t blocks[kCategoryCount] = {};
   uint64_t activations_unplanned_bytes = 0;  // sum of activation sizes without aliasing
   uint32_t tensors = 0, dispatches = 0, barriers = 0, descriptor_sets = 0;
+  uint32_t texel_views = 0;  // texel-buffer views, one per distinct (tensor range) bound as texels
   uint64_t total() const {
     uint64_t t = 0;
     for (uint64_t b : bytes) t += b;
@@ -230,6 +231,7 @@ class Graph {
   VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
   VkQueryPool query_pool_ = VK_NULL_HANDLE;
   VkFence fence_ = VK_NULL_HANDLE;
+  std::vector<VkBufferView> buffer_views_;  // texel-buffer bindings
   TensorId upload_window_ = kNoTensor;
   Footprint footprint_;
   std::vector<double> profile_ms_;  // EP_PROFILE_DISPATCHES: per stage, summed over runs

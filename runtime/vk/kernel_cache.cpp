@@ -10,6 +10,14 @@
 
 namespace ep::vk {
 
+VkDescriptorType descriptor_type(DescriptorKind k) {
+  switch (k) {
+    case DescriptorKind::kUniformBuffer: return VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
+    case DescriptorKind::kUniformTexelBuffer: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+    default: return VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+  }
+}
+
 SpecConstants::SpecConstants(std::initializer_list<uint32_t> v) {
   for (uint32_t x : v) {
     if (count < kMax) values[count++] = x;
@@ -109,8 +117,7 @@ Expected<const Kernel*> KernelCache::get(std::string_view shader, const SpecCons
   for (uint32_t b = 0; b < iface->binding_count; ++b) {
     bindings[b] = {};
     bindings[b].binding = b;
-    bindings[b].descriptorType = iface->bindings[b] == DescriptorKind::kUniformBuffer ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER
-                                                                                      : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    bindings[b].descriptorType = descriptor_type(iface->bindings[b]);
     bindings[b].descriptorCount = 1;
     bindings[b].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
   }

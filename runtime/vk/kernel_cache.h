@@ -29,6 +29,9 @@ struct SpecConstants {
   std::string key() const;
 };
 
+// The Vulkan descriptor type of a reflected binding.
+VkDescriptorType descriptor_type(DescriptorKind k);
+
 struct Kernel {
   std::string name;
   ShaderInterface iface;

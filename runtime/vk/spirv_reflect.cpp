@@ -9,7 +9,7 @@ namespace {
 // Opcodes and enums from the SPIR-V specification.
 enum : uint32_t {
   kOpTypeBool = 20, kOpTypeInt = 21, kOpTypeFloat = 22, kOpTypeVector = 23, kOpTypeMatrix = 24,
-  kOpTypeArray = 28, kOpTypeRuntimeArray = 29, kOpTypeStruct = 30, kOpTypePointer = 32,
+  kOpTypeImage = 25, kOpTypeSampledImage = 27, kOpTypeArray = 28, kOpTypeRuntimeArray = 29, kOpTypeStruct = 30, kOpTypePointer = 32,
   kOpConstant = 43, kOpSpecConstantTrue = 48, kOpSpecConstantFalse = 49, kOpSpecConstant = 50,
   kOpSpecConstantComposite = 51, kOpVariable = 59, kOpDecorate = 71, kOpMemberDecorate = 72,
   kOpExecutionMode = 16, kOpExecutionModeId = 331,
@@ -19,6 +19,7 @@ enum : uint32_t {
   kDecBinding = 33, kDecDescriptorSet = 34, kDecOffset = 35,
 };
 enum : uint32_t { kScUniformConstant = 0, kScUniform = 2, kScPushConstant = 9, kScStorageBuffer = 12 };
+enum : uint32_t { kDimBuffer = 5 };
 enum : uint32_t { kModeLocalSize = 17, kModeLocalSizeId = 38, kBuiltInWorkgroupSize = 25 };
 
 struct Type {
@@ -104,6 +105,25 @@ class Reader {
           if (a.size() > 1) t.a = a[1];
           if (a.size() > 2) t.b = a[2];
         }
+        types_[a[0]] = std::move(t);
+        break;
+      }
+      case kOpTypeImage: {  // id, sampled type, Dim, Depth, Arrayed, MS, Sampled, format
+        EP_RETURN_IF_ERROR(need(8));
+        if (a[0] >= bound) return Status(StatusCode::kCorruptData, "SPIR-V id out of bounds");
+        Type t;
+        t.op = op;
+        t.a = a[2];
+        t.b = a[6];
+        types_[a[0]] = std::move(t);
+        break;
+      }
+      case kOpTypeSampledImage: {
+        EP_RETURN_IF_ERROR(need(2));
+        if (a[0] >= bound) return Status(StatusCode::kCorruptData, "SPIR-V id out of bounds");
+        Type t;
+        t.op = op;
+        t.a = a[1];
         types_[a[0]] = std::move(t);
         break;
       }
@@ -198,7 +218,7 @@ class Reader {
         out->push_constant_bytes = sz;
         continue;
       }
-      if (v.storage != kScStorageBuffer && v.storage != kScUniform) continue;
+      if (v.storage != kScStorageBuffer && v.storage != kScUniform && v.storage != kScUniformConstant) continue;
       auto d = decorations_.find(v.id);
       if (d == decorations_.end() || d->second.binding < 0) {
         return Status(StatusCode::kCorruptData, "SPIR-V buffer variable without a binding");
@@ -206,6 +226,23 @@ class Reader {
       if (d->second.set > 0) return Status(StatusCode::kUnsupported, "shader uses a descriptor set other than 0");
       const uint32_t b = static_cast<uint32_t>(d->second.binding);
       if (b >= ShaderInterface::kMaxBindings) return Status(StatusCode::kUnsupported, "shader binding index too high");
+      if (v.storage == kScUniformConstant) {
+        // Only samplerBuffer (a sampled image of Dim Buffer, sampled = 1) is supported.
+        auto st = types_.find(pointee);
+        if (st == types_.end() || st->second.op != kOpTypeSampledImage) {
+          return Status::error(StatusCode::kUnsupported, "binding %u: only samplerBuffer texel buffers are supported", b);
+        }
+        auto im = types_.find(st->second.a);
+        if (im == types_.end() || im->second.op != kOpTypeImage || im->second.a != kDimBuffer || im->second.b != 1) {
+          return Status::error(StatusCode::kUnsupported, "binding %u: only samplerBuffer texel buffers are supported", b);
+        }
+        if (out->bindings[b] != DescriptorKind::kNone) {
+          return Status::error(StatusCode::kCorruptData, "SPIR-V binding %u declared twice", b);
+        }
+        out->bindings[b] = DescriptorKind::kUniformTexelBuffer;
+        if (b + 1 > out->binding_count) out->binding_count = b + 1;
+        continue;
+      }
       auto pd = decorations_.find(pointee);
       const bool buffer_block = pd != decorations_.end() && pd->second.buffer_block;
       out->bindings[b] = (v.storage == kScStorageBuffer || buffer_block) ? DescriptorKind::kStorageBuffer

@@ -11,7 +11,9 @@
 
 namespace ep::vk {
 
-enum class DescriptorKind : uint8_t { kNone = 0, kStorageBuffer, kUniformBuffer };
+// kUniformTexelBuffer: a samplerBuffer read with texelFetch (vec4 texels, R32G32B32A32_SFLOAT
+// views): on lavapipe a texel fetch is a vector gather, cheaper than per-lane buffer loads.
+enum class DescriptorKind : uint8_t { kNone = 0, kStorageBuffer, kUniformBuffer, kUniformTexelBuffer };
 
 struct ShaderInterface {
   static constexpr uint32_t kMaxBindings = 16;

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "ops/conv2d.h"
@@ -18,6 +20,7 @@ struct Case {
   bool residual;
   Conv2dTile tile;
   bool shared_weights = true;
+  bool texel = true;  // the instantiations below run every case on both read paths
 };
 
 Conv2dShape shape(uint32_t n, uint32_t cin, uint32_t h, uint32_t w, uint32_t cout, uint32_t k, uint32_t stride, uint32_t pad) {
@@ -63,7 +66,7 @@ TEST_P(Conv2dParity, MatchesUnfoldedReference) {
       }
 
   // Device: BN folded into weights and bias, C4 layout.
-  Conv2dOptions opt{c.act, c.residual, c.tile, c.shared_weights};
+  Conv2dOptions opt{c.act, c.residual, c.tile, c.shared_weights, c.texel};
   const Conv2dTile t = conv2d_tile(s, opt);
   std::vector<float> wf = w, bf(s.cout, 0.f);
   fold_batch_norm(s.cout, per_out, wf.data(), bf.data(), gamma.data(), beta.data(), mean.data(), var.data(), eps);
@@ -76,6 +79,10 @@ TEST_P(Conv2dParity, MatchesUnfoldedReference) {
   vk::GraphBuilder g(test::device(), test::kernels());
   GuardedBuffer gx(g, "x", x4.size(), x4.data()), gw(g, "w", pw.size(), pw.data()), gb(g, "b", pb.size(), pb.data());
   GuardedBuffer gr(g, "res", r4.size(), r4.data()), go(g, "out", r4.size());
+  // The path the case asks for is the one that runs (the texel one fits every case here).
+  ASSERT_EQ(conv2d_texel_path(test::device().limits(), test::device().features(), s, opt, gx.view().offset,
+                              gw.view().offset),
+            c.texel && test::device().features().texel_rgba32f);
   ASSERT_TRUE(record_conv2d(g, s, opt, gx.view(), gw.view(), gb.view(), gr.view(), go.view()).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
@@ -95,25 +102,89 @@ TEST_P(Conv2dParity, MatchesUnfoldedReference) {
   EXPECT_TRUE(go.guards_intact(**graph));
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Ops, Conv2dParity,
-    ::testing::Values(
-        Case{shape(1, 3, 17, 19, 16, 7, 2, 3), Activation::kRelu, false, {}},    // stem-like, odd size
-        Case{shape(2, 16, 9, 11, 12, 1, 1, 0), Activation::kNone, false, {}},    // 1x1, batch 2
-        Case{shape(1, 8, 13, 10, 8, 3, 1, 1), Activation::kRelu, true, {}},      // 3x3 + residual
-        Case{shape(1, 8, 13, 10, 20, 3, 2, 1), Activation::kRelu, false, {}},    // 3x3 stride 2
-        Case{shape(1, 12, 7, 7, 24, 1, 2, 0), Activation::kNone, false, {}},     // strided 1x1 downsample
-        Case{shape(1, 5, 6, 9, 7, 3, 1, 1), Activation::kElu, false, {}},        // channels not a multiple of 4
-        Case{shape(1, 4, 5, 3, 2, 3, 1, 0), Activation::kNone, true, {}},        // tiny output, no pad
-        Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, true, {2, 4}},  // forced variants
-        Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, false, {1, 4}},
-        Case{shape(1, 16, 9, 23, 16, 3, 2, 1), Activation::kRelu, false, {8, 1}},
-        Case{shape(1, 16, 9, 9, 12, 1, 1, 0), Activation::kSigmoid, false, {4, 1}},
-        Case{rect(8, 7, 12, 8, 3, 1, 1, 0), Activation::kNone, false, {}},       // non-square kernel and padding
-        Case{rect(8, 7, 12, 8, 1, 5, 0, 2), Activation::kNone, false, {4, 1}},
-        Case{shape(1, 8, 13, 10, 8, 3, 1, 1), Activation::kRelu, true, {}, false},  // without subgroup shuffles
-        Case{shape(1, 12, 7, 7, 24, 1, 2, 0), Activation::kNone, false, {2, 4}, false}));
+std::vector<Case> cases(bool texel) {
+  std::vector<Case> v = {
+  Case{shape(1, 3, 17, 19, 16, 7, 2, 3), Activation::kRelu, false, {}},    // stem-like, odd size
+          Case{shape(2, 16, 9, 11, 12, 1, 1, 0), Activation::kNone, false, {}},    // 1x1, batch 2
+          Case{shape(1, 8, 13, 10, 8, 3, 1, 1), Activation::kRelu, true, {}},      // 3x3 + residual
+          Case{shape(1, 8, 13, 10, 20, 3, 2, 1), Activation::kRelu, false, {}},    // 3x3 stride 2
+          Case{shape(1, 12, 7, 7, 24, 1, 2, 0), Activation::kNone, false, {}},     // strided 1x1 downsample
+          Case{shape(1, 5, 6, 9, 7, 3, 1, 1), Activation::kElu, false, {}},        // channels not a multiple of 4
+          Case{shape(1, 4, 5, 3, 2, 3, 1, 0), Activation::kNone, true, {}},        // tiny output, no pad
+          Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, true, {2, 4}},  // forced variants
+          Case{shape(1, 16, 9, 9, 32, 3, 1, 1), Activation::kRelu, false, {1, 4}},
+          Case{shape(1, 16, 9, 23, 16, 3, 2, 1), Activation::kRelu, false, {8, 1}},
+          Case{shape(1, 16, 9, 9, 12, 1, 1, 0), Activation::kSigmoid, false, {4, 1}},
+          Case{rect(8, 7, 12, 8, 3, 1, 1, 0), Activation::kNone, false, {}},       // non-square kernel and padding
+          Case{rect(8, 7, 12, 8, 1, 5, 0, 2), Activation::kNone, false, {4, 1}},
+          Case{shape(1, 8, 13, 10, 8, 3, 1, 1), Activation::kRelu, true, {}, false},  // without subgroup shuffles
+          Case{shape(1, 12, 7, 7, 24, 1, 2, 0), Activation::kNone, false, {2, 4}, false}
+  };
+  for (Case& c : v) c.texel = texel;
+  return v;
+}
 
+INSTANTIATE_TEST_SUITE_P(Texel, Conv2dParity, ::testing::ValuesIn(cases(true)));
+INSTANTIATE_TEST_SUITE_P(Storage, Conv2dParity, ::testing::ValuesIn(cases(false)));
+
+// The texel path is taken only where it fits; everything else falls back to storage buffers.
+TEST(Conv2dTexelPath, FallsBackWhereTexelViewsDoNotFit) {
+  vk::DeviceLimits lim;
+  lim.max_texel_buffer_elements = 1u << 20;
+  lim.min_texel_offset_alignment = 64;
+  vk::DeviceFeatures f;
+  f.texel_rgba32f = true;
+  const Conv2dShape s = shape(1, 64, 32, 32, 64, 3, 1, 1);  // 16 x 32 x 32 input texels
+  Conv2dOptions opt;
+  EXPECT_TRUE(conv2d_texel_path(lim, f, s, opt, 256, 512));
+  Conv2dOptions off = opt;
+  off.texel = false;
+  EXPECT_FALSE(conv2d_texel_path(lim, f, s, off, 256, 512));
+  vk::DeviceFeatures no_texels = f;
+  no_texels.texel_rgba32f = false;
+  EXPECT_FALSE(conv2d_texel_path(lim, no_texels, s, opt, 256, 512));
+  EXPECT_FALSE(conv2d_texel_path(lim, f, s, opt, 16, 512));   // misaligned input
+  EXPECT_FALSE(conv2d_texel_path(lim, f, s, opt, 256, 48));   // misaligned weights
+  vk::DeviceLimits small = lim;
+  small.max_texel_buffer_elements = 16 * 32 * 32 - 1;         // the input does not fit
+  EXPECT_FALSE(conv2d_texel_path(small, f, s, opt, 0, 0));
+  // Weights split over dispatches: fine while one block fits and blocks stay aligned.
+  const Conv2dTile t = conv2d_tile(s, opt);
+  const uint64_t block_texels = uint64_t(c4(s.cin)) * 9 * t.ocv * 4;
+  small.max_texel_buffer_elements = std::max<uint64_t>(block_texels, 16 * 32 * 32);
+  EXPECT_TRUE(conv2d_texel_path(small, f, s, opt, 0, 0));
+  small.max_texel_buffer_elements = block_texels - 1;         // one block does not fit
+  EXPECT_FALSE(conv2d_texel_path(small, f, shape(1, 64, 8, 8, 64, 3, 1, 1), opt, 0, 0));
+}
+
+class Conv2dTexelViews : public test::VkTest {};
+
+// The graph checks texel bindings against the shader's reflection: read-only, aligned, whole texels.
+TEST_F(Conv2dTexelViews, GraphRefusesBadTexelBindings) {
+  if (!test::device().features().texel_rgba32f) GTEST_SKIP() << "no RGBA32F texel buffers";
+  const Conv2dShape s = shape(1, 4, 8, 8, 4, 1, 1, 0);
+  const Conv2dOptions opt;
+  const Conv2dTile t = conv2d_tile(s, opt);
+  char name[48];
+  std::snprintf(name, sizeof(name), "conv2d_px%u_oc%u_texel_plain", t.px, t.ocv);
+  struct Push { uint32_t v[10]; } push{};
+  const uint64_t in = conv2d_input_bytes(s), w = conv2d_packed_weight_floats(s, t) * 4;
+  const uint64_t b = conv2d_packed_bias_floats(s, t) * 4, o = conv2d_output_bytes(s);
+  auto run = [&](vk::Arg x, vk::Arg wt) {
+    vk::GraphBuilder g(test::device(), test::kernels());
+    const auto st = vk::MemoryCategory::kState;
+    const vk::TensorId tx = g.tensor("x", in + 256, st), tw = g.tensor("w", w + 256, st), tb = g.tensor("b", b, st),
+                       ty = g.tensor("y", o, st);
+    x.tensor = tx;
+    wt.tensor = tw;
+    const vk::Arg args[] = {x, wt, vk::in(tb, b), vk::in(tb, b), vk::out(ty, o)};
+    return g.dispatch(name, {1, 1, 1, 0, 0, 1}, args, &push, sizeof(push), {1, 1, 1});
+  };
+  EXPECT_TRUE(run(vk::in(vk::View(0, 0), in), vk::in(vk::View(0, 0), w)).is_ok());
+  EXPECT_FALSE(run(vk::inout(vk::View(0, 0), in), vk::in(vk::View(0, 0), w)).is_ok());   // written
+  EXPECT_FALSE(run(vk::in(vk::View(0, 4), in), vk::in(vk::View(0, 0), w)).is_ok());      // misaligned
+  EXPECT_FALSE(run(vk::in(vk::View(0, 0), in), vk::in(vk::View(0, 0), w - 4)).is_ok());  // part of a texel
+}
 
 }  // namespace
 }  // namespace ep::ops

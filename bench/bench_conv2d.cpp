@@ -54,7 +54,7 @@ void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texe
   state.counters["texel"] = ops::conv2d_texel_path(device().limits(), device().features(), s, opt, 0, 0);
 }
 
-// Tiles with a storage-buffer variant, then the texel-only ones.
+// Tiles with both read paths, then the texel-only ones (8x2, 4x4).
 const ops::Conv2dTile kVariants[] = {{0, 0}, {4, 2}, {2, 4}, {4, 1}, {2, 2}, {1, 4}, {8, 1}, {8, 2}, {4, 4}, {2, 8}};
 
 // EP_BENCH_ALL_TILES=1: every tile, texel and storage-buffer reads, shuffled and plain weights;
@@ -64,7 +64,7 @@ int register_all() {
   for (const Layer& l : kLayers) {
     for (const ops::Conv2dTile& t : kVariants) {
       if (!all && t.px) continue;
-      const bool texel_only = t.px * t.ocv >= 16;
+      const bool texel_only = (t.px == 8 && t.ocv == 2) || (t.px == 4 && t.ocv == 4);
       for (int texel = 1; texel >= 0; --texel) {
         if (!texel && texel_only) continue;
         for (int shared = 1; shared >= (all ? 0 : 1); --shared) {

@@ -30,5 +30,7 @@ ep_shader(NAME conv2d_px8_oc2_texel SOURCE conv2d.comp DEFINES PX=8 OCV=2 SHARED
 ep_shader(NAME conv2d_px8_oc2_texel_plain SOURCE conv2d.comp DEFINES PX=8 OCV=2 SHARED_WEIGHTS=0 TEXEL=1)
 ep_shader(NAME conv2d_px4_oc4_texel SOURCE conv2d.comp DEFINES PX=4 OCV=4 SHARED_WEIGHTS=1 TEXEL=1)
 ep_shader(NAME conv2d_px4_oc4_texel_plain SOURCE conv2d.comp DEFINES PX=4 OCV=4 SHARED_WEIGHTS=0 TEXEL=1)
+ep_shader(NAME conv2d_px2_oc8 SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGHTS=1)
+ep_shader(NAME conv2d_px2_oc8_plain SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGHTS=0)
 ep_shader(NAME conv2d_px2_oc8_texel SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGHTS=1 TEXEL=1)
 ep_shader(NAME conv2d_px2_oc8_texel_plain SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGHTS=0 TEXEL=1)

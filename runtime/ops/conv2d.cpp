@@ -29,12 +29,11 @@ uint32_t c4(uint32_t channels) { return (channels + 3) / 4; }
 
 Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt) {
   if (opt.tile.px && opt.tile.ocv) return opt.tile;
-  // From bench/bench_conv2d on lavapipe: about 16 accumulators per lane is the sweet spot;
-  // 1x1 kernels favour more output channels per lane, 3x3 more pixels (their input row is
-  // shared across the taps), thin-input stems many output channels.
-  if (s.kernel_w == 1) return {2, 4};
+  // From bench/bench_conv2d on lavapipe with texel reads (the default): 1x1 kernels favour 16
+  // output vec4s per lane (2 pixels x 8), 3x3 kernels 2 x 2 (larger tiles spill), thin-input
+  // stems 1 x 4. The storage-buffer fallback runs the same tiles.
+  if (s.kernel_w == 1) return {2, 8};
   if (c4(s.cin) == 1) return {1, 4};
-  if (s.out_width() >= 16) return {4, 1};
   return {2, 2};
 }
 

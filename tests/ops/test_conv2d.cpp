@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ostream>
 #include <vector>
 
 #include "ops/conv2d.h"
@@ -22,6 +23,13 @@ struct Case {
   bool shared_weights = true;
   bool texel = true;  // the instantiations below run every case on both read paths
 };
+
+// Readable (and stable) test names in CTest.
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.s.batch << "x" << c.s.cin << "x" << c.s.height << "x" << c.s.width << "->" << c.s.cout << " k"
+      << c.s.kernel_h << "x" << c.s.kernel_w << " s" << c.s.stride << " tile" << c.tile.px << "x" << c.tile.ocv
+      << (c.residual ? " residual" : "") << (c.shared_weights ? "" : " plain") << (c.texel ? " texel" : " storage");
+}
 
 Conv2dShape shape(uint32_t n, uint32_t cin, uint32_t h, uint32_t w, uint32_t cout, uint32_t k, uint32_t stride, uint32_t pad) {
   Conv2dShape s;

@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bench_support.h"
@@ -31,6 +32,7 @@ using Clock = std::chrono::steady_clock;
 struct Run {
   std::string name;
   double total_ms = 0;        // median wall time of one submission
+  double cpu_ms = 0;          // median process CPU time of one submission / cores (as the FMA peak)
   double stage_sum_ms = 0;    // sum of the per-block medians
   double total_macs = 0;      // 0 when unknown
   std::vector<std::pair<std::string, double>> blocks;  // median ms per block
@@ -46,15 +48,19 @@ double median(std::vector<double> v) {
 // Runs segment 0 of `graph` once (pipelines compile at first use), then `repeat` times.
 Status time_graph(vk::Graph& graph, int repeat, Run* run) {
   EP_RETURN_IF_ERROR(graph.run(0));
-  std::vector<double> totals;
+  std::vector<double> totals, cpu;
   std::vector<std::vector<double>> stages(graph.timings().size());
+  const double cores = std::max(1u, std::thread::hardware_concurrency());
   for (int r = 0; r < repeat; ++r) {
     const auto t0 = Clock::now();
+    const double c0 = process_cpu_seconds();
     EP_RETURN_IF_ERROR(graph.run(0));
+    cpu.push_back((process_cpu_seconds() - c0) / cores * 1e3);
     totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     for (size_t i = 0; i < stages.size(); ++i) stages[i].push_back(graph.timings()[i].gpu_ms);
   }
   run->total_ms = median(totals);
+  run->cpu_ms = median(cpu);
   for (size_t i = 0; i < stages.size(); ++i) {
     const double ms = median(stages[i]);
     run->blocks.push_back({graph.timings()[i].name, ms});
@@ -137,8 +143,10 @@ void print(const Run& r, double peak) {
   std::printf("%s: %.1f ms total (wall, one submission); blocks sum %.1f ms", r.name.c_str(), r.total_ms, r.stage_sum_ms);
   if (r.total_macs > 0) {
     const double gflops = 2e-6 * r.total_macs / r.total_ms;
-    std::printf("; %.2f GMAC, %.1f GFLOP/s (%.0f%% of the %.0f GFLOP/s FMA peak)", r.total_macs * 1e-9, gflops,
-                100.0 * gflops / peak, peak);
+    const double cpu_gflops = r.cpu_ms > 0 ? 2e-6 * r.total_macs / r.cpu_ms : 0.0;
+    std::printf("; %.2f GMAC, %.1f GFLOP/s (%.0f%% of the %.0f GFLOP/s FMA peak); by CPU time (as the peak, robust to "
+                "other load): %.1f ms, %.1f GFLOP/s (%.0f%%)",
+                r.total_macs * 1e-9, gflops, 100.0 * gflops / peak, peak, r.cpu_ms, cpu_gflops, 100.0 * cpu_gflops / peak);
   }
   std::printf("\n");
   for (const auto& [name, ms] : r.blocks) {
@@ -157,8 +165,8 @@ Status write_json(const std::string& path, const std::vector<Run>& runs, double 
                peak, repeat);
   for (size_t i = 0; i < runs.size(); ++i) {
     const Run& r = runs[i];
-    std::fprintf(f, "%s\n {\"name\": \"%s\", \"total_ms\": %.4f, \"blocks_sum_ms\": %.4f, \"total_macs\": %.0f, \"layers_ms\": {",
-                 i ? "," : "", r.name.c_str(), r.total_ms, r.stage_sum_ms, r.total_macs);
+    std::fprintf(f, "%s\n {\"name\": \"%s\", \"total_ms\": %.4f, \"cpu_ms\": %.4f, \"blocks_sum_ms\": %.4f, \"total_macs\": %.0f, \"layers_ms\": {",
+                 i ? "," : "", r.name.c_str(), r.total_ms, r.cpu_ms, r.stage_sum_ms, r.total_macs);
     for (size_t j = 0; j < r.blocks.size(); ++j)
       std::fprintf(f, "%s\"%s\": %.4f", j ? ", " : "", r.blocks[j].first.c_str(), r.blocks[j].second);
     std::fprintf(f, "}, \"macs\": {");

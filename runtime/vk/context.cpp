@@ -94,6 +94,11 @@ ContextOptions options_from_environment() {
   ContextOptions o;
   if (const char* d = std::getenv("EP_VK_DEVICE")) o.device_name = d;
   if (const char* v = std::getenv("EP_VK_VALIDATION")) o.enable_validation = std::strcmp(v, "0") != 0;
+  if (const char* t = std::getenv("EP_VK_FENCE_TIMEOUT_S")) {
+    char* end = nullptr;
+    const unsigned long long s = std::strtoull(t, &end, 10);
+    if (end != t && *end == '\0' && s > 0 && s < 1000000) o.fence_timeout_ns = s * 1000ull * 1000 * 1000;
+  }
   return o;
 }
 

@@ -30,7 +30,9 @@ struct ContextOptions {
   uint64_t max_allocation_bytes_override = 0;
 };
 
-// Options from the environment: EP_VK_DEVICE (name), EP_VK_VALIDATION=1.
+// Options from the environment: EP_VK_DEVICE (name), EP_VK_VALIDATION=1, EP_VK_FENCE_TIMEOUT_S
+// (seconds a submission may run; default 300: a full-size occupancy answer on a CPU driver
+// takes longer).
 ContextOptions options_from_environment();
 
 struct DeviceLimits {

@@ -126,7 +126,8 @@ Context::~Context() {
 
 Status Context::init_instance() {
   alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
-  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  VkApplicationInfo app{};
+  app.sType = VK_STRUCTURE_TYPE_APPLICATION_INFO;
   app.pApplicationName = "embodied-perceptron";
   app.pEngineName = "embodied-perceptron";
   app.apiVersion = VK_API_VERSION_1_1;
@@ -144,7 +145,8 @@ Status Context::init_instance() {
   const bool debug_utils = validation_ && instance_extension_available(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
   if (debug_utils) extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
 
-  VkInstanceCreateInfo ci{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  VkInstanceCreateInfo ci{};
+  ci.sType = VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO;
   ci.pApplicationInfo = &app;
   ci.enabledLayerCount = static_cast<uint32_t>(layers.size());
   ci.ppEnabledLayerNames = layers.data();
@@ -160,7 +162,8 @@ Status Context::init_instance() {
     auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
     if (create) {
-      VkDebugUtilsMessengerCreateInfoEXT mi{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+      VkDebugUtilsMessengerCreateInfoEXT mi{};
+      mi.sType = VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT;
       mi.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
                            VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
       mi.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
@@ -218,8 +221,10 @@ Status Context::pick_device() {
                          options_.device_name.c_str(), names.c_str());
   }
 
-  VkPhysicalDeviceMaintenance3Properties m3{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES};
-  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  VkPhysicalDeviceMaintenance3Properties m3{};
+  m3.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES;
+  VkPhysicalDeviceProperties2 p2{};
+  p2.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2;
   p2.pNext = &m3;
   vkGetPhysicalDeviceProperties2(physical_, &p2);
   const VkPhysicalDeviceLimits& l = p2.properties.limits;
@@ -256,21 +261,26 @@ Status Context::pick_device() {
 Status Context::init_device() {
   alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
   const float priority = 1.0f;
-  VkDeviceQueueCreateInfo qi{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  VkDeviceQueueCreateInfo qi{};
+  qi.sType = VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO;
   qi.queueFamilyIndex = queue_family_;
   qi.queueCount = 1;
   qi.pQueuePriorities = &priority;
   // Optional features the sparse ops need: 64-bit integers and 64-bit buffer atomics (the
   // voxel hash keys), and subgroup shuffles (shared weight loads).
-  VkPhysicalDeviceShaderAtomicInt64Features atomics64{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
-  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  VkPhysicalDeviceShaderAtomicInt64Features atomics64{};
+  atomics64.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES;
+  VkPhysicalDeviceFeatures2 f2{};
+  f2.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2;
   f2.pNext = &atomics64;
   vkGetPhysicalDeviceFeatures2(physical_, &f2);
   features_.int64 = f2.features.shaderInt64;
   features_.float64 = f2.features.shaderFloat64;
   features_.int64_atomics = features_.int64 && atomics64.shaderBufferInt64Atomics;
-  VkPhysicalDeviceSubgroupProperties sub{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
-  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  VkPhysicalDeviceSubgroupProperties sub{};
+  sub.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES;
+  VkPhysicalDeviceProperties2 p2{};
+  p2.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2;
   p2.pNext = &sub;
   vkGetPhysicalDeviceProperties2(physical_, &p2);
   features_.subgroup_size = sub.subgroupSize;
@@ -284,10 +294,12 @@ Status Context::init_device() {
   enabled.shaderInt64 = features_.int64;
   limits_.shader_int64 = features_.int64;  // ops/matmul loads four floats as two 64-bit words
   enabled.shaderFloat64 = features_.float64;
-  VkPhysicalDeviceShaderAtomicInt64Features enable64{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
+  VkPhysicalDeviceShaderAtomicInt64Features enable64{};
+  enable64.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES;
   enable64.shaderBufferInt64Atomics = features_.int64_atomics;
   const char* ext_atomic64 = VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME;
-  VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  VkDeviceCreateInfo di{};
+  di.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO;
   di.pNext = features_.int64_atomics ? &enable64 : nullptr;
   di.queueCreateInfoCount = 1;
   di.pQueueCreateInfos = &qi;
@@ -390,7 +402,8 @@ Status Context::submit(VkCommandBuffer cmd, VkFence fence) {
   alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
   VkResult r = vkResetFences(device_, 1, &fence);
   if (r != VK_SUCCESS) return vk_status(r, "vkResetFences");
-  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  VkSubmitInfo si{};
+  si.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd;
   r = vkQueueSubmit(queue_, 1, &si, fence);
@@ -436,9 +449,11 @@ Expected<uint32_t> Context::find_memory_type(uint32_t type_bits, bool host_visib
 
 Expected<std::vector<DeviceDescription>> list_devices() {
   alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
-  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  VkApplicationInfo app{};
+  app.sType = VK_STRUCTURE_TYPE_APPLICATION_INFO;
   app.apiVersion = VK_API_VERSION_1_1;
-  VkInstanceCreateInfo ci{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  VkInstanceCreateInfo ci{};
+  ci.sType = VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO;
   ci.pApplicationInfo = &app;
   VkInstance inst = VK_NULL_HANDLE;
   EP_VK_RETURN_IF_ERROR(vkCreateInstance(&ci, nullptr, &inst), "vkCreateInstance");

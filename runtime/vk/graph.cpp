@@ -409,7 +409,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   // 3. Memory and buffers.
   VkDevice dev = ctx_.device();
   for (Graph::Block& b : graph->blocks_) {
-    VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+    VkBufferCreateInfo bi{};
+    bi.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
     bi.size = b.bytes;
     bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
                VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
@@ -419,7 +420,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     VkMemoryRequirements req;
     vkGetBufferMemoryRequirements(dev, b.buffer, &req);
     EP_ASSIGN_OR_RETURN(uint32_t type, ctx_.find_memory_type(req.memoryTypeBits, is_host_visible_category(b.category)));
-    VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    VkMemoryAllocateInfo ai{};
+    ai.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
     ai.allocationSize = req.size;
     ai.memoryTypeIndex = type;
     auto mem = ctx_.allocate_memory(ai, category_name(b.category));
@@ -442,14 +444,17 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   fp.tensors = static_cast<uint32_t>(tensors_.size());
 
   // 4. Command pool, fence, timestamps, descriptor sets.
-  VkCommandPoolCreateInfo cpi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  VkCommandPoolCreateInfo cpi{};
+  cpi.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
   cpi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
   cpi.queueFamilyIndex = ctx_.queue_family();
   EP_ASSIGN_OR_RETURN(graph->pool_, ctx_.create_command_pool(cpi, "command pool"));
-  VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+  VkFenceCreateInfo fi{};
+  fi.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO;
   EP_ASSIGN_OR_RETURN(graph->fence_, ctx_.create_fence(fi, "fence"));
   std::vector<VkCommandBuffer> cmds(segments_.size() + 1);
-  VkCommandBufferAllocateInfo cai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  VkCommandBufferAllocateInfo cai{};
+  cai.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
   cai.commandPool = graph->pool_;
   cai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
   cai.commandBufferCount = static_cast<uint32_t>(cmds.size());
@@ -458,7 +463,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
 
   const bool timestamps = lim.timestamps && !stages_.empty();
   if (timestamps) {
-    VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    VkQueryPoolCreateInfo qi{};
+    qi.sType = VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO;
     qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
     qi.queryCount = static_cast<uint32_t>(stages_.size() * 2);
     EP_ASSIGN_OR_RETURN(graph->query_pool_, ctx_.create_query_pool(qi, "timestamp queries"));
@@ -484,7 +490,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     if (n_storage) sizes[ns++] = {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, n_storage};
     if (n_uniform) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, n_uniform};
     if (n_texel) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, n_texel};
-    VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+    VkDescriptorPoolCreateInfo dpi{};
+    dpi.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
     dpi.maxSets = n_sets;
     dpi.poolSizeCount = ns;
     dpi.pPoolSizes = sizes;
@@ -497,7 +504,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     for (size_t i = 0; i < commands_.size(); ++i) {
       const Command& c = commands_[i];
       if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
-      VkDescriptorSetAllocateInfo sai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+      VkDescriptorSetAllocateInfo sai{};
+      sai.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO;
       sai.descriptorPool = graph->descriptor_pool_;
       sai.descriptorSetCount = 1;
       sai.pSetLayouts = &c.kernel->set_layout;
@@ -514,7 +522,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
         const DescriptorKind kind = c.kernel->iface.bindings[b];
         uint64_t checked = 0;
         EP_RETURN_IF_ERROR(check_binding(c, b, &checked));
-        VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+        VkWriteDescriptorSet w{};
+        w.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
         w.dstSet = sets[i];
         w.dstBinding = b;
         w.descriptorCount = 1;
@@ -526,7 +535,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
           const auto key = std::make_tuple(ti.block, offset, texels_in_range * 16);
           auto it = views.find(key);
           if (it == views.end()) {
-            VkBufferViewCreateInfo vi{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+            VkBufferViewCreateInfo vi{};
+            vi.sType = VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO;
             vi.buffer = graph->blocks_[ti.block].buffer;
             vi.format = VK_FORMAT_R32G32B32A32_SFLOAT;
             vi.offset = offset;
@@ -585,7 +595,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     seg.name = segments_[s];
     seg.cmd = cmds[s];
     alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
-    VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    VkCommandBufferBeginInfo bi{};
+    bi.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
     EP_VK_RETURN_IF_ERROR(vkBeginCommandBuffer(seg.cmd, &bi), "vkBeginCommandBuffer");
     seg.first_query = query;
     for (const Stage& st : stages_) seg.query_count += st.segment == s ? 2 : 0;
@@ -797,7 +808,8 @@ Status Graph::read(TensorId t, void* data, uint64_t bytes, uint64_t offset) cons
 
 Status Graph::zero_blocks() {
   alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
-  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  VkCommandBufferBeginInfo bi{};
+  bi.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   EP_VK_RETURN_IF_ERROR(vkBeginCommandBuffer(transfer_cmd_, &bi), "vkBeginCommandBuffer");
   for (const Block& b : blocks_) vkCmdFillBuffer(transfer_cmd_, b.buffer, 0, VK_WHOLE_SIZE, 0);
@@ -841,7 +853,8 @@ Status Graph::transfer(TensorId t, void* host, uint64_t bytes, uint64_t offset, 
     if (to_device) std::memcpy(wb.mapped + wi.offset, host_bytes + done, n);
     {
       alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
-      VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+      VkCommandBufferBeginInfo bi{};
+      bi.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
       bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
       EP_VK_RETURN_IF_ERROR(vkBeginCommandBuffer(transfer_cmd_, &bi), "vkBeginCommandBuffer");
       VkBufferCopy region = to_device ? VkBufferCopy{wi.offset, ti.offset + offset + done, n}

@@ -62,7 +62,8 @@ Expected<std::unique_ptr<KernelCache>> KernelCache::create(Context& ctx, std::st
       std::fclose(f);
     }
   }
-  VkPipelineCacheCreateInfo ci{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
+  VkPipelineCacheCreateInfo ci{};
+  ci.sType = VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO;
   ci.initialDataSize = seed.size();
   ci.pInitialData = seed.empty() ? nullptr : seed.data();
   auto cache = ctx.create_pipeline_cache(ci, "pipeline cache");
@@ -121,13 +122,15 @@ Expected<const Kernel*> KernelCache::get(std::string_view shader, const SpecCons
     bindings[b].descriptorCount = 1;
     bindings[b].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
   }
-  VkDescriptorSetLayoutCreateInfo sli{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  VkDescriptorSetLayoutCreateInfo sli{};
+  sli.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO;
   sli.bindingCount = iface->binding_count;
   sli.pBindings = bindings;
   EP_ASSIGN_OR_RETURN(k->set_layout, ctx_.create_descriptor_set_layout(sli, blob->name));
 
   VkPushConstantRange pcr{VK_SHADER_STAGE_COMPUTE_BIT, 0, iface->push_constant_bytes};
-  VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  VkPipelineLayoutCreateInfo pli{};
+  pli.sType = VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO;
   pli.setLayoutCount = 1;
   pli.pSetLayouts = &k->set_layout;
   pli.pushConstantRangeCount = iface->push_constant_bytes ? 1 : 0;
@@ -139,7 +142,8 @@ Expected<const Kernel*> KernelCache::get(std::string_view shader, const SpecCons
   }
   k->layout = *layout;
 
-  VkShaderModuleCreateInfo smi{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  VkShaderModuleCreateInfo smi{};
+  smi.sType = VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO;
   smi.codeSize = blob->word_count * sizeof(uint32_t);
   smi.pCode = blob->words;
   auto module = ctx_.create_shader_module(smi, blob->name);
@@ -152,7 +156,8 @@ Expected<const Kernel*> KernelCache::get(std::string_view shader, const SpecCons
   VkSpecializationMapEntry entries[SpecConstants::kMax];
   for (uint32_t i = 0; i < spec.count; ++i) entries[i] = {i, i * 4u, 4u};
   VkSpecializationInfo si{spec.count, entries, spec.count * 4u, spec.values};
-  VkComputePipelineCreateInfo pci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  VkComputePipelineCreateInfo pci{};
+  pci.sType = VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO;
   pci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
   pci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
   pci.stage.module = *module;

@@ -205,8 +205,11 @@ TEST_P(TopKParity, KeepsTheKLargestWithTiesToLowerRows) {
   const uint32_t kept = std::min(tc_.n, tc_.k);
   ASSERT_EQ(got_counts[2], kept);
   uint32_t j = 0;
-  for (uint32_t i = 0; i < tc_.n; ++i)
-    if (want[i]) ASSERT_EQ(src[j++], i);
+  for (uint32_t i = 0; i < tc_.n; ++i) {
+    if (want[i]) {
+      ASSERT_EQ(src[j++], i);
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Ops, TopKParity,

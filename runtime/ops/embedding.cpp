@@ -1,5 +1,8 @@
 #include "ops/embedding.h"
 
+#include <algorithm>
+#include <numeric>
+
 #include "ops/dispatch_grid.h"
 
 namespace ep::ops {
@@ -19,11 +22,28 @@ Status record_embedding(vk::GraphBuilder& g, const EmbeddingParams& p, vk::View 
                         vk::View type_row, vk::View out) {
   EP_RETURN_IF_ERROR(validate(p));
   const uint64_t row = uint64_t(p.width) * 4;
-  const vk::Arg args[] = {vk::in(ids, uint64_t(p.rows) * 8),     vk::in(words, p.word_bytes()),
-                          vk::in(words, p.word_bytes()),         vk::in(positions, row * p.positions),
-                          vk::in(type_row, row),                 vk::out(out, row * p.rows)};
-  const uint32_t push[4] = {p.rows, p.width / 4, p.vocab, p.positions};
-  return g.dispatch("embedding", {p.fp16_words ? 1u : 0u}, args, push, sizeof(push), grid_1d(uint64_t(p.rows) * p.width / 4, 64));
+  // Chunks of whole word rows under the binding limit, each starting at an aligned offset.
+  const vk::DeviceLimits& lim = g.context().limits();
+  const uint64_t word_row = p.word_row_bytes();
+  const uint64_t align = std::max<uint64_t>(lim.min_storage_offset_alignment, 4);
+  const uint64_t row_step = align / std::gcd(align, word_row);  // rows per aligned offset step
+  uint64_t chunk = p.chunk_rows ? p.chunk_rows : lim.max_storage_buffer_range / word_row;
+  if (chunk < p.vocab) chunk -= chunk % row_step;
+  if (chunk == 0) return Status(StatusCode::kUnsupported, "embedding: one aligned run of word rows exceeds a binding");
+  chunk = std::min<uint64_t>(chunk, p.vocab);
+  if (words.offset % align) return Status(StatusCode::kInvalidArgument, "embedding: word table offset not aligned");
+  for (uint64_t first = 0; first < p.vocab; first += chunk) {
+    const uint64_t n = std::min<uint64_t>(chunk, p.vocab - first);
+    vk::View w = words;
+    w.offset += first * word_row;
+    const vk::Arg args[] = {vk::in(ids, uint64_t(p.rows) * 8),     vk::in(w, n * word_row),
+                            vk::in(w, n * word_row),               vk::in(positions, row * p.positions),
+                            vk::in(type_row, row),                 vk::out(out, row * p.rows)};
+    const uint32_t push[6] = {p.rows, p.width / 4, p.vocab, p.positions, uint32_t(first), uint32_t(n)};
+    EP_RETURN_IF_ERROR(g.dispatch("embedding", {p.fp16_words ? 1u : 0u}, args, push, sizeof(push),
+                                  grid_1d(uint64_t(p.rows) * p.width / 4, 64)));
+  }
+  return Status::ok();
 }
 
 void roberta_position_ids(const uint32_t* ids, uint32_t rows, uint32_t pad, uint32_t* out) {

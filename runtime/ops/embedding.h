@@ -1,7 +1,9 @@
 // Token embeddings (RoBERTa's input): out[t] = (word[id_t] + type) + position[pid_t] for rows
 // t = 0..rows-1, rows of `width` floats (a multiple of 4). The ids and position ids come from a
 // tensor written per prompt ([rows] ids then [rows] position ids, uint32); the word table may be
-// stored as IEEE halves. The LayerNorm that follows is ops/layer_norm.
+// stored as IEEE halves. A word table larger than one binding (RoBERTa's 50265 x 768 floats are
+// 147 MiB, lavapipe binds 128 MiB) is read in chunks of whole rows, one dispatch per chunk, each
+// writing the rows whose ids fall in it. The LayerNorm that follows is ops/layer_norm.
 #pragma once
 
 #include <cstdint>
@@ -17,7 +19,9 @@ struct EmbeddingParams {
   uint32_t vocab = 0;      // rows of the word table
   uint32_t positions = 0;  // rows of the position table
   bool fp16_words = false;
-  uint64_t word_bytes() const { return uint64_t(vocab) * width * (fp16_words ? 2 : 4); }
+  uint32_t chunk_rows = 0;  // word-table rows per dispatch; 0 = as many as one binding holds
+  uint64_t word_row_bytes() const { return uint64_t(width) * (fp16_words ? 2 : 4); }
+  uint64_t word_bytes() const { return uint64_t(vocab) * word_row_bytes(); }
 };
 
 Status validate(const EmbeddingParams& p);

@@ -27,11 +27,13 @@ std::vector<float> as_floats(const std::vector<uint32_t>& u) {
   return f;
 }
 
-class EmbeddingParity : public test::VkTest, public ::testing::WithParamInterface<std::tuple<uint32_t, uint32_t, bool>> {};
+// rows, width, fp16 word table, word rows per dispatch (0 = one binding's worth).
+class EmbeddingParity : public test::VkTest,
+                        public ::testing::WithParamInterface<std::tuple<uint32_t, uint32_t, bool, uint32_t>> {};
 
 TEST_P(EmbeddingParity, MatchesReference) {
-  const auto [rows, width, fp16] = GetParam();
-  EmbeddingParams p{rows, width, 50, 20, fp16};
+  const auto [rows, width, fp16, chunk_rows] = GetParam();
+  EmbeddingParams p{rows, width, 50, 20, fp16, chunk_rows};
   auto words = test::random_floats(size_t(p.vocab) * width, 1, -1.f, 1.f);
   auto pos = test::random_floats(size_t(p.positions) * width, 2, -1.f, 1.f);
   auto type = test::random_floats(width, 3, -1.f, 1.f);
@@ -65,9 +67,12 @@ TEST_P(EmbeddingParity, MatchesReference) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, EmbeddingParity,
-                         ::testing::Values(std::make_tuple(1u, 4u, false), std::make_tuple(11u, 96u, false),
-                                           std::make_tuple(16u, 96u, true), std::make_tuple(37u, 12u, true),
-                                           std::make_tuple(256u, 32u, false)));
+                         ::testing::Values(std::make_tuple(1u, 4u, false, 0u), std::make_tuple(11u, 96u, false, 0u),
+                                           std::make_tuple(16u, 96u, true, 0u), std::make_tuple(37u, 12u, true, 0u),
+                                           std::make_tuple(256u, 32u, false, 0u),
+                                           // the table in chunks (as a 147 MiB table under a 128 MiB binding)
+                                           std::make_tuple(37u, 96u, false, 16u), std::make_tuple(37u, 96u, true, 16u),
+                                           std::make_tuple(256u, 32u, false, 7u)));
 
 TEST(Embedding, PositionIdsCountRealTokensFromPadPlusOne) {
   const uint32_t ids[6] = {0, 5, 8, 2, 1, 1};
@@ -185,6 +190,40 @@ TEST_F(GroundBoxesParity, XyzDecodeAndQueryMask) {
   EXPECT_TRUE(gx.guards_intact(**graph));
   EXPECT_TRUE(gb.guards_intact(**graph));
   EXPECT_TRUE(gm.guards_intact(**graph));
+}
+
+TEST_F(GroundBoxesParity, QueryOrderAndGatherRows) {
+  const uint32_t rows = 45, n_scores = 70, selected = 40, words = 5;
+  auto scores = test::random_floats(n_scores, 8, -3.f, 3.f);
+  scores[3] = scores[10];  // a tie: the lower query first
+  std::vector<uint32_t> source(rows), count_words(4, 0);
+  for (uint32_t r = 0; r < rows; ++r) source[r] = (r * 11 + 3) % n_scores;
+  source[7] = 3, source[20] = 10;
+  count_words[1] = selected;
+  auto in = test::random_floats(size_t(rows) * words, 9, -1.f, 1.f);
+  const auto sf = as_floats(source), kf = as_floats(count_words);
+
+  vk::GraphBuilder g(test::device(), test::kernels());
+  GuardedBuffer gs(g, "source", sf.size(), sf.data()), gsc(g, "scores", scores.size(), scores.data());
+  GuardedBuffer gk(g, "counts", kf.size(), kf.data()), gi(g, "in", in.size(), in.data());
+  GuardedBuffer gp(g, "perm", rows), go(g, "out", size_t(rows) * words);
+  ASSERT_TRUE(record_query_order(g, rows, gs.view(), gsc.view(), n_scores, gk.view(), 1, gp.view()).is_ok());
+  ASSERT_TRUE(record_gather_rows(g, rows, words, gp.view(), gi.view(), rows, go.view()).is_ok());
+  auto graph = g.build();
+  ASSERT_TRUE(graph.has_value()) << graph.status().message();
+  ASSERT_TRUE((*graph)->run(0).is_ok());
+
+  std::vector<uint32_t> perm(rows);
+  query_order_reference(rows, selected, source.data(), scores.data(), perm.data());
+  const auto got_perm = gp.read(**graph);
+  for (uint32_t r = 0; r < rows; ++r) EXPECT_EQ(std::bit_cast<uint32_t>(got_perm[r]), perm[r]) << "rank " << r;
+  std::vector<float> want(size_t(rows) * words);
+  for (uint32_t r = 0; r < rows; ++r) {
+    for (uint32_t w = 0; w < words; ++w) want[size_t(r) * words + w] = in[size_t(perm[r]) * words + w];
+  }
+  EXPECT_PARITY(go.read(**graph), want, 0.0, 0.0);  // a copy: bit exact
+  EXPECT_TRUE(gp.guards_intact(**graph));
+  EXPECT_TRUE(go.guards_intact(**graph));
 }
 
 }  // namespace

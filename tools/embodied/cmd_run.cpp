@@ -104,24 +104,6 @@ class AnswerWriter {
   std::vector<uint32_t> labels_;
 };
 
-// What the loop runs: detection or grounding, each with its answer writer.
-class Task {
- public:
-  virtual ~Task() = default;
-  virtual Status push(const perception::FrameInput& f) = 0;
-  virtual Status finish() = 0;
-  virtual Status write(uint64_t dropped_frames) = 0;  // the current answer as one line
-  virtual Status dump(const std::string& dir) = 0;
-  // Optional pictures of the answer (overlay PNG, PLY); `colour` is the answer's frame, if any.
-  virtual Status write_outputs(const perception::FrameInput* colour) {
-    (void)colour;
-    return Status::ok();
-  }
-  virtual void report_frame(int64_t index) const = 0;
-  virtual const perception::DetectorCounters& counters() const = 0;
-  virtual uint64_t device_bytes() const = 0;
-  virtual uint64_t host_bytes() const = 0;
-};
 
 class DetectTask : public Task {
  public:
@@ -148,7 +130,7 @@ class DetectTask : public Task {
                  det_->answer().boxes.size(), det_->answer().voxels,
                  det_->answer().latency.size() > 1 ? det_->answer().latency[1].ms : 0.0);
   }
-  const perception::DetectorCounters& counters() const override { return det_->counters(); }
+  uint64_t refused_frames() const override { return det_->counters().refused_frames; }
   uint64_t device_bytes() const override { return det_->device_footprint().total(); }
   uint64_t host_bytes() const override { return det_->host_bytes(); }
 
@@ -239,7 +221,7 @@ class GroundTask : public Task {
     std::fprintf(stderr, "frame %lld: %u visual tokens, %u voxels\n", static_cast<long long>(index), gr_->visual_tokens(),
                  gr_->scene_voxels());
   }
-  const perception::DetectorCounters& counters() const override { return gr_->counters(); }
+  uint64_t refused_frames() const override { return gr_->counters().refused_frames; }
   uint64_t device_bytes() const override { return gr_->device_footprint().total(); }
   uint64_t host_bytes() const override { return gr_->host_bytes(); }
 
@@ -286,7 +268,7 @@ int cmd_run(int argc, char** argv) {
     print_run_usage("run");
     return 0;
   }
-  if (o.task == "occupancy") return run_occupancy(o);
+  if (o.task == "occupancy" && o.plan) return print_occupancy_plan(o);
   auto model = model::ModelFile::open(o.model);
   if (!model) return fail("model", model.status());
 
@@ -330,7 +312,11 @@ int cmd_run(int argc, char** argv) {
   else if (multiview) cap.voxels = cap.scene_points;
   std::unique_ptr<Task> task;
   const perception::DetectionMode dmode = multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
-  if (o.task == "ground") {
+  if (o.task == "occupancy") {
+    auto t = make_occupancy_task(o, **ctx, **kernels, *model, info);
+    if (!t) return fail("occupancy", t.status());
+    task = std::move(t).value();
+  } else if (o.task == "ground") {
     perception::GrounderCapacities gcap;
     gcap.scene = cap;
     gcap.top_k = o.top_k;
@@ -438,11 +424,10 @@ int cmd_run(int argc, char** argv) {
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   if (!o.quiet) {
-    const perception::DetectorCounters& c = task->counters();
     std::fprintf(stderr,
                  "embodied run: %" PRIu64 " frames, %" PRIu64 " answers, %" PRIu64 " refused, %" PRIu64
                  " dropped, %.1f s; device memory %.1f MiB, host arena %.1f MiB\n",
-                 frames, answers, c.refused_frames, (*queue)->stats().dropped, secs,
+                 frames, answers, task->refused_frames(), (*queue)->stats().dropped, secs,
                  double(task->device_bytes()) / (1 << 20), double(task->host_bytes()) / (1 << 20));
   }
   return exit_code;

@@ -1,10 +1,11 @@
-// embodied run --task occupancy: the capture loop around perception::OccupancyPredictor, one JSON
-// line per answer (perception/occupancy_json.h), optional top-down PNGs and PLYs of the occupied
-// cells, dumps; and --plan, the memory plan of a model without allocating it.
+// embodied run --task occupancy: the task the capture loop (cmd_run.cpp) drives around
+// perception::OccupancyPredictor, one JSON line per answer (perception/occupancy_json.h),
+// optional top-down PNGs and PLYs of the occupied cells, dumps; and --plan, the memory plan of a
+// model without allocating it.
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include <chrono>
+#include <algorithm>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -16,14 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "capture/capture_thread.h"
-#include "capture/frame_queue.h"
-#include "capture/shutdown.h"
 #include "model/model_file.h"
 #include "perception/occupancy.h"
 #include "perception/occupancy_json.h"
-#include "source_factory.h"
-#include "tools/embodied/frame_input.h"
 #include "tools/embodied/run_common.h"
 #include "vk/context.h"
 #include "vk/kernel_cache.h"
@@ -191,81 +187,54 @@ int print_plan(const RunOptions& o, const perception::OccupancyCapacities& cap, 
   return 0;
 }
 
-}  // namespace
-
-int run_occupancy(const RunOptions& o) {
+// The options' capacities and predictor options (the occupancy window defaults to 20 views).
+void occupancy_settings(const RunOptions& o, perception::OccupancyMode* mode, perception::OccupancyCapacities* cap,
+                        perception::OccupancyOptions* opt) {
   const bool multiview = o.mode == "multiview";
-  const perception::OccupancyMode mode = multiview ? perception::OccupancyMode::kMultiview : perception::OccupancyMode::kContinuous;
-  perception::OccupancyCapacities cap;
-  cap.window_views = o.window_given ? o.window : 20;
-  if (o.voxels) cap.voxels = o.voxels;
-  else if (multiview) cap.voxels = cap.scene_points;
-  perception::OccupancyOptions opt;
-  opt.fp16_weights = o.fp16_weights;
-  opt.recompute_image_volume = o.recompute_volume;
-  opt.dump = !o.dump.empty();
-  if (o.plan) return print_plan(o, cap, opt, mode);
+  *mode = multiview ? perception::OccupancyMode::kMultiview : perception::OccupancyMode::kContinuous;
+  cap->window_views = o.window_given ? o.window : 20;
+  if (o.voxels) cap->voxels = o.voxels;
+  else if (multiview) cap->voxels = cap->scene_points;
+  opt->fp16_weights = o.fp16_weights;
+  opt->recompute_image_volume = o.recompute_volume;
+  opt->dump = !o.dump.empty();
+}
 
-  auto model = model::ModelFile::open(o.model);
-  if (!model) return fail("model", model.status());
-  drivers::SourceOptions so;
-  if (!o.axis_align.empty()) {
-    auto a = drivers::parse_axis_align_option(o.axis_align);
-    if (!a) return fail("--axis-align", a.status());
-    so.axis_align = *a;
-  } else if (!o.up.empty()) {
-    auto a = drivers::parse_up_option(o.up);
-    if (!a) return fail("--up", a.status());
-    so.axis_align = *a;
+// The predictor with its writers: one JSON line buffer sized once, the PNG and PLY per answer.
+class OccupancyTask : public Task {
+ public:
+  OccupancyTask(std::unique_ptr<perception::OccupancyPredictor> occ, const RunOptions& o)
+      : occ_(std::move(occ)), png_(o.png), ply_(o.ply) {
+    names_.assign(occ_->class_names().begin(), occ_->class_names().end());
+    line_.resize(perception::occupancy_json_bytes(occ_->grid().cells(), names_));
   }
-  auto source = drivers::make_frame_source(o.source, so);
-  if (!source) return fail("source", source.status());
-  if (Status s = (*source)->open(drivers::FrameCapacities{1920, 1080, 1920, 1080, 200000}); !s.is_ok()) {
-    return fail("opening the source", s);
+  ~OccupancyTask() override {
+    if (own_ && out_) std::fclose(out_);
   }
-  const drivers::SourceInfo& info = (*source)->info();
-  std::unique_ptr<drivers::PoseSource> poses;
-  if (!o.poses.empty()) {
-    auto p = drivers::make_pose_source(o.poses);
-    if (!p) return fail("--poses", p.status());
-    if (Status s = (*p)->open(); !s.is_ok()) return fail("opening the pose source", s);
-    poses = std::move(p).value();
+  Status open(const std::string& path) {
+    for (const std::string* dir : {&png_, &ply_}) {
+      std::error_code ec;
+      if (!dir->empty()) std::filesystem::create_directories(*dir, ec);
+      if (ec) return Status::error(StatusCode::kIoError, "cannot create '%s'", dir->c_str());
+    }
+    if (path.empty()) return Status::ok();
+    out_ = path == "-" ? stdout : std::fopen(path.c_str(), "w");
+    if (!out_) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
+    own_ = path != "-";
+    return Status::ok();
   }
-  auto ctx = vk::Context::create(vk::options_from_environment());
-  if (!ctx) return fail("Vulkan", ctx.status());
-  auto kernels = vk::KernelCache::create(**ctx);
-  if (!kernels) return fail("Vulkan", kernels.status());
-  cap.image_width = std::max(info.colour_width, 1u);
-  cap.image_height = std::max(info.colour_height, 1u);
-  cap.depth_width = std::max(info.depth_width, 1u);
-  cap.depth_height = std::max(info.depth_height, 1u);
-  if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
-  opt.explicit_points = info.max_points > 0;
-  auto occ = perception::OccupancyPredictor::create(**ctx, **kernels, *model, mode, cap, opt);
-  if (!occ) return fail("occupancy", occ.status());
-  for (const std::string* dir : {&o.png, &o.ply}) {
-    std::error_code ec;
-    if (!dir->empty()) std::filesystem::create_directories(*dir, ec);
-    if (ec) return fail("output", Status::error(StatusCode::kIoError, "cannot create '%s'", dir->c_str()));
-  }
-
-  // The answer writer: one line buffer, sized once.
-  std::FILE* out = nullptr;
-  if (!o.out.empty()) {
-    out = o.out == "-" ? stdout : std::fopen(o.out.c_str(), "w");
-    if (!out) return fail("output", Status::error(StatusCode::kIoError, "cannot write '%s'", o.out.c_str()));
-  }
-  std::vector<std::string_view> names((*occ)->class_names().begin(), (*occ)->class_names().end());
-  std::vector<char> line(perception::occupancy_json_bytes((*occ)->grid().cells(), names));
-  auto write_answer = [&](uint64_t dropped) -> Status {
-    const perception::OccupancyResult& a = (*occ)->answer();
-    if (out) {
+  Status push(const perception::FrameInput& f) override { return occ_->push_frame(f); }
+  Status finish() override { return occ_->finish(); }
+  Status write(uint64_t dropped) override {
+    const perception::OccupancyResult& a = occ_->answer();
+    const perception::OccupancyGrid& g = occ_->grid();
+    if (out_) {
       perception::StageLatency lat[20];
       size_t nl = 0;
       for (const perception::StageTime& t : a.latency) {
         if (nl < 20) lat[nl++] = {t.name, t.ms};
       }
-      const perception::OccupancyCounters& c = (*occ)->counters();
+      const perception::OccupancyCounters& c = occ_->counters();
       const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
                                                 {"points", a.points},
                                                 {"voxels", a.voxels},
@@ -275,115 +244,76 @@ int run_occupancy(const RunOptions& o) {
       perception::OccupancyAnswerJson j;
       j.frame = a.frame;
       if (a.has_timestamp) j.timestamp = a.timestamp;
-      const perception::OccupancyGrid& g = (*occ)->grid();
       j.shape = g.shape;
       j.origin = g.origin;
       j.cell_size = g.cell_size;
       j.labels = a.labels;
-      j.class_names = names;
+      j.class_names = names_;
       j.latency_ms = std::span<const perception::StageLatency>(lat, nl);
-      j.host_bytes = (*occ)->host_bytes();
-      j.device_bytes = (*occ)->device_footprint().total();
+      j.host_bytes = occ_->host_bytes();
+      j.device_bytes = occ_->device_footprint().total();
       j.dropped_frames = dropped;
       j.refused_frames = c.refused_frames;
       j.voxel_overflow = c.voxel_overflow;
       j.extra_counters = extra;
-      EP_ASSIGN_OR_RETURN(size_t n, perception::write_occupancy_json_line(j, line));
-      if (std::fwrite(line.data(), 1, n, out) != n || std::fflush(out) != 0) {
+      EP_ASSIGN_OR_RETURN(size_t n, perception::write_occupancy_json_line(j, line_));
+      if (std::fwrite(line_.data(), 1, n, out_) != n || std::fflush(out_) != 0) {
         return Status(StatusCode::kIoError, "writing the answer failed");
       }
     }
-    if (!o.png.empty()) EP_RETURN_IF_ERROR(write_png(answer_file(o.png, a.frame, "png"), (*occ)->grid(), a.labels));
-    if (!o.ply.empty()) EP_RETURN_IF_ERROR(write_ply(answer_file(o.ply, a.frame, "ply"), (*occ)->grid(), a.labels));
+    if (!png_.empty()) EP_RETURN_IF_ERROR(write_png(answer_file(png_, a.frame, "png"), g, a.labels));
+    if (!ply_.empty()) EP_RETURN_IF_ERROR(write_ply(answer_file(ply_, a.frame, "ply"), g, a.labels));
     return Status::ok();
-  };
+  }
+  Status dump(const std::string& dir) override { return occ_->write_dump(dir); }
+  void report_frame(int64_t index) const override {
+    const perception::OccupancyResult& a = occ_->answer();
+    double ms = 0;
+    for (const perception::StageTime& t : a.latency) {
+      if (!std::strcmp(t.name, "device_view") || !std::strcmp(t.name, "device_answer")) ms += t.ms;
+    }
+    std::fprintf(stderr, "frame %lld: %u occupied cells, %u voxels, %.0f ms\n", static_cast<long long>(index), a.occupied,
+                 a.voxels, ms);
+  }
+  uint64_t refused_frames() const override { return occ_->counters().refused_frames; }
+  uint64_t device_bytes() const override { return occ_->device_footprint().total(); }
+  uint64_t host_bytes() const override { return occ_->host_bytes(); }
 
-  auto queue = drivers::FrameQueue::create(4, info.capacities(),
-                                           info.live ? drivers::QueuePolicy::kDropOldest : drivers::QueuePolicy::kWait);
-  if (!queue) return fail("queue", queue.status());
-  drivers::CaptureOptions copt;
-  copt.max_frames = o.max_frames;
-  copt.every = o.every;
-  drivers::CaptureThread capture(**source, **queue, poses.get(), copt);
-  drivers::install_shutdown_handlers();
-  if (Status s = capture.start(); !s.is_ok()) return fail("capture", s);
-  if (!o.quiet) {
-    std::fprintf(stderr, "embodied run: occupancy, %s on %s, %s mode, device %s\n", o.source.c_str(), info.kind.c_str(),
-                 o.mode.c_str(), (*ctx)->device_name().c_str());
-  }
-  int exit_code = 0;
-  uint64_t answers = 0, frames = 0;
-  const auto t_start = std::chrono::steady_clock::now();
-  for (;;) {
-    if (drivers::shutdown_requested()) break;
-    drivers::Frame* f = (*queue)->begin_read(std::chrono::milliseconds(200));
-    if (!f) {
-      if ((*queue)->closed()) break;
-      continue;
-    }
-    ++frames;
-    Status s = (*occ)->push_frame(to_frame_input(*f));
-    const int64_t index = static_cast<int64_t>(f->index);
-    (*queue)->end_read();
-    if (!s.is_ok()) {
-      if (s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kCapacityExceeded) {
-        std::fprintf(stderr, "embodied run: %s\n", s.message());
-        continue;
-      }
-      exit_code = fail("inference", s);
-      break;
-    }
-    if (multiview) continue;
-    if (Status w = write_answer((*queue)->stats().dropped); !w.is_ok()) {
-      exit_code = fail("output", w);
-      break;
-    }
-    ++answers;
-    if (!o.dump.empty()) {
-      if (Status d = (*occ)->write_dump(frame_dir(o.dump, index)); !d.is_ok()) {
-        exit_code = fail("dump", d);
-        break;
-      }
-    }
-    if (!o.quiet) {
-      const perception::OccupancyResult& a = (*occ)->answer();
-      double ms = 0;
-      for (const perception::StageTime& t : a.latency) {
-        if (!std::strcmp(t.name, "device_view") || !std::strcmp(t.name, "device_answer")) ms += t.ms;
-      }
-      std::fprintf(stderr, "frame %lld: %u occupied cells, %u voxels, %.0f ms\n", static_cast<long long>(index), a.occupied,
-                   a.voxels, ms);
-    }
-  }
-  capture.request_stop();
-  (*queue)->close();
-  capture.join();
-  if (exit_code == 0 && multiview && !drivers::shutdown_requested()) {
-    if (Status s = (*occ)->finish(); !s.is_ok()) {
-      exit_code = fail("multi-view answer", s);
-    } else if (Status w = write_answer((*queue)->stats().dropped); !w.is_ok()) {
-      exit_code = fail("output", w);
-    } else {
-      ++answers;
-      if (!o.dump.empty()) {
-        if (Status d = (*occ)->write_dump(o.dump); !d.is_ok()) exit_code = fail("dump", d);
-      }
-    }
-  }
-  if (exit_code == 0 && capture.end_status().code() != StatusCode::kOk &&
-      capture.end_status().code() != StatusCode::kUnavailable) {
-    exit_code = fail("source", capture.end_status());
-  }
-  if (out && out != stdout) std::fclose(out);
-  if (!o.quiet) {
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-    std::fprintf(stderr,
-                 "embodied run: %" PRIu64 " frames, %" PRIu64 " answers, %" PRIu64 " refused, %.1f s; device memory %.1f MiB, "
-                 "host arena %.1f MiB\n",
-                 frames, answers, (*occ)->counters().refused_frames, secs, mib((*occ)->device_footprint().total()),
-                 mib((*occ)->host_bytes()));
-  }
-  return exit_code;
+ private:
+  std::unique_ptr<perception::OccupancyPredictor> occ_;
+  std::string png_, ply_;
+  std::vector<std::string_view> names_;
+  std::vector<char> line_;
+  std::FILE* out_ = nullptr;
+  bool own_ = false;
+};
+
+}  // namespace
+
+int print_occupancy_plan(const RunOptions& o) {
+  perception::OccupancyMode mode;
+  perception::OccupancyCapacities cap;
+  perception::OccupancyOptions opt;
+  occupancy_settings(o, &mode, &cap, &opt);
+  return print_plan(o, cap, opt, mode);
+}
+
+Expected<std::unique_ptr<Task>> make_occupancy_task(const RunOptions& o, vk::Context& ctx, vk::KernelCache& kernels,
+                                                    const model::ModelFile& model, const drivers::SourceInfo& info) {
+  perception::OccupancyMode mode;
+  perception::OccupancyCapacities cap;
+  perception::OccupancyOptions opt;
+  occupancy_settings(o, &mode, &cap, &opt);
+  cap.image_width = std::max(info.colour_width, 1u);
+  cap.image_height = std::max(info.colour_height, 1u);
+  cap.depth_width = std::max(info.depth_width, 1u);
+  cap.depth_height = std::max(info.depth_height, 1u);
+  if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
+  opt.explicit_points = info.max_points > 0;
+  EP_ASSIGN_OR_RETURN(auto occ, perception::OccupancyPredictor::create(ctx, kernels, model, mode, cap, opt));
+  auto task = std::make_unique<OccupancyTask>(std::move(occ), o);
+  EP_RETURN_IF_ERROR(task->open(o.out));
+  return std::unique_ptr<Task>(std::move(task));
 }
 
 }  // namespace ep::cli

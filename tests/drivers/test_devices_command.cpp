@@ -24,8 +24,9 @@ TEST(DevicesCommand, ListsVulkanDevicesAndSaysWhenThereIsNoCamera) {
   EXPECT_NE(out.find("OpenNI2 devices:"), std::string::npos) << out;
   EXPECT_NE(out.find("libcamera cameras:"), std::string::npos) << out;
   EXPECT_NE(out.find("exit=0"), std::string::npos) << out;
-  if (out.find("v4l2:/dev/") == std::string::npos && out.find("openni2:") == std::string::npos)
+  if (out.find("v4l2:/dev/") == std::string::npos && out.find("openni2:") == std::string::npos) {
     EXPECT_NE(out.find("No camera found"), std::string::npos) << out;
+  }
 }
 
 TEST(DevicesCommand, ListsAnEmulatedV4l2Node) {

@@ -64,7 +64,9 @@ TEST_F(V4l2, YuyvIsConvertedToBgrWithoutProjectAllocationsPerFrame) {
   for (StatusCode& c : codes) c = next_frame(*src, *f).code();
   const alloc::Counts used = alloc::difference(alloc::snapshot(), before);
   for (StatusCode c : codes) EXPECT_EQ(c, StatusCode::kOk);
-  if (alloc::hooks_installed()) EXPECT_EQ(used.project(), 0u);
+  if (alloc::hooks_installed()) {
+    EXPECT_EQ(used.project(), 0u);
+  }
   const uint8_t* left = f->colour() + (24 * 64 + 5) * 3;
   const uint8_t* right = f->colour() + (24 * 64 + 60) * 3;
   for (int k = 0; k < 3; ++k) {
@@ -197,8 +199,9 @@ TEST_F(V4l2, BrokenFramesAreReportedAndSkipped) {
     }
     EXPECT_EQ(broken.code(), StatusCode::kCorruptData) << fault;
     EXPECT_TRUE(recovered) << fault << ": " << s.message();
-    if (std::string(fault) == "short_next")
+    if (std::string(fault) == "short_next") {
       EXPECT_NE(std::string(broken.message()).find("bytes"), std::string::npos) << broken.message();
+    }
   }
 }
 

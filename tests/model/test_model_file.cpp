@@ -113,13 +113,20 @@ size_t hyper_entry(const std::vector<uint8_t>& b, const std::string& key) {
 }
 
 // Opens patched bytes; expects a refusal whose message contains `want` (if given).
-Status refuse(std::vector<uint8_t> b, const char* want = nullptr, OpenOptions o = {}) {
+// Expects `b` to be refused with a message (containing `want` when given); returns the refusal.
+Status refusal(std::vector<uint8_t> b, const char* want = nullptr, OpenOptions o = {}) {
   auto m = ModelFile::from_bytes(std::move(b), o);
   EXPECT_FALSE(m.has_value()) << "a corrupted file was accepted (" << (want ? want : "") << ")";
   if (m.has_value()) return Status::ok();
   EXPECT_GT(std::strlen(m.status().message()), 10u);
-  if (want) EXPECT_NE(std::string(m.status().message()).find(want), std::string::npos) << m.status().message();
+  if (want) {
+    EXPECT_NE(std::string(m.status().message()).find(want), std::string::npos) << m.status().message();
+  }
   return m.status();
+}
+
+void refuse(std::vector<uint8_t> b, const char* want = nullptr, OpenOptions o = {}) {
+  (void)refusal(std::move(b), want, o);
 }
 
 class ModelFileTest : public ::testing::Test {
@@ -223,7 +230,7 @@ TEST_F(ModelFileTest, TruncatedAtManyOffsets) {
   for (size_t k = 1; k < 100; ++k) cuts.push_back(good_.size() * k / 100);
   for (size_t n : {good_.size() - 1, good_.size() - 8, good_.size() - 16, good_.size() - 17}) cuts.push_back(n);
   for (size_t n : cuts) {
-    Status s = refuse(std::vector<uint8_t>(good_.begin(), good_.begin() + n));
+    Status s = refusal(std::vector<uint8_t>(good_.begin(), good_.begin() + n));
     EXPECT_EQ(s.code(), StatusCode::kCorruptData) << "cut at " << n << ": " << s.message();
   }
   std::vector<uint8_t> longer = good_;
@@ -243,7 +250,7 @@ TEST_F(ModelFileTest, FlippedBytesInHeaderTableDataAndFooter) {
       if (mask == 0x80 && i >= 128 && i < good_.size() - 16) continue;  // one flip suffices behind the CRC
       std::vector<uint8_t> b = good_;
       b[i] ^= mask;
-      Status s = refuse(std::move(b));
+      Status s = refusal(std::move(b));
       if (i >= 128 && i < good_.size() - 16) {
         EXPECT_NE(std::string(s.message()).find("checksum mismatch"), std::string::npos) << i << ": " << s.message();
       }
@@ -254,10 +261,10 @@ TEST_F(ModelFileTest, FlippedBytesInHeaderTableDataAndFooter) {
 TEST_F(ModelFileTest, WrongVersionAndKind) {
   std::vector<uint8_t> b = good_;
   put<uint32_t>(b, 8, 2);
-  EXPECT_EQ(refuse(std::vector<uint8_t>(b), "format version 2, this build reads version 1").code(),
+  EXPECT_EQ(refusal(std::vector<uint8_t>(b), "format version 2, this build reads version 1").code(),
             StatusCode::kUnsupported);
   reseal(b);
-  EXPECT_EQ(refuse(std::move(b), "format version 2").code(), StatusCode::kUnsupported);
+  EXPECT_EQ(refusal(std::move(b), "format version 2").code(), StatusCode::kUnsupported);
   for (uint32_t kind : {0u, 4u, 0xffffffffu}) {
     b = good_;
     put<uint32_t>(b, 12, kind);

@@ -306,8 +306,11 @@ TEST_F(OccupancyParity, NeckAndHeadMatchReference) {
     for (uint32_t i = 0; i < kCells; ++i) same += int32_t(got[i]) == want[i];
     const double agreement = double(same) / kCells;
     std::printf("%s weights: labels agree on %.3f %% of the cells\n", fp16 ? "fp16" : "fp32", agreement * 100);
-    if (!fp16) EXPECT_GE(agreement, 0.999);
-    else EXPECT_GE(agreement, 0.95);  // halves move the logits by ~1e-3: near-ties flip
+    if (!fp16) {
+      EXPECT_GE(agreement, 0.999);
+    } else {
+      EXPECT_GE(agreement, 0.95);  // halves move the logits by ~1e-3: near-ties flip
+    }
   }
 }
 

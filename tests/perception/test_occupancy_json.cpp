@@ -86,7 +86,9 @@ TEST(OccupancyJson, LineParsesBackWithLabelsInGridOrder) {
   auto n = write_occupancy_json_line(a, buf);
   const alloc::Counts used = alloc::difference(alloc::snapshot(), before);
   ASSERT_TRUE(n.has_value()) << n.status().message();
-  if (alloc::hooks_installed()) EXPECT_EQ(used.project(), 0u);
+  if (alloc::hooks_installed()) {
+    EXPECT_EQ(used.project(), 0u);
+  }
   ASSERT_EQ(buf[*n - 1], '\n');
   const auto j = nlohmann::json::parse(std::string(buf.data(), *n));
   EXPECT_EQ(j["frame"], 7);

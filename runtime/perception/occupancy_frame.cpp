@@ -8,6 +8,7 @@
 
 #include "core/log.h"
 #include "ops/image_resize.h"
+#include "perception/frame_checks.h"
 #include "perception/occupancy_impl.h"
 #include "perception/view_geometry.h"
 
@@ -16,41 +17,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-
-Status check_frame(const FrameInput& f, const OccupancyCapacities& cap, const OccupancyOptions& opt) {
-  if (!f.bgr || !f.width || !f.height || f.stride < size_t(f.width) * 3) {
-    return Status(StatusCode::kInvalidArgument, "frame has no colour image");
-  }
-  if (f.width > cap.image_width || f.height > cap.image_height) {
-    return Status::error(StatusCode::kInvalidArgument, "colour image %ux%u exceeds the planned %ux%u", f.width, f.height,
-                         cap.image_width, cap.image_height);
-  }
-  EP_RETURN_IF_ERROR(check_rigid(f.cam2global, 1e-3, "camera pose"));
-  for (double v : f.axis_align) {
-    if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "axis-align matrix has a non-finite entry");
-  }
-  for (double v : f.cam2img) {
-    if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "intrinsics have a non-finite entry");
-  }
-  if (opt.explicit_points) {
-    if (f.point_count > cap.points_per_frame) {
-      return Status::error(StatusCode::kCapacityExceeded, "%u points exceed the planned %u per frame", f.point_count,
-                           cap.points_per_frame);
-    }
-    if (f.point_count && !f.points) return Status(StatusCode::kInvalidArgument, "frame points missing");
-    for (uint32_t i = 0; i < f.point_count * 3; ++i) {
-      if (!std::isfinite(f.points[i])) return Status(StatusCode::kInvalidArgument, "a point is not finite");
-    }
-  } else {
-    if (!f.depth || !f.depth_width || !f.depth_height) return Status(StatusCode::kInvalidArgument, "frame has no depth");
-    if (f.depth_width > cap.depth_width || f.depth_height > cap.depth_height) {
-      return Status::error(StatusCode::kInvalidArgument, "depth image %ux%u exceeds the planned %ux%u", f.depth_width,
-                           f.depth_height, cap.depth_width, cap.depth_height);
-    }
-    if (!(f.depth_shift > 0)) return Status(StatusCode::kInvalidArgument, "depth_shift must be positive");
-  }
-  return Status::ok();
-}
 
 // Strictly inside the point-cloud range, in float32 comparisons (the official in_range_3d).
 bool in_range(const std::array<float, 6>& r, const float* p) {
@@ -156,7 +122,8 @@ Status OccupancyPredictor::Impl::run_answer(int64_t frame, const FrameInput* f, 
 Status OccupancyPredictor::push_frame(const FrameInput& f) {
   Impl& d = *impl_;
   const auto t0 = Clock::now();
-  Status ok = check_frame(f, d.cap, d.opt);
+  Status ok = check_frame_input(f, {d.cap.image_width, d.cap.image_height, d.cap.depth_width, d.cap.depth_height,
+                                    d.cap.points_per_frame, d.opt.explicit_points});
   if (ok.is_ok() && f.has_timestamp && d.have_timestamp && f.timestamp < d.last_timestamp) {
     ok = Status::error(StatusCode::kInvalidArgument, "timestamp %.6f goes back (last %.6f)", f.timestamp, d.last_timestamp);
   }

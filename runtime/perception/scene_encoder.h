@@ -124,7 +124,6 @@ class SceneEncoder {
   Status prepare_frame(const FrameInput& f, PreparedFrame* p) const;
   // Writes the prepared frame into the staging buffers and the window bookkeeping.
   Status stage_frame(const FrameInput& f, const PreparedFrame& p, uint32_t slot, uint32_t evict);
-  Status check_frame(const FrameInput& f) const;
 
   SceneOptions opt_;
   nets::ResNetSpec resnet_spec_;

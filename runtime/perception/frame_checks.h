@@ -1,0 +1,23 @@
+// The checks every pipeline makes on a frame before it touches any state: a colour image within
+// the planned size, a finite rigid pose, finite intrinsics and axis alignment, and either
+// explicit finite points within the per-frame budget or a depth image within the planned size.
+#pragma once
+
+#include <cstdint>
+
+#include "core/status.h"
+#include "perception/detector.h"
+
+namespace ep::perception {
+
+struct FrameLimits {
+  uint32_t image_width = 0, image_height = 0;
+  uint32_t depth_width = 0, depth_height = 0;
+  uint32_t points_per_frame = 0;
+  bool explicit_points = false;  // frames bring their points; no depth is read
+};
+
+// kInvalidArgument (or kCapacityExceeded for too many points) with a message naming the fault.
+Status check_frame_input(const FrameInput& f, const FrameLimits& limits);
+
+}  // namespace ep::perception

@@ -64,60 +64,26 @@ Expected<size_t> write_detection_json_line(const DetectionAnswer& a, std::span<c
   if (out.empty()) {
     return Status(StatusCode::kCapacityExceeded, "detection json: empty output buffer");
   }
+  const AnswerCommon common{a.frame,          a.timestamp,      a.latency_ms,    a.host_bytes,
+                            a.device_bytes,   a.dropped_frames, a.refused_frames, a.voxel_overflow};
+  const NamedCounter own[] = {{"dropped_boxes", a.dropped_boxes}};
   // One byte is kept back for the NUL.
   io::JsonWriter w(out.first(out.size() - 1));
   w.begin_object();
-  w.key("frame");
-  w.integer(a.frame);
-  w.key("timestamp");
-  if (a.timestamp) {
-    w.number(*a.timestamp);
-  } else {
-    w.null();
-  }
+  write_answer_head(w, common);
   w.key("boxes");
   write_boxes(w, a);
-  w.key("latency_ms");
-  w.begin_object();
-  for (const StageLatency& s : a.latency_ms) {
-    w.key(s.stage);
-    w.number(s.ms);
-  }
-  w.end_object();
-  w.key("memory");
-  w.begin_object();
-  w.key("host_bytes");
-  w.unsigned_integer(a.host_bytes);
-  w.key("device_bytes");
-  w.unsigned_integer(a.device_bytes);
-  w.end_object();
-  w.key("counters");
-  w.begin_object();
-  w.key("dropped_frames");
-  w.unsigned_integer(a.dropped_frames);
-  w.key("refused_frames");
-  w.unsigned_integer(a.refused_frames);
-  w.key("voxel_overflow");
-  w.unsigned_integer(a.voxel_overflow);
-  w.key("dropped_boxes");
-  w.unsigned_integer(a.dropped_boxes);
-  for (const NamedCounter& c : a.extra_counters) {
-    w.key(c.name);
-    w.unsigned_integer(c.value);
-  }
-  w.end_object();
+  write_answer_tail(w, common, own, a.extra_counters);
   for (const JsonMember& m : a.extra_members) {
     w.key(m.key);
     w.raw(m.json);
   }
   w.end_object();
-  w.append("\n");
-  if (w.overflowed()) {
+  if (!finish_answer_line(w, out)) {
     return Status::error(StatusCode::kCapacityExceeded,
                          "detection json: frame %lld with %zu boxes does not fit in %zu bytes",
                          static_cast<long long>(a.frame), k, out.size());
   }
-  out[w.size()] = '\0';
   return w.size();
 }
 

@@ -10,7 +10,8 @@
 //
 // Written into a caller buffer (no heap); numbers round-trip float32 (io/json_writer.h), NaN
 // and infinities are null. A label without a name is written "class_<id>", as the reference
-// does. Later tasks add top-level members (e.g. "occupancy", "grounding") as pre-formatted JSON.
+// does. The frame, timestamp, latency, memory and counters members are every task's
+// (perception/answer_json.h). Later tasks add top-level members (e.g. "occupancy", "grounding") as pre-formatted JSON.
 #pragma once
 
 #include <cstddef>
@@ -20,24 +21,9 @@
 #include <string_view>
 
 #include "core/status.h"
+#include "perception/answer_json.h"
 
 namespace ep::perception {
-
-struct StageLatency {
-  std::string_view stage;
-  double ms = 0;
-};
-
-struct NamedCounter {
-  std::string_view name;
-  uint64_t value = 0;
-};
-
-// `json` is inserted verbatim as the value of `key`; the caller vouches for its syntax.
-struct JsonMember {
-  std::string_view key;
-  std::string_view json;
-};
 
 struct DetectionAnswer {
   int64_t frame = 0;

@@ -20,16 +20,11 @@ Expected<size_t> write_occupancy_json_line(const OccupancyAnswerJson& a, std::sp
                          a.shape[0], a.shape[1], a.shape[2]);
   }
   if (out.empty()) return Status(StatusCode::kCapacityExceeded, "occupancy json: empty output buffer");
+  const AnswerCommon common{a.frame,          a.timestamp,      a.latency_ms,    a.host_bytes,
+                            a.device_bytes,   a.dropped_frames, a.refused_frames, a.voxel_overflow};
   io::JsonWriter w(out.first(out.size() - 1));
   w.begin_object();
-  w.key("frame");
-  w.integer(a.frame);
-  w.key("timestamp");
-  if (a.timestamp) {
-    w.number(*a.timestamp);
-  } else {
-    w.null();
-  }
+  write_answer_head(w, common);
   w.key("occupancy");
   w.begin_object();
   w.key("shape");
@@ -56,40 +51,12 @@ Expected<size_t> write_occupancy_json_line(const OccupancyAnswerJson& a, std::sp
   for (std::string_view s : a.class_names) w.string(s);
   w.end_array();
   w.end_object();
-  w.key("latency_ms");
-  w.begin_object();
-  for (const StageLatency& s : a.latency_ms) {
-    w.key(s.stage);
-    w.number(s.ms);
-  }
+  write_answer_tail(w, common, {}, a.extra_counters);
   w.end_object();
-  w.key("memory");
-  w.begin_object();
-  w.key("host_bytes");
-  w.unsigned_integer(a.host_bytes);
-  w.key("device_bytes");
-  w.unsigned_integer(a.device_bytes);
-  w.end_object();
-  w.key("counters");
-  w.begin_object();
-  w.key("dropped_frames");
-  w.unsigned_integer(a.dropped_frames);
-  w.key("refused_frames");
-  w.unsigned_integer(a.refused_frames);
-  w.key("voxel_overflow");
-  w.unsigned_integer(a.voxel_overflow);
-  for (const NamedCounter& c : a.extra_counters) {
-    w.key(c.name);
-    w.unsigned_integer(c.value);
-  }
-  w.end_object();
-  w.end_object();
-  w.append("\n");
-  if (w.overflowed()) {
+  if (!finish_answer_line(w, out)) {
     return Status::error(StatusCode::kCapacityExceeded, "occupancy json: frame %lld does not fit in %zu bytes",
                          static_cast<long long>(a.frame), out.size());
   }
-  out[w.size()] = '\0';
   return w.size();
 }
 

@@ -8,8 +8,8 @@
 //    "counters":{"dropped_frames":n,"refused_frames":n,"voxel_overflow":n,...}}\n
 //
 // labels_b64 is base64 of the uint8 labels in [x][y][z] order, z fastest. Written into a caller
-// buffer (no heap); the frame, timestamp, latency, memory and counters members are the
-// detection line's (perception/detection_json.h).
+// buffer (no heap); the frame, timestamp, latency, memory and counters members are every
+// task's (perception/answer_json.h).
 #pragma once
 
 #include <array>

@@ -16,7 +16,18 @@ endfunction()
 ep_cli_run(synthetic "synthetic:?frames=4&width=160&height=120" 4)
 ep_cli_run(synthetic_multiview "synthetic:?frames=3&width=160&height=120" 1 --mode multiview)
 ep_cli_run(sun3d frames:${EP_DATA}/sun3d-mit_76_studyroom 5)
-ep_cli_run(redkitchen frames:${EP_DATA}/7scenes-redkitchen 10 --every 10)
+ep_cli_run(redkitchen frames:${EP_DATA}/7scenes-redkitchen 100)
+ep_cli_run(redkitchen_every frames:${EP_DATA}/7scenes-redkitchen 4 --every 25)
+
+# The other recorded layouts, written from the first 25 redkitchen frames: every frame answered.
+set(EP_LAYOUTS ${CMAKE_CURRENT_BINARY_DIR}/layouts)
+add_test(NAME cli_layouts COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/write_layouts.py
+                                  ${EP_DATA}/7scenes-redkitchen ${EP_LAYOUTS} 25)
+set_tests_properties(cli_layouts PROPERTIES FIXTURES_SETUP layouts TIMEOUT 120)
+foreach(layout tum scannet demo)
+  ep_cli_run(${layout} ${layout}:${EP_LAYOUTS}/${layout} 25)
+  set_property(TEST cli_run_${layout} APPEND PROPERTY FIXTURES_REQUIRED layouts)
+endforeach()
 
 # Bad input: a one-line reason on stderr and a non-zero exit.
 add_test(NAME cli_run_refuses_missing_model COMMAND embodied run --model /nonexistent.epm --source synthetic:)
@@ -25,3 +36,13 @@ add_test(NAME cli_run_refuses_bad_source COMMAND embodied run --model ${EP_TINY_
 set_tests_properties(cli_run_refuses_bad_source PROPERTIES WILL_FAIL TRUE FIXTURES_REQUIRED tiny_model)
 add_test(NAME cli_run_refuses_bad_mode COMMAND embodied run --model ${EP_TINY_MODEL} --mode sideways)
 set_tests_properties(cli_run_refuses_bad_mode PROPERTIES WILL_FAIL TRUE FIXTURES_REQUIRED tiny_model)
+add_test(NAME cli_run_refuses_up_with_axis_align
+         COMMAND embodied run --model ${EP_TINY_MODEL} --source synthetic: --up z --axis-align identity)
+set_tests_properties(cli_run_refuses_up_with_axis_align PROPERTIES FIXTURES_REQUIRED tiny_model
+                     PASS_REGULAR_EXPRESSION "both say how the scene is aligned")
+
+# SIGINT and SIGTERM: a clean stop with the JSON lines, overlays and PLY files all complete.
+add_test(NAME cli_run_stops_cleanly_on_signals
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_shutdown.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL})
+set_tests_properties(cli_run_stops_cleanly_on_signals PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600
+                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -3,7 +3,8 @@
 
     check_run.py EMBODIED MODEL SOURCE EXPECTED_ANSWERS [extra embodied args...]
 
-Exits 77 (skip) when the source is a directory of ../shared/data that is absent.
+Exits 77 (skip) when the source is a directory that is absent (../shared/data, or a layout
+written from it).
 """
 import json
 import os
@@ -18,7 +19,8 @@ BOX_KEYS = {"center", "size", "euler_zxy", "label", "label_id", "score"}
 def main():
     embodied, model, source, expected = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
     extra = sys.argv[5:]
-    if ":" in source and source.split(":", 1)[0] in ("frames", "manifest") and not os.path.exists(source.split(":", 1)[1]):
+    scheme, _, path = source.partition(":")
+    if scheme in ("frames", "manifest", "tum", "scannet", "demo") and not os.path.exists(path):
         print(f"{source}: absent, skipping")
         return 77
     with tempfile.TemporaryDirectory() as tmp:
@@ -49,6 +51,13 @@ def main():
             print("counter keys missing")
             return 1
     frames = [a["frame"] for a in lines]
+    if "--every" not in extra and "multiview" not in extra and frames != list(range(expected)):
+        print(f"answers are not of frames 0..{expected - 1} in order: {frames}")
+        return 1
+    last = lines[-1]["counters"]
+    if last["refused_frames"] or last["dropped_frames"]:
+        print(f"a recorded source lost frames: {last}")
+        return 1
     print(f"{len(lines)} answers, frames {frames[:5]}..., {sum(len(a['boxes']) for a in lines)} boxes in all")
     return 0
 

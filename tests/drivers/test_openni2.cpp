@@ -39,8 +39,8 @@ class OpenNi2 : public ::testing::Test {
     ASSERT_TRUE(s.has_value()) << s.status().message();
     source_ = std::move(*s);
     const Status st = source_->open(FrameCapacities{});
-    if (!st.is_ok() && !control()) GTEST_SKIP() << "synthetic OpenNI2 driver not loaded: " << st.message();
-    ASSERT_TRUE(st.is_ok()) << st.message();
+    // Built only with OpenNI2 present: a synthetic driver that does not load is a failure.
+    ASSERT_TRUE(st.is_ok()) << (control() ? "" : "synthetic OpenNI2 driver not loaded: ") << st.message();
     ctl_ = control();
     ASSERT_NE(ctl_, nullptr);
     auto f = Frame::allocate(source_->info().capacities());
@@ -115,8 +115,7 @@ TEST(OpenNi2Devices, ListsTheSyntheticDevice) {
   ASSERT_TRUE(list.has_value()) << list.status().message();
   bool found = false;
   for (const auto& d : *list) found = found || d.uri == "synth://0";
-  if (!control() && !found) GTEST_SKIP() << "synthetic OpenNI2 driver not loaded";
-  EXPECT_TRUE(found);
+  EXPECT_TRUE(found) << (control() ? "synth://0 not listed" : "synthetic OpenNI2 driver not loaded");
 }
 
 }  // namespace

@@ -42,7 +42,8 @@ Result run_compliance(const std::string& spec, const std::string& dev) {
 }
 
 void check(const std::string& spec, const std::string& dev) {
-  if (std::system("command -v v4l2-compliance > /dev/null 2>&1") != 0) GTEST_SKIP() << "v4l2-compliance not installed";
+  // v4l-utils is one of the project's dependencies (tools/install_deps.sh): its absence fails.
+  ASSERT_EQ(std::system("command -v v4l2-compliance > /dev/null 2>&1"), 0) << "v4l2-compliance not installed";
   const Result r = run_compliance(spec, dev);
   ASSERT_GT(r.total, 0) << r.output;
   const std::set<std::string> accepted = {"test second " + dev + " open", "test for unlimited opens",

@@ -67,7 +67,7 @@ Status BoxOutputs::open(const std::string& overlay_dir, const std::string& ply_d
 
 Status BoxOutputs::write(int64_t frame, const perception::FrameInput* f, const perception::DetectionResult& a,
                          const std::vector<std::string>& names, std::span<const float> points) {
-  if (!overlay_dir_.empty() && f) {
+  if (!overlay_dir_.empty() && f && f->bgr) {  // a depth-only frame has no picture to draw on
     std::memcpy(canvas_.data(), f->bgr, size_t(f->width) * f->height * 3);
     cv::Mat img(int(f->height), int(f->width), CV_8UC3, canvas_.data(), f->stride);
     auto proj = perception::projection_matrix(f->cam2img, f->axis_align, f->cam2global);

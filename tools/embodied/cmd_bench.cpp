@@ -420,10 +420,7 @@ Expected<std::vector<RecomputeRow>> emulate_recompute(const BenchOptions& o, con
   return out;
 }
 
-int fail(const char* what, const Status& s) {
-  std::fprintf(stderr, "embodied bench: %s: %s\n", what, s.message());
-  return 1;
-}
+int fail(const char* what, const Status& s) { return cli::fail("bench", what, s); }
 
 }  // namespace
 

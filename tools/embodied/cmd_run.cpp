@@ -15,6 +15,7 @@
 #include "capture/frame_queue.h"
 #include "capture/shutdown.h"
 #include "core/alloc_stats.h"
+#include "core/process_memory.h"
 #include "model/model_file.h"
 #include "perception/detection_json.h"
 #include "perception/detector.h"
@@ -125,10 +126,8 @@ class DetectTask : public Task {
   Status finish() override { return det_->finish(); }
   Status write(uint64_t dropped) override { return writer_.write(*det_, dropped); }
   Status dump(const std::string& dir) override { return det_->write_dump(dir); }
-  void report_frame(int64_t index) const override {
-    std::fprintf(stderr, "frame %lld: %zu boxes, %u voxels, %.0f ms\n", static_cast<long long>(index),
-                 det_->answer().boxes.size(), det_->answer().voxels,
-                 det_->answer().latency.size() > 1 ? det_->answer().latency[1].ms : 0.0);
+  void describe_answer(std::span<char> out) const override {
+    std::snprintf(out.data(), out.size(), "%zu boxes, %u voxels", det_->answer().boxes.size(), det_->answer().voxels);
   }
   uint64_t refused_frames() const override { return det_->counters().refused_frames; }
   uint64_t device_bytes() const override { return det_->device_footprint().total(); }
@@ -217,9 +216,9 @@ class GroundTask : public Task {
     return Status::ok();
   }
   Status dump(const std::string& dir) override { return gr_->write_dump(dir); }
-  void report_frame(int64_t index) const override {
-    std::fprintf(stderr, "frame %lld: %u visual tokens, %u voxels\n", static_cast<long long>(index), gr_->visual_tokens(),
-                 gr_->scene_voxels());
+  void describe_answer(std::span<char> out) const override {
+    std::snprintf(out.data(), out.size(), "%zu prompts, %u visual tokens, %u voxels", prompts_.size(),
+                  gr_->visual_tokens(), gr_->scene_voxels());
   }
   uint64_t refused_frames() const override { return gr_->counters().refused_frames; }
   uint64_t device_bytes() const override { return gr_->device_footprint().total(); }
@@ -249,10 +248,7 @@ class GroundTask : public Task {
   bool own_ = false;
 };
 
-int fail(const char* what, const Status& s) {
-  std::fprintf(stderr, "embodied run: %s: %s\n", what, s.message());
-  return 1;
-}
+int fail(const char* what, const Status& s) { return cli::fail("run", what, s); }
 
 }  // namespace
 
@@ -273,6 +269,8 @@ int cmd_run(int argc, char** argv) {
   if (!model) return fail("model", model.status());
 
   drivers::SourceOptions so;
+  // A recording plays no more than the loop takes; the synthetic room is made that long.
+  if (o.max_frames > 0) so.max_frames = o.max_frames * int64_t(o.every);
   if (!o.axis_align.empty()) {
     auto a = drivers::parse_axis_align_option(o.axis_align);
     if (!a) return fail("--axis-align", a.status());
@@ -368,6 +366,7 @@ int cmd_run(int argc, char** argv) {
       continue;
     }
     ++frames;
+    const auto t_frame = std::chrono::steady_clock::now();
     const perception::FrameInput input = to_frame_input(*f);
     Status s = task->push(input);
     const int64_t index = static_cast<int64_t>(f->index);
@@ -399,13 +398,25 @@ int cmd_run(int argc, char** argv) {
           break;
         }
       }
-      if (!o.quiet) task->report_frame(index);
+      if (!o.quiet) {
+        StatusLine line;
+        line.frame = index;
+        line.latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_frame).count();
+        line.frames = frames;
+        line.dropped = (*queue)->stats().dropped;
+        line.refused = task->refused_frames();
+        line.device_bytes = task->device_bytes();
+        if (auto m = read_process_memory(); m) line.rss_bytes = m->rss_bytes;
+        print_status_line(*task, line);
+      }
     }
   }
   capture.request_stop();
   (*queue)->close();
   capture.join();
-  if (exit_code == 0 && multiview && !drivers::shutdown_requested()) {
+  // Multi-view answers once, at the end of the views; a SIGINT / SIGTERM ends the views early
+  // and the answer is on those taken so far.
+  if (exit_code == 0 && multiview && frames > task->refused_frames()) {
     if (Status s = task->finish(); !s.is_ok()) {
       exit_code = fail("multi-view answer", s);
     } else if (Status w = task->write((*queue)->stats().dropped); !w.is_ok()) {

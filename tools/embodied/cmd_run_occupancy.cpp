@@ -20,6 +20,7 @@
 #include "model/model_file.h"
 #include "perception/occupancy.h"
 #include "perception/occupancy_json.h"
+#include "tools/embodied/command.h"
 #include "tools/embodied/run_common.h"
 #include "vk/context.h"
 #include "vk/kernel_cache.h"
@@ -27,10 +28,7 @@
 namespace ep::cli {
 namespace {
 
-int fail(const char* what, const Status& s) {
-  std::fprintf(stderr, "embodied run: %s: %s\n", what, s.message());
-  return 1;
-}
+int fail(const char* what, const Status& s) { return cli::fail("run", what, s); }
 
 // A class colour (BGR): 0 (empty) black, the others spread over the hue circle.
 cv::Vec3b class_colour(uint32_t label) {
@@ -266,14 +264,9 @@ class OccupancyTask : public Task {
     return Status::ok();
   }
   Status dump(const std::string& dir) override { return occ_->write_dump(dir); }
-  void report_frame(int64_t index) const override {
+  void describe_answer(std::span<char> out) const override {
     const perception::OccupancyResult& a = occ_->answer();
-    double ms = 0;
-    for (const perception::StageTime& t : a.latency) {
-      if (!std::strcmp(t.name, "device_view") || !std::strcmp(t.name, "device_answer")) ms += t.ms;
-    }
-    std::fprintf(stderr, "frame %lld: %u occupied cells, %u voxels, %.0f ms\n", static_cast<long long>(index), a.occupied,
-                 a.voxels, ms);
+    std::snprintf(out.data(), out.size(), "%u occupied cells, %u voxels", a.occupied, a.voxels);
   }
   uint64_t refused_frames() const override { return occ_->counters().refused_frames; }
   uint64_t device_bytes() const override { return occ_->device_footprint().total(); }

@@ -2,11 +2,16 @@
 // process exit code (0 on success; non-zero with a one-line reason on stderr otherwise).
 #pragma once
 
+#include "core/status.h"
+
 namespace ep::cli {
 
 int cmd_run(int argc, char** argv);
 int cmd_inspect(int argc, char** argv);
 int cmd_devices(int argc, char** argv);
 int cmd_bench(int argc, char** argv);
+
+// "embodied COMMAND: WHAT: reason" on stderr; returns the exit code 1.
+int fail(const char* command, const char* what, const Status& s);
 
 }  // namespace ep::cli

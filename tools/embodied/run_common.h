@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 
 #include "core/status.h"
@@ -29,11 +30,22 @@ class Task {
     (void)colour;
     return Status::ok();
   }
-  virtual void report_frame(int64_t index) const = 0;
+  // The answer in a few words for the status line (e.g. "12 boxes, 9000 voxels").
+  virtual void describe_answer(std::span<char> out) const = 0;
   virtual uint64_t refused_frames() const = 0;
   virtual uint64_t device_bytes() const = 0;
   virtual uint64_t host_bytes() const = 0;
 };
+
+// The status line after each answer: frame, the answer, the loop's latency for the frame,
+// frames / drops / refusals so far, and memory.
+struct StatusLine {
+  int64_t frame = 0;
+  double latency_ms = 0;
+  uint64_t frames = 0, dropped = 0, refused = 0;
+  uint64_t device_bytes = 0, rss_bytes = 0;
+};
+void print_status_line(const Task& task, const StatusLine& line);
 
 // DUMP/frame_XXXXXX: where a continuous answer's dump goes.
 std::string frame_dir(const std::string& dump, int64_t frame);

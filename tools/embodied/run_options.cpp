@@ -109,6 +109,9 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
   }
   if (o->task == "ground" && o->prompts.empty()) return Status(StatusCode::kInvalidArgument, "--task ground needs --prompt TEXT");
   if (o->task != "ground" && !o->prompts.empty()) return Status(StatusCode::kInvalidArgument, "--prompt is for --task ground");
+  if (!o->axis_align.empty() && !o->up.empty()) {
+    return Status(StatusCode::kInvalidArgument, "--axis-align and --up both say how the scene is aligned: give one");
+  }
   if (o->mode != "continuous" && o->mode != "multiview") {
     return Status::error(StatusCode::kInvalidArgument, "--mode must be continuous or multiview, not '%s'", o->mode.c_str());
   }

@@ -73,6 +73,9 @@ struct FrameInput {
   std::array<double, 16> cam2img{};        // colour intrinsics at the colour image's size
   std::array<double, 16> depth_cam2img{};  // depth intrinsics
   std::array<double, 16> cam2global{};     // camera -> world (OpenCV camera axes)
+  // False when the frame's pose was missing or failed validation upstream (a pose source):
+  // the frame is refused rather than placed at a made-up pose.
+  bool pose_valid = true;
   std::array<double, 16> axis_align{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
   double timestamp = 0;
   bool has_timestamp = false;

@@ -14,6 +14,7 @@ Status check_frame_input(const FrameInput& f, const FrameLimits& cap) {
     return Status::error(StatusCode::kInvalidArgument, "colour image %ux%u exceeds the planned %ux%u", f.width, f.height,
                          cap.image_width, cap.image_height);
   }
+  if (!f.pose_valid) return Status(StatusCode::kInvalidArgument, "frame has no valid camera pose");
   EP_RETURN_IF_ERROR(check_rigid(f.cam2global, 1e-3, "camera pose"));
   for (double v : f.axis_align) {
     if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "axis-align matrix has a non-finite entry");

@@ -1,5 +1,5 @@
 // The checks every pipeline makes on a frame before it touches any state: a colour image within
-// the planned size, a finite rigid pose, finite intrinsics and axis alignment, and either
+// the planned size, a valid (finite, rigid) pose, finite intrinsics and axis alignment, and either
 // explicit finite points within the per-frame budget or a depth image within the planned size.
 #pragma once
 

@@ -46,3 +46,11 @@ add_test(NAME cli_run_stops_cleanly_on_signals
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_shutdown.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL})
 set_tests_properties(cli_run_stops_cleanly_on_signals PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600
                      ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# --poses: matrices, a TUM file and a TUM stream on stdin replace the source's poses; a bad pose
+# refuses its frame only.
+add_test(NAME cli_run_pose_sources
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_poses.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL}
+                 ${EP_DATA}/7scenes-redkitchen ${EP_LAYOUTS}/tum)
+set_tests_properties(cli_run_pose_sources PROPERTIES FIXTURES_REQUIRED "tiny_model;layouts" TIMEOUT 600
+                     SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

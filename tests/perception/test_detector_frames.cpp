@@ -185,6 +185,7 @@ const BadFrame kBadFrames[] = {
        for (int j = 0; j < 3; ++j) f.cam2global[j] = -f.cam2global[j];
      }},
     {"bad last row", [](FrameInput& f, auto&, auto&) { f.cam2global[12] = 0.5; }},
+    {"pose refused upstream (pose source)", [](FrameInput& f, auto&, auto&) { f.pose_valid = false; }},
     {"colour image larger than planned",
      [](FrameInput& f, std::vector<uint8_t>& img, auto&) {
        img.assign(size_t(kWidth + 32) * kHeight * 3, 128);

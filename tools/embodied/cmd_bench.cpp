@@ -39,6 +39,7 @@
 #include "source_factory.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/frame_input.h"
+#include "tools/embodied/run_common.h"
 #include "vk/context.h"
 #include "vk/kernel_cache.h"
 
@@ -494,7 +495,9 @@ int cmd_bench(int argc, char** argv) {
   if (!queue) return fail("queue", queue.status());
   drivers::CaptureOptions copt;
   copt.max_frames = o.frames;
-  drivers::CaptureThread capture(**source, **queue, nullptr, copt);
+  auto poses = open_pose_source("", (*source)->info(), "bench");
+  if (!poses) return fail("poses", poses.status());
+  drivers::CaptureThread capture(**source, **queue, poses->get(), copt);
 
   StageSamples stages;
   stages.reserve(o.frames);

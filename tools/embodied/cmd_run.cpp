@@ -286,13 +286,8 @@ int cmd_run(int argc, char** argv) {
     return fail("opening the source", s);
   }
   const drivers::SourceInfo& info = (*source)->info();
-  std::unique_ptr<drivers::PoseSource> poses;
-  if (!o.poses.empty()) {
-    auto p = drivers::make_pose_source(o.poses);
-    if (!p) return fail("--poses", p.status());
-    if (Status s = (*p)->open(); !s.is_ok()) return fail("opening the pose source", s);
-    poses = std::move(p).value();
-  }
+  auto poses = open_pose_source(o.poses, info, "run");
+  if (!poses) return fail("--poses", poses.status());
 
   auto ctx = vk::Context::create(vk::options_from_environment());
   if (!ctx) return fail("Vulkan", ctx.status());
@@ -347,7 +342,7 @@ int cmd_run(int argc, char** argv) {
   drivers::CaptureOptions copt;
   copt.max_frames = o.max_frames;
   copt.every = o.every;
-  drivers::CaptureThread capture(**source, **queue, poses.get(), copt);
+  drivers::CaptureThread capture(**source, **queue, poses->get(), copt);
   drivers::install_shutdown_handlers();
   if (Status s = capture.start(); !s.is_ok()) return fail("capture", s);
   if (!o.quiet) {

@@ -29,6 +29,7 @@ perception::FrameInput to_frame_input(const drivers::Frame& f) {
   in.cam2img = to_array(f.cam2img);
   in.depth_cam2img = to_array(f.depth_cam2img);
   in.cam2global = to_array(f.cam2global);
+  in.pose_valid = f.pose == drivers::PoseState::kMeasured || f.pose == drivers::PoseState::kEstimated;
   in.axis_align = to_array(f.axis_align);
   in.timestamp = f.timestamp;
   in.has_timestamp = f.has_timestamp;

@@ -11,6 +11,7 @@
 #include "model/model_file.h"
 #include "perception/detector.h"
 #include "frame_source.h"
+#include "pose_source.h"
 #include "tools/embodied/run_options.h"
 #include "vk/context.h"
 #include "vk/kernel_cache.h"
@@ -46,6 +47,12 @@ struct StatusLine {
   uint64_t device_bytes = 0, rss_bytes = 0;
 };
 void print_status_line(const Task& task, const StatusLine& line);
+
+// The pose source of a run: `--poses` when given (opened); for a source with no poses of its
+// own (a camera) and no --poses, a fixed identity pose, said once on stderr by `command`: the
+// camera is taken as fixed at the world origin. Otherwise none (the source's own poses).
+Expected<std::unique_ptr<drivers::PoseSource>> open_pose_source(const std::string& poses, const drivers::SourceInfo& info,
+                                                                const char* command);
 
 // DUMP/frame_XXXXXX: where a continuous answer's dump goes.
 std::string frame_dir(const std::string& dump, int64_t frame);

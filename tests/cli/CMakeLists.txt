@@ -18,6 +18,8 @@ ep_cli_run(synthetic_multiview "synthetic:?frames=3&width=160&height=120" 1 --mo
 ep_cli_run(sun3d frames:${EP_DATA}/sun3d-mit_76_studyroom 5)
 ep_cli_run(redkitchen frames:${EP_DATA}/7scenes-redkitchen 100)
 ep_cli_run(redkitchen_every frames:${EP_DATA}/7scenes-redkitchen 4 --every 25)
+ep_cli_run(redkitchen_up frames:${EP_DATA}/7scenes-redkitchen 2 --max-frames 2 --up -y)
+ep_cli_run(redkitchen_axis_align frames:${EP_DATA}/7scenes-redkitchen 2 --max-frames 2 --axis-align identity)
 
 # The other recorded layouts, written from the first 25 redkitchen frames: every frame answered.
 set(EP_LAYOUTS ${CMAKE_CURRENT_BINARY_DIR}/layouts)

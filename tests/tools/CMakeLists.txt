@@ -8,3 +8,11 @@ add_test(NAME embodied_bench_json
                  --source synthetic:?width=160&height=120 --points 2000 --voxels 60000)
 set_tests_properties(embodied_bench_json PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
   ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+
+# --reference: the PyTorch reference on the same frames, side by side in the report.
+add_test(NAME embodied_bench_reference
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_json.py $<TARGET_FILE:embodied>
+                 --frames 3 --json --reference --reference-threads 1 --cache-dir ${CMAKE_CURRENT_BINARY_DIR}/cache_reference
+                 --source synthetic:?width=160&height=120)
+set_tests_properties(embodied_bench_reference PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
+  ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}")

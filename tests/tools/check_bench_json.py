@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Runs `embodied bench ARGS...` and checks its --json report: the documented keys, positive
-sizes, and no allocation by the project after start-up.
+sizes, and no allocation by the project after start-up; with --reference, the reference's
+answers beside ours.
 
   check_bench_json.py EMBODIED ARGS...
 
@@ -60,6 +61,13 @@ def main() -> int:
     need("allocations_after_startup.heap_hooks_installed", lambda v: v is True, "true")
     need("driver_allocations_per_frame")
     need("frames", lambda v: v == 3, "3")
+    if "--reference" in sys.argv:
+        # The PyTorch reference on the same frames: as many answers, and the same boxes at the end.
+        need("reference.answers", lambda v: v == r.get("frames"), "one answer per frame")
+        need("reference.wall_s", positive, "positive")
+        need("reference.latency_ms", lambda v: isinstance(v, dict) and v, "per-stage latencies")
+        need("reference.boxes_last_answer", lambda v: v == r.get("boxes_last_answer"),
+             f"the {r.get('boxes_last_answer')} boxes of our last answer")
     if r.get("host_rss_bytes", {}).get("peak", 0) < r.get("host_rss_bytes", {}).get("steady", 0):
         errors.append("host_rss_bytes: steady above the peak")
     for e in errors:

@@ -441,6 +441,14 @@ int cmd_bench(int argc, char** argv) {
   if (o.model.empty()) {
     if (Status s = ensure_default_model(cache_dir(o), &o.model, &o.checkpoint); !s.is_ok()) return fail("default model", s);
   }
+  // The reference samples the official 10 000 points per view: another budget here would compare
+  // answers on different inputs.
+  if (o.reference && o.points && o.points != perception::DetectorCapacities{}.points_per_frame) {
+    return fail("--reference", Status::error(StatusCode::kInvalidArgument,
+                                             "the reference samples %u points per view; --points %u would compare "
+                                             "different inputs",
+                                             perception::DetectorCapacities{}.points_per_frame, o.points));
+  }
   if (o.reference && o.checkpoint.empty()) o.checkpoint = fs::path(o.model).replace_extension(".pth").string();
   if (o.reference && !fs::exists(o.checkpoint)) {
     return fail("--reference", Status::error(StatusCode::kNotFound, "no checkpoint '%s' (give --checkpoint)", o.checkpoint.c_str()));
@@ -627,7 +635,7 @@ int cmd_bench(int argc, char** argv) {
     const auto t0 = Clock::now();
     Status s = run_checked({"/usr/bin/python3", source_dir() + "/tools/reference/detect.py", "--checkpoint", o.checkpoint,
                             "--source", ref_source, "--mode", o.mode, "--max-frames", std::to_string(o.frames), "--out", out,
-                            "--threads", std::to_string(threads)},
+                            "--threads", std::to_string(threads), "--window", std::to_string(o.window)},
                            "tools/reference/detect.py");
     if (!s.is_ok()) return fail("reference", s);
     auto r = read_reference(out);

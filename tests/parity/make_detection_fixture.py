@@ -8,15 +8,9 @@ Exits 77 (a CTest skip) when ../shared/data is absent.
 """
 import argparse
 import os
-import subprocess
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-
-def run(cmd):
-    print("+", " ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True)
+from fixture_common import DATA, SKIP, run, tiny_model, tool
 
 
 def main():
@@ -27,24 +21,18 @@ def main():
     ap.add_argument("--mode", default="multiview")
     ap.add_argument("--seed", type=int, default=7)
     args = ap.parse_args()
-    data = os.path.join(os.path.dirname(ROOT), "shared", "data", "7scenes-redkitchen")
+    data = os.path.join(DATA, "7scenes-redkitchen")
     if not os.path.isdir(data):
         print("no ../shared/data/7scenes-redkitchen: skipping", file=sys.stderr)
-        return 77
-    os.makedirs(args.out, exist_ok=True)
+        return SKIP
     py = sys.executable
-    ckpt = os.path.join(args.out, "tiny.pth")
-    model = os.path.join(args.out, "tiny.epm")
-    run([py, os.path.join(ROOT, "tools", "make_random_checkpoint.py"), "--kind", "detection", "--width", "tiny",
-         "--seed", str(args.seed), "--out", ckpt])
-    run([py, os.path.join(ROOT, "tools", "convert_checkpoint.py"), "--kind", "detection", "--checkpoint", ckpt,
-         "--out", model])
-    run([py, os.path.join(ROOT, "tools", "reference", "detect.py"), "--checkpoint", ckpt, "--source", "frames:" + data,
+    ckpt, _ = tiny_model("detection", args.seed, args.out, "tiny")
+    run([py, tool("reference", "detect.py"), "--checkpoint", ckpt, "--source", "frames:" + data,
          "--mode", args.mode, "--every", str(args.every), "--max-frames", str(args.views),
          "--dump", os.path.join(args.out, "dump"), "--out", os.path.join(args.out, "reference.jsonl")])
     # Continuous mode with a 2-view window over 5 frames: three evictions, so the runtime's
     # incremental volume is checked against the batch computation over each window.
-    run([py, os.path.join(ROOT, "tools", "reference", "detect.py"), "--checkpoint", ckpt, "--source", "frames:" + data,
+    run([py, tool("reference", "detect.py"), "--checkpoint", ckpt, "--source", "frames:" + data,
          "--mode", "continuous", "--every", "10", "--max-frames", "5", "--window", "2",
          "--dump", os.path.join(args.out, "dump_continuous"), "--out", os.path.join(args.out, "reference_continuous.jsonl")])
     return 0

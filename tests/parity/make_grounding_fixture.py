@@ -11,11 +11,9 @@ one that is not valid UTF-8. Exits 77 (a CTest skip) when ../shared/data is abse
 """
 import argparse
 import os
-import subprocess
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-DATA = os.path.join(os.path.dirname(ROOT), "shared", "data")
+from fixture_common import DATA, SKIP, run, tiny_model, tool
 
 PROMPTS = [
     "find the chair that is closest to the table",
@@ -24,11 +22,6 @@ PROMPTS = [
     "in the corner of the kitchen",
     " ".join(["the small red cup on the table between the sink and the chair"] * 25),
 ]
-
-
-def run(cmd):
-    print("+", " ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True)
 
 
 def main():
@@ -42,18 +35,13 @@ def main():
     vocab = os.path.join(DATA, "roberta-base")
     if not os.path.isdir(frames) or not os.path.isdir(vocab):
         print("no ../shared/data/7scenes-redkitchen or roberta-base: skipping", file=sys.stderr)
-        return 77
+        return SKIP
     os.makedirs(args.out, exist_ok=True)
     py = sys.executable
-    ckpt = os.path.join(args.out, "tiny.pth")
-    model = os.path.join(args.out, "tiny.epm")
     with open(os.path.join(args.out, "prompts.txt"), "w", encoding="utf-8") as f:
         f.write("\n".join(PROMPTS) + "\n")
-    run([py, os.path.join(ROOT, "tools", "make_random_checkpoint.py"), "--kind", "grounding", "--width", "tiny",
-         "--seed", str(args.seed), "--out", ckpt])
-    run([py, os.path.join(ROOT, "tools", "convert_checkpoint.py"), "--kind", "grounding", "--checkpoint", ckpt,
-         "--vocab", vocab, "--out", model])
-    cmd = [py, os.path.join(ROOT, "tools", "reference", "ground.py"), "--checkpoint", ckpt, "--vocab", vocab,
+    ckpt, _ = tiny_model("grounding", args.seed, args.out, "tiny", ["--vocab", vocab])
+    cmd = [py, tool("reference", "ground.py"), "--checkpoint", ckpt, "--vocab", vocab,
            "--source", "frames:" + frames, "--mode", "multiview", "--every", str(args.every),
            "--max-frames", str(args.views), "--dump", os.path.join(args.out, "dump"),
            "--out", os.path.join(args.out, "reference.jsonl")]

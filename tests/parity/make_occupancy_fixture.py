@@ -9,15 +9,9 @@ Exits 77 (a CTest skip) when ../shared/data is absent.
 """
 import argparse
 import os
-import subprocess
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-
-def run(cmd):
-    print("+", " ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True)
+from fixture_common import DATA, SKIP, run, tiny_model, tool
 
 
 def main():
@@ -25,19 +19,13 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--seed", type=int, default=7)
     args = ap.parse_args()
-    data = os.path.join(os.path.dirname(ROOT), "shared", "data", "7scenes-redkitchen")
+    data = os.path.join(DATA, "7scenes-redkitchen")
     if not os.path.isdir(data):
         print("no ../shared/data/7scenes-redkitchen: skipping", file=sys.stderr)
-        return 77
-    os.makedirs(args.out, exist_ok=True)
+        return SKIP
     py = sys.executable
-    ckpt = os.path.join(args.out, "tiny_occ.pth")
-    model = os.path.join(args.out, "tiny_occ.epm")
-    run([py, os.path.join(ROOT, "tools", "make_random_checkpoint.py"), "--kind", "occupancy", "--width", "tiny",
-         "--seed", str(args.seed), "--out", ckpt])
-    run([py, os.path.join(ROOT, "tools", "convert_checkpoint.py"), "--kind", "occupancy", "--checkpoint", ckpt,
-         "--out", model])
-    ref = os.path.join(ROOT, "tools", "reference", "occupancy.py")
+    ckpt, _ = tiny_model("occupancy", args.seed, args.out, "tiny_occ")
+    ref = tool("reference", "occupancy.py")
     run([py, ref, "--checkpoint", ckpt, "--source", "frames:" + data, "--mode", "multiview", "--every", "20",
          "--max-frames", "3", "--dump", os.path.join(args.out, "dump"), "--out", os.path.join(args.out, "reference.jsonl")])
     run([py, ref, "--checkpoint", ckpt, "--source", "frames:" + data, "--mode", "continuous", "--every", "10",

@@ -14,9 +14,9 @@ mkdir -p "$work"
 /usr/bin/python3 tools/convert_checkpoint.py --kind grounding --checkpoint "$work/tiny.pth" \
   --vocab "$data/roberta-base" --out "$work/tiny.epm"
 mapfile -t prompts < <(/usr/bin/python3 -c '
-import importlib.util
-s = importlib.util.spec_from_file_location("m", "tests/parity/make_grounding_fixture.py")
-m = importlib.util.module_from_spec(s); s.loader.exec_module(m)
+import sys
+sys.path.insert(0, "tests/parity")
+import make_grounding_fixture as m
 print("\n".join(m.PROMPTS))')
 printf '%s\n' "${prompts[@]}" > "$work/prompts.txt"
 args=()

@@ -15,6 +15,7 @@
 #include "nets/fcaf3d_head.h"
 #include "nets/mink_resnet.h"
 #include "nets/resnet.h"
+#include "model_fixture.h"
 #include "npy_rows.h"
 #include "ops/conv2d.h"
 #include "ops/view_fusion.h"
@@ -27,27 +28,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string fixture_dir() {
-  const char* d = std::getenv("EP_PARITY_DIR");
-  return d ? d : "";
-}
-
-class DetectionParity : public test::VkTest {
+class DetectionParity : public test::ModelFixtureTest {
  protected:
-  void SetUp() override {
-    test::VkTest::SetUp();
-    dir_ = fixture_dir();
-    if (dir_.empty() || !fs::exists(dir_ + "/tiny.epm")) GTEST_SKIP() << "no detection parity fixture";
-    auto m = model::ModelFile::open(dir_ + "/tiny.epm");
-    ASSERT_TRUE(m.has_value()) << m.status().message();
-    model_ = std::make_unique<model::ModelFile>(std::move(m).value());
-    source_ = std::make_unique<perception::ModelTensorSource>(*model_);
-  }
-  std::string dump(const std::string& name) const { return dir_ + "/dump/" + name + ".npy"; }
-
-  std::string dir_;
-  std::unique_ptr<model::ModelFile> model_;
-  std::unique_ptr<perception::ModelTensorSource> source_;
+  void SetUp() override { open_fixture("EP_PARITY_DIR", "tiny.epm"); }
 };
 
 // Per view: the normalised 480x480 input through ResNet-50 (base width of the model).

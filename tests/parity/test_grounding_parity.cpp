@@ -25,6 +25,7 @@
 #include "nets/ground_decoder.h"
 #include "nets/mink_neck.h"
 #include "nets/text_encoder.h"
+#include "model_fixture.h"
 #include "npy_rows.h"
 #include "ops/embedding.h"
 #include "ops/ground_boxes.h"
@@ -40,11 +41,6 @@ namespace {
 namespace fs = std::filesystem;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-std::string fixture_dir() {
-  const char* d = std::getenv("EP_GROUNDING_DIR");
-  return d ? d : "";
-}
-
 uint32_t bucket_of(uint32_t n) {
   for (uint32_t b : {8u, 16u, 32u, 64u, 128u}) {
     if (n <= b) return b;
@@ -52,18 +48,9 @@ uint32_t bucket_of(uint32_t n) {
   return 256;
 }
 
-class GroundingParity : public test::VkTest {
+class GroundingParity : public test::ModelFixtureTest {
  protected:
-  void SetUp() override {
-    test::VkTest::SetUp();
-    dir_ = fixture_dir();
-    if (dir_.empty() || !fs::exists(dir_ + "/tiny.epm")) GTEST_SKIP() << "no grounding parity fixture";
-    auto m = model::ModelFile::open(dir_ + "/tiny.epm");
-    ASSERT_TRUE(m.has_value()) << m.status().message();
-    model_ = std::make_unique<model::ModelFile>(std::move(m).value());
-    source_ = std::make_unique<perception::ModelTensorSource>(*model_);
-  }
-  std::string dump(const std::string& name) const { return dir_ + "/dump/" + name + ".npy"; }
+  void SetUp() override { open_fixture("EP_GROUNDING_DIR", "tiny.epm"); }
   std::vector<std::string> prompt_dirs() const {
     std::vector<std::string> out;
     for (int i = 0; fs::exists(dir_ + "/dump/prompt_" + std::string(i < 10 ? "0" : "") + std::to_string(i)); ++i) {
@@ -71,10 +58,6 @@ class GroundingParity : public test::VkTest {
     }
     return out;
   }
-
-  std::string dir_;
-  std::unique_ptr<model::ModelFile> model_;
-  std::unique_ptr<perception::ModelTensorSource> source_;
 };
 
 // The reference's fused levels through the MinkNeck: per level the same rows and features.

@@ -16,6 +16,7 @@
 #include "nets/imvoxel_neck.h"
 #include "nets/mink_resnet.h"
 #include "nets/resnet.h"
+#include "model_fixture.h"
 #include "npy_rows.h"
 #include "ops/conv2d.h"
 #include "ops/conv3d.h"
@@ -32,19 +33,9 @@ namespace {
 namespace fs = std::filesystem;
 constexpr uint32_t X = 40, Y = 40, Z = 16, kCells = X * Y * Z;
 
-class OccupancyParity : public test::VkTest {
+class OccupancyParity : public test::ModelFixtureTest {
  protected:
-  void SetUp() override {
-    test::VkTest::SetUp();
-    const char* d = std::getenv("EP_PARITY_DIR");
-    dir_ = d ? d : "";
-    if (dir_.empty() || !fs::exists(dir_ + "/tiny_occ.epm")) GTEST_SKIP() << "no occupancy parity fixture";
-    auto m = model::ModelFile::open(dir_ + "/tiny_occ.epm");
-    ASSERT_TRUE(m.has_value()) << m.status().message();
-    model_ = std::make_unique<model::ModelFile>(std::move(m).value());
-    source_ = std::make_unique<perception::ModelTensorSource>(*model_);
-  }
-  std::string dump(const std::string& name) const { return dir_ + "/dump/" + name + ".npy"; }
+  void SetUp() override { open_fixture("EP_PARITY_DIR", "tiny_occ.epm"); }
   std::vector<std::string> view_dirs() const {
     std::vector<std::string> v;
     for (const auto& e : fs::directory_iterator(dir_ + "/dump/views")) v.push_back(e.path().string());
@@ -70,10 +61,6 @@ class OccupancyParity : public test::VkTest {
     for (size_t i = 0; i < want.size(); ++i) e = std::max(e, double(std::fabs(got[i] - want[i])));
     return e / m;
   }
-
-  std::string dir_;
-  std::unique_ptr<model::ModelFile> model_;
-  std::unique_ptr<perception::ModelTensorSource> source_;
 };
 
 TEST_F(OccupancyParity, ModelLoadsAndCellCentresMatch) {

@@ -7,6 +7,10 @@ target_link_libraries(ep_bench_support PUBLIC ep_runtime benchmark::benchmark)
 add_executable(bench_conv2d bench_conv2d.cpp)
 target_link_libraries(bench_conv2d PRIVATE ep_bench_support)
 
+# Sparse convolution at MinkResNet34 / FCAF3D shapes, texel and storage-buffer reads.
+add_executable(bench_sparse_conv bench_sparse_conv.cpp)
+target_link_libraries(bench_sparse_conv PRIVATE ep_bench_support)
+
 # Matmul shaders against the measured lavapipe FMA peak, and the load-path micro-benchmarks.
 add_executable(bench_matmul bench_matmul.cpp)
 target_link_libraries(bench_matmul PRIVATE ep_runtime benchmark::benchmark)

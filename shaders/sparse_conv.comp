@@ -11,6 +11,8 @@
 // lane of the subgroup has that neighbour, so shuffles stay in uniform control flow.
 //   in [rows_in][C4in] vec4   nbr [rows_out][K]   weights [blocks][K][C4in][OCV][4] vec4
 //   bias [blocks * OCV] vec4  residual/out [rows_out][C4out] vec4
+// With TEXEL the input rows and the weights are read through texel buffers (texelFetch of vec4
+// texels), which lavapipe gathers with vector loads (see conv2d.comp).
 #extension GL_GOOGLE_include_directive : require
 #include "activation.glsl"
 #ifndef RX
@@ -21,6 +23,9 @@
 #endif
 #ifndef SHARED_WEIGHTS
 #define SHARED_WEIGHTS 1
+#endif
+#ifndef TEXEL
+#define TEXEL 0
 #endif
 #if SHARED_WEIGHTS
 #extension GL_KHR_shader_subgroup_basic : require
@@ -35,9 +40,18 @@ layout(constant_id = 2) const uint RESIDUAL = 0;
 layout(constant_id = 3) const uint SG = 8;
 layout(constant_id = 4) const uint IDENTITY = 0;  // 1: a 1x1 conv on the same rows, no kernel map
 
+#if TEXEL
+layout(binding = 0) uniform samplerBuffer x_texels;
+layout(binding = 2) uniform samplerBuffer w_texels;
+#define LOAD_X(i) texelFetch(x_texels, int(i))
+#define LOAD_W(i) texelFetch(w_texels, int(i))
+#else
 layout(std430, binding = 0) readonly buffer Input { vec4 x[]; };
-layout(std430, binding = 1) readonly buffer Nbr { uint nbr[]; };
 layout(std430, binding = 2) readonly buffer Weights { vec4 w[]; };
+#define LOAD_X(i) x[i]
+#define LOAD_W(i) w[i]
+#endif
+layout(std430, binding = 1) readonly buffer Nbr { uint nbr[]; };
 layout(std430, binding = 3) readonly buffer Bias { vec4 bias[]; };
 layout(std430, binding = 4) readonly buffer Residual { vec4 res[]; };
 layout(std430, binding = 5) writeonly buffer Output { vec4 y[]; };
@@ -82,14 +96,14 @@ void main() {
     const uint w_base_k = (block * K + k) * p.c4in * OCV * 4;
     for (uint c = 0; c < p.c4in; ++c) {
       vec4 v[RX];
-      for (uint i = 0; i < RX; ++i) v[i] = src[i] != kNone ? x[src[i] * p.c4in + c] : vec4(0.0);
+      for (uint i = 0; i < RX; ++i) v[i] = src[i] != kNone ? LOAD_X(src[i] * p.c4in + c) : vec4(0.0);
       const uint w_base = w_base_k + c * OCV * 4;
 #if SHARED_WEIGHTS
       const uint WCOUNT = OCV * 4;
       vec4 mine[(OCV * 4 + SG - 1) / SG];
       for (uint r = 0; r < (WCOUNT + SG - 1) / SG; ++r) {
         const uint idx = r * SG + lane;
-        mine[r] = idx < WCOUNT ? w[w_base + idx] : vec4(0.0);
+        mine[r] = idx < WCOUNT ? LOAD_W(w_base + idx) : vec4(0.0);
       }
 #endif
       for (uint j = 0; j < OCV; ++j) {
@@ -100,7 +114,8 @@ void main() {
         const vec4 w2 = subgroupShuffle(mine[(q + 2) / SG], (q + 2) % SG);
         const vec4 w3 = subgroupShuffle(mine[(q + 3) / SG], (q + 3) % SG);
 #else
-        const vec4 w0 = w[w_base + q], w1 = w[w_base + q + 1], w2 = w[w_base + q + 2], w3 = w[w_base + q + 3];
+        const vec4 w0 = LOAD_W(w_base + q), w1 = LOAD_W(w_base + q + 1), w2 = LOAD_W(w_base + q + 2),
+                   w3 = LOAD_W(w_base + q + 3);
 #endif
         for (uint i = 0; i < RX; ++i) acc[i][j] += w0 * v[i].x + w1 * v[i].y + w2 * v[i].z + w3 * v[i].w;
       }

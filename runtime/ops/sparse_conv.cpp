@@ -16,13 +16,34 @@ struct Push {
 constexpr uint32_t kLocal = 64;
 uint32_t c4of(uint32_t c) { return (c + 3) / 4; }
 uint32_t blocks(const SparseConvParams& p, SparseConvTile t) { return (c4of(p.cout) + t.ocv - 1) / t.ocv; }
+uint64_t block_weight_bytes(const SparseConvParams& p, SparseConvTile t) {
+  return uint64_t(p.volume) * c4of(p.cin) * t.ocv * 64;
+}
 
 }  // namespace
 
 SparseConvTile sparse_conv_tile(const SparseConvParams& p) {
   if (p.tile.rows && p.tile.ocv) return p.tile;
-  if (c4of(p.cout) == 1) return {4, 1};
+  // From bench/bench_sparse_conv on lavapipe with texel reads (the default): wide tiles (4 rows
+  // x 8 output vec4s per lane) run 1.6-1.8x faster than 2 x 2 at the full-width shapes; narrower
+  // outputs take the widest tile they fill. The storage-buffer fallback runs the same tiles.
+  const uint32_t c4out = c4of(p.cout);
+  if (c4out >= 8) return {4, 8};
+  if (c4out >= 4) return {4, 4};
+  if (c4out == 1) return {4, 1};
   return {2, 2};
+}
+
+bool sparse_conv_texel_path(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const SparseConvParams& p,
+                            uint64_t input_offset, uint64_t input_bytes, uint64_t weights_offset) {
+  if (!p.texel || !f.texel_rgba32f) return false;
+  const SparseConvTile t = sparse_conv_tile(p);
+  const uint64_t max_bytes = lim.max_texel_buffer_elements * 16;
+  const uint64_t align = std::max<uint64_t>(lim.min_texel_offset_alignment, 16);
+  const uint64_t block_bytes = block_weight_bytes(p, t);
+  const bool split = uint64_t(blocks(p, t)) * block_bytes > max_bytes;
+  return input_bytes <= max_bytes && input_bytes % 16 == 0 && block_bytes <= max_bytes && input_offset % align == 0 &&
+         weights_offset % align == 0 && (!split || block_bytes % align == 0);
 }
 
 uint64_t sparse_feature_bytes(uint32_t rows, uint32_t channels) { return uint64_t(rows) * c4of(channels) * 16; }
@@ -69,15 +90,18 @@ Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
   if (p.identity) nbr = bias;  // bound but not read
   const SparseConvTile t = sparse_conv_tile(p);
   const vk::DeviceFeatures& f = g.context().features();
+  const vk::DeviceLimits& lim = g.context().limits();
   const bool shared = p.shared_weights && f.subgroup_shuffle && f.subgroup_size >= 4 && kLocal % f.subgroup_size == 0;
-  char shader[40];
-  std::snprintf(shader, sizeof(shader), "sparse_conv_r%u_oc%u%s", t.rows, t.ocv, shared ? "" : "_plain");
+  const uint64_t in_bytes = g.tensor_bytes(input.tensor) - input.offset;
+  const bool texel = sparse_conv_texel_path(lim, f, p, input.offset, in_bytes, weights.offset);
+  char shader[48];
+  std::snprintf(shader, sizeof(shader), "sparse_conv_r%u_oc%u%s%s", t.rows, t.ocv, texel ? "_texel" : "",
+                shared ? "" : "_plain");
   const uint32_t total_blocks = blocks(p, t);
-  const uint64_t block_bytes = uint64_t(p.volume) * c4of(p.cin) * t.ocv * 64;
-  const uint64_t max_range = g.context().limits().max_storage_buffer_range;
+  const uint64_t block_bytes = block_weight_bytes(p, t);
+  const uint64_t max_range = texel ? lim.max_texel_buffer_elements * 16 : lim.max_storage_buffer_range;
   const uint32_t per_dispatch = static_cast<uint32_t>(std::min<uint64_t>(total_blocks, max_range / block_bytes));
   if (!per_dispatch) return Status(StatusCode::kUnsupported, "sparse conv: one output block exceeds a binding");
-  const uint64_t in_bytes = g.tensor_bytes(input.tensor) - input.offset;
   const uint64_t out_bytes = sparse_feature_bytes(p.out_capacity, p.cout);
   const uint64_t bias_bytes = sparse_conv_packed_bias_floats(p) * 4;
   const vk::SpecConstants spec{p.volume, static_cast<uint32_t>(p.act), p.residual ? 1u : 0u, shared ? f.subgroup_size : 1u,

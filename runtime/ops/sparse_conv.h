@@ -28,9 +28,19 @@ struct SparseConvParams {
   SparseConvTile tile;
   bool shared_weights = true;
   bool identity = false;  // volume 1 on the same rows (a per-row linear layer): nbr unused
+  bool texel = true;      // read input rows and weights through texel buffers when they fit
 };
 
 SparseConvTile sparse_conv_tile(const SparseConvParams& p);
+
+// Whether record_sparse_conv reads the input rows and weights through texel buffers (faster on
+// lavapipe, see docs/lavapipe-performance.md): p.texel, RGBA32F uniform texel buffers on the
+// device, the input binding (`input_bytes` from its offset) and one output block of weights
+// within maxTexelBufferElements, both views at texel-aligned offsets (block boundaries too,
+// when the weights are split over dispatches). Storage buffers otherwise.
+bool sparse_conv_texel_path(const vk::DeviceLimits& limits, const vk::DeviceFeatures& features,
+                            const SparseConvParams& p, uint64_t input_offset, uint64_t input_bytes,
+                            uint64_t weights_offset);
 uint64_t sparse_conv_packed_weight_floats(const SparseConvParams& p);
 uint64_t sparse_conv_packed_bias_floats(const SparseConvParams& p);
 uint64_t sparse_feature_bytes(uint32_t rows, uint32_t channels);  // rows x C4 x 16

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <map>
 #include <random>
@@ -25,6 +26,7 @@ struct SparseCase {
   SparseConvTile tile;
   bool shared = true;
   bool identity = false;  // kernel 1 on the same rows without a map
+  bool texel = true;      // the instantiations below run every case on both read paths
 };
 
 class SparseConvParity : public test::VkTest, public ::testing::WithParamInterface<SparseCase> {};
@@ -66,6 +68,7 @@ TEST_P(SparseConvParity, KernelMapAndConvolutionMatchReference) {
   sp.tile = c.tile;
   sp.shared_weights = c.shared;
   sp.identity = c.identity;
+  sp.texel = c.texel;
   const uint32_t rows_in = uint32_t(in_set.coords.size()), rows_out = uint32_t(out_coords.size());
   auto feats = test::random_floats(size_t(rows_in) * c.cin, 3);
   auto w = test::random_floats(size_t(sp.volume) * c.cin * c.cout, 4, -0.3f, 0.3f);
@@ -115,6 +118,10 @@ TEST_P(SparseConvParity, KernelMapAndConvolutionMatchReference) {
   ASSERT_TRUE(record_kernel_map(g, kp, c.strided ? coarse : coords, t_in, nbr, tcounts).is_ok());
   test::GuardedBuffer gin(g, "in", feats4.size(), feats4.data()), gres(g, "res", res4.size(), res4.data());
   test::GuardedBuffer gw(g, "w", pw.size(), pw.data()), gb(g, "b", pb.size(), pb.data()), gout(g, "out", res4.size());
+  // The path the case asks for is the one that runs (the texel one fits every case here).
+  ASSERT_EQ(sparse_conv_texel_path(test::device().limits(), test::device().features(), sp, gin.view().offset,
+                                   g.tensor_bytes(gin.view().tensor) - gin.view().offset, gw.view().offset),
+            c.texel && test::device().features().texel_rgba32f);
   ASSERT_TRUE(record_sparse_conv(g, sp, gin.view(), nbr, gw.view(), gb.view(), gres.view(), gout.view(), tcounts).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
@@ -137,19 +144,59 @@ TEST_P(SparseConvParity, KernelMapAndConvolutionMatchReference) {
   EXPECT_TRUE(gout.guards_intact(**graph));
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Ops, SparseConvParity,
-    ::testing::Values(SparseCase{3, false, 8, 16, Activation::kRelu, false, {}},       // submanifold
-                      SparseCase{3, false, 16, 16, Activation::kNone, true, {}},       // + residual
-                      SparseCase{3, true, 4, 12, Activation::kNone, false, {}},        // strided 3^3
-                      SparseCase{1, true, 8, 8, Activation::kNone, false, {}},         // corner-child downsample
-                      SparseCase{2, true, 8, 4, Activation::kElu, false, {}},          // kernel 2 stride 2
-                      SparseCase{3, false, 3, 5, Activation::kRelu, false, {}},        // xyz input, odd channels
-                      SparseCase{3, false, 8, 16, Activation::kRelu, true, {1, 4}},    // forced tiles
-                      SparseCase{3, false, 8, 16, Activation::kRelu, true, {4, 1}},
-                      SparseCase{3, false, 8, 16, Activation::kRelu, true, {2, 4}},
-                      SparseCase{3, true, 8, 16, Activation::kRelu, false, {}, false},  // no shuffles
-                      SparseCase{1, false, 16, 20, Activation::kNone, false, {}, true, true}));  // per-row linear
+std::vector<SparseCase> cases(bool texel) {
+  std::vector<SparseCase> v = {SparseCase{3, false, 8, 16, Activation::kRelu, false, {}},       // submanifold
+      SparseCase{3, false, 16, 16, Activation::kNone, true, {}},       // + residual
+      SparseCase{3, true, 4, 12, Activation::kNone, false, {}},        // strided 3^3
+      SparseCase{1, true, 8, 8, Activation::kNone, false, {}},         // corner-child downsample
+      SparseCase{2, true, 8, 4, Activation::kElu, false, {}},          // kernel 2 stride 2
+      SparseCase{3, false, 3, 5, Activation::kRelu, false, {}},        // xyz input, odd channels
+      SparseCase{3, false, 8, 16, Activation::kRelu, true, {1, 4}},    // forced tiles
+      SparseCase{3, false, 8, 16, Activation::kRelu, true, {4, 1}},
+      SparseCase{3, false, 8, 16, Activation::kRelu, true, {2, 4}},
+      SparseCase{3, true, 8, 16, Activation::kRelu, false, {}, false},  // no shuffles
+      SparseCase{1, false, 16, 20, Activation::kNone, false, {}, true, true}};
+  for (SparseCase& c : v) c.texel = texel;
+  return v;
+}
+
+INSTANTIATE_TEST_SUITE_P(Texel, SparseConvParity, ::testing::ValuesIn(cases(true)));
+INSTANTIATE_TEST_SUITE_P(Storage, SparseConvParity, ::testing::ValuesIn(cases(false)));
+
+// The texel path is taken only where it fits; everything else falls back to storage buffers.
+TEST(SparseConvTexelPath, FallsBackWhereTexelViewsDoNotFit) {
+  vk::DeviceLimits lim;
+  lim.max_texel_buffer_elements = 1u << 20;
+  lim.min_texel_offset_alignment = 64;
+  vk::DeviceFeatures f;
+  f.texel_rgba32f = true;
+  SparseConvParams p;
+  p.volume = 27;
+  p.cin = 64;
+  p.cout = 64;
+  p.out_capacity = 1000;
+  const uint64_t in = 1000 * 16 * 16;  // 1000 rows of 16 texels
+  EXPECT_TRUE(sparse_conv_texel_path(lim, f, p, 256, in, 512));
+  SparseConvParams off = p;
+  off.texel = false;
+  EXPECT_FALSE(sparse_conv_texel_path(lim, f, off, 256, in, 512));
+  vk::DeviceFeatures no_texels = f;
+  no_texels.texel_rgba32f = false;
+  EXPECT_FALSE(sparse_conv_texel_path(lim, no_texels, p, 256, in, 512));
+  EXPECT_FALSE(sparse_conv_texel_path(lim, f, p, 16, in, 512));    // misaligned input
+  EXPECT_FALSE(sparse_conv_texel_path(lim, f, p, 256, in, 48));    // misaligned weights
+  EXPECT_FALSE(sparse_conv_texel_path(lim, f, p, 256, in + 4, 512));  // not whole texels
+  vk::DeviceLimits small = lim;
+  small.max_texel_buffer_elements = in / 16 - 1;                   // the input does not fit
+  EXPECT_FALSE(sparse_conv_texel_path(small, f, p, 0, in, 0));
+  // Weights split over dispatches: fine while one block fits and blocks stay aligned.
+  const SparseConvTile t = sparse_conv_tile(p);
+  const uint64_t block_texels = uint64_t(27) * 16 * t.ocv * 4;
+  small.max_texel_buffer_elements = std::max<uint64_t>(block_texels, in / 16);
+  EXPECT_TRUE(sparse_conv_texel_path(small, f, p, 0, in, 0));
+  small.max_texel_buffer_elements = block_texels - 1;              // one block does not fit
+  EXPECT_FALSE(sparse_conv_texel_path(small, f, p, 0, 64, 0));
+}
 
 }  // namespace
 }  // namespace ep::ops

@@ -1,9 +1,16 @@
 // The V4L2 driver against the user-space emulated device linked into this binary (its open/
 // ioctl/mmap/poll answer for /dev/video1x, which do not exist on the machine): format
 // negotiation and conversions, a refused format, timeouts, EAGAIN, unplug and reconnection,
-// broken frames, colour/depth pairing by timestamp, and no project allocations per frame.
+// broken frames, colour/depth pairing by timestamp, no project allocations per frame, and the
+// device's rules for several opens.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <linux/videodev2.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -259,6 +266,132 @@ TEST_F(V4l2, AnExplicitAxisAlignmentIsStampedOnCameraFrames) {
   EXPECT_EQ(f->axis_align(1, 2), -1);
   o.axis_align = *parse_up_option("-y");
   EXPECT_EQ(make_frame_source("v4l2:/dev/video10", o).status().code(), StatusCode::kInvalidArgument);
+}
+
+// Raw V4L2 calls on the emulated node: -1 on failure with errno, like the kernel's.
+int reqbufs(int fd, uint32_t count) {
+  v4l2_requestbuffers r{};
+  r.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  r.memory = V4L2_MEMORY_MMAP;
+  r.count = count;
+  return ::ioctl(fd, VIDIOC_REQBUFS, &r);
+}
+int errno_of(int rc) { return rc < 0 ? errno : 0; }
+
+TEST_F(V4l2, SeveralOpensShareTheFormatAndTheFileThatAllocatesOwnsTheBuffers) {
+  device("path=/dev/video10;formats=YUYV,MJPG;size=64x48;fps=100");
+  const int a = ::open("/dev/video10", O_RDWR | O_NONBLOCK);
+  const int b = ::open("/dev/video10", O_RDWR | O_NONBLOCK);
+  ASSERT_GE(a, 0);
+  ASSERT_GE(b, 0);
+  EXPECT_EQ(ep_v4l2_emu_get("/dev/video10", "files"), 2);
+  // The format is the device's: set through one file, read back through the other.
+  v4l2_format f{};
+  f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  f.fmt.pix.width = 64;
+  f.fmt.pix.height = 48;
+  f.fmt.pix.pixelformat = V4L2_PIX_FMT_MJPEG;
+  ASSERT_EQ(::ioctl(b, VIDIOC_S_FMT, &f), 0);
+  v4l2_format g{};
+  g.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  ASSERT_EQ(::ioctl(a, VIDIOC_G_FMT, &g), 0);
+  EXPECT_EQ(g.fmt.pix.pixelformat, uint32_t(V4L2_PIX_FMT_MJPEG));
+  f.fmt.pix.pixelformat = V4L2_PIX_FMT_YUYV;
+  ASSERT_EQ(::ioctl(a, VIDIOC_S_FMT, &f), 0);
+  ASSERT_EQ(::ioctl(b, VIDIOC_G_FMT, &g), 0);
+  EXPECT_EQ(g.fmt.pix.pixelformat, uint32_t(V4L2_PIX_FMT_YUYV));
+
+  // Priority: the highest file's is the device's, and outranked files may not change it.
+  uint32_t prio = V4L2_PRIORITY_RECORD;
+  ASSERT_EQ(::ioctl(a, VIDIOC_S_PRIORITY, &prio), 0);
+  ASSERT_EQ(::ioctl(b, VIDIOC_G_PRIORITY, &prio), 0);
+  EXPECT_EQ(prio, uint32_t(V4L2_PRIORITY_RECORD));
+  EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_S_FMT, &f)), EBUSY);
+  prio = V4L2_PRIORITY_DEFAULT;
+  EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_S_PRIORITY, &prio)), EBUSY);
+  ASSERT_EQ(::ioctl(a, VIDIOC_S_PRIORITY, &prio), 0);
+
+  // a allocates, so a owns the queue; b's queue calls are refused, REQBUFS 0 included.
+  ASSERT_EQ(reqbufs(a, 2), 0);
+  EXPECT_EQ(errno_of(reqbufs(b, 2)), EBUSY);
+  EXPECT_EQ(errno_of(reqbufs(b, 0)), EBUSY);
+  EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_S_FMT, &f)), EBUSY);  // the buffers fix the format for everyone
+  for (uint32_t i = 0; i < 2; ++i) {
+    v4l2_buffer buf{};
+    buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    buf.memory = V4L2_MEMORY_MMAP;
+    buf.index = i;
+    ASSERT_EQ(::ioctl(b, VIDIOC_QUERYBUF, &buf), 0);  // looking is allowed
+    EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_QBUF, &buf)), EBUSY);
+    ASSERT_EQ(::ioctl(a, VIDIOC_QBUF, &buf), 0);
+  }
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_STREAMON, &type)), EBUSY);
+  ASSERT_EQ(::ioctl(a, VIDIOC_STREAMON, &type), 0);
+  // b's poll sees the queue's frames, as on a kernel queue, but only a may dequeue them.
+  pollfd p{b, POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 2000), 1);
+  v4l2_buffer buf{};
+  buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  buf.memory = V4L2_MEMORY_MMAP;
+  EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_DQBUF, &buf)), EBUSY);
+  EXPECT_EQ(::ioctl(a, VIDIOC_DQBUF, &buf), 0);
+  EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_STREAMOFF, &type)), EBUSY);
+
+  // Closing the owner stops the stream and frees its buffers: b may allocate.
+  ::close(a);
+  EXPECT_EQ(ep_v4l2_emu_get("/dev/video10", "streaming"), 0);
+  EXPECT_EQ(ep_v4l2_emu_get("/dev/video10", "files"), 1);
+  EXPECT_EQ(reqbufs(b, 2), 0);
+  // REQBUFS 0 lets go too: a new file takes the queue.
+  const int c = ::open("/dev/video10", O_RDWR | O_NONBLOCK);
+  ASSERT_GE(c, 0);
+  EXPECT_EQ(errno_of(reqbufs(c, 2)), EBUSY);
+  EXPECT_EQ(reqbufs(b, 0), 0);
+  EXPECT_EQ(reqbufs(c, 2), 0);
+  ::close(c);
+
+  // The file table is fixed: past it, open says EMFILE.
+  int fds[200];
+  int n = 0;
+  while (n < 200 && (fds[n] = ::open("/dev/video10", O_RDWR)) >= 0) ++n;
+  EXPECT_LT(n, 200);
+  EXPECT_GE(n, 100);  // v4l2-compliance wants 100 at once
+  EXPECT_EQ(errno, EMFILE);
+  while (n > 0) ::close(fds[--n]);
+  ::close(b);
+  EXPECT_EQ(ep_v4l2_emu_get("/dev/video10", "files"), 0);
+}
+
+TEST_F(V4l2, EveryFileOpenAcrossAnUnplugStaysDeadAndANewOpenStartsClean) {
+  device("path=/dev/video10;formats=YUYV;size=64x48;fps=100");
+  const int a = ::open("/dev/video10", O_RDWR | O_NONBLOCK);
+  const int b = ::open("/dev/video10", O_RDWR | O_NONBLOCK);
+  ASSERT_GE(a, 0);
+  ASSERT_GE(b, 0);
+  ASSERT_EQ(reqbufs(a, 2), 0);
+  ep_v4l2_emu_set("/dev/video10", "unplug", 1);
+  pollfd p[2] = {{a, POLLIN, 0}, {b, POLLIN, 0}};
+  ASSERT_EQ(::poll(p, 2, 1000), 2);
+  EXPECT_TRUE(p[0].revents & POLLHUP);
+  EXPECT_TRUE(p[1].revents & POLLHUP);
+  EXPECT_EQ(::open("/dev/video10", O_RDWR), -1);
+  EXPECT_EQ(errno, ENOENT);
+  ep_v4l2_emu_set("/dev/video10", "unplug", 0);
+  v4l2_capability cap{};
+  EXPECT_EQ(errno_of(::ioctl(a, VIDIOC_QUERYCAP, &cap)), ENODEV);
+  EXPECT_EQ(errno_of(::ioctl(b, VIDIOC_QUERYCAP, &cap)), ENODEV);
+  // The old owner's buffers went with the device: a new file allocates at once.
+  const int c = ::open("/dev/video10", O_RDWR | O_NONBLOCK);
+  ASSERT_GE(c, 0);
+  EXPECT_EQ(::ioctl(c, VIDIOC_QUERYCAP, &cap), 0);
+  EXPECT_EQ(reqbufs(c, 2), 0);
+  ::close(a);  // closing a dead former owner leaves the new owner alone
+  EXPECT_EQ(errno_of(reqbufs(b, 2)), ENODEV);
+  EXPECT_EQ(reqbufs(c, 0), 0);
+  ::close(b);
+  ::close(c);
+  EXPECT_EQ(ep_v4l2_emu_get("/dev/video10", "files"), 0);
 }
 
 TEST_F(V4l2, ListsEmulatedNodesThroughTheSeam) {

@@ -1,6 +1,6 @@
 // v4l2-compliance (Debian v4l-utils) run against the emulated device through LD_PRELOAD, with
-// streaming tests. The emulator allows one open at a time, so exactly these three tests are
-// accepted as failures; any other failure (or a pass count that drops) fails this test.
+// streaming tests, the multiple-open ones (a second open, priorities, 100 opens at once, and
+// buffers owned by one file) included. Every test must pass: any failure fails this test.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -46,13 +46,10 @@ void check(const std::string& spec, const std::string& dev) {
   ASSERT_EQ(std::system("command -v v4l2-compliance > /dev/null 2>&1"), 0) << "v4l2-compliance not installed";
   const Result r = run_compliance(spec, dev);
   ASSERT_GT(r.total, 0) << r.output;
-  const std::set<std::string> accepted = {"test second " + dev + " open", "test for unlimited opens",
-                                          "test VIDIOC_REQBUFS/CREATE_BUFS/QUERYBUF"};
-  EXPECT_EQ(r.failures, accepted) << r.output;
-  EXPECT_EQ(r.failed, 3) << r.output;
-  EXPECT_EQ(r.succeeded, r.total - 3);
-  std::printf("v4l2-compliance on %s: %d of %d passed (accepted failures: the 3 that need multiple opens)\n",
-              dev.c_str(), r.succeeded, r.total);
+  EXPECT_TRUE(r.failures.empty()) << r.output;
+  EXPECT_EQ(r.failed, 0) << r.output;
+  EXPECT_EQ(r.succeeded, r.total);
+  std::printf("v4l2-compliance on %s: %d of %d passed\n", dev.c_str(), r.succeeded, r.total);
 }
 
 TEST(V4l2Compliance, ColourDeviceWithYuyvAndMjpeg) {

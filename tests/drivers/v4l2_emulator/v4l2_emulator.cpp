@@ -1,5 +1,7 @@
 // User-space V4L2 capture devices (see v4l2_emulator.h). Written for tests: simple locking
 // (one mutex), fixed tables, and exactly the ioctls a capture driver and v4l2-compliance use.
+// Like a vb2-based kernel driver, a device may be open many times: formats are shared by all
+// files, and the file that allocates buffers owns the queue until it frees them or closes.
 #include "v4l2_emulator.h"
 
 #include <dlfcn.h>
@@ -39,11 +41,23 @@ namespace {
 constexpr int kMaxDevices = 8;
 constexpr int kMaxBuffers = 32;
 constexpr int kMaxFormats = 8;
+constexpr int kMaxFiles = 128;  // opens per device; v4l2-compliance holds 100 at once, more get EMFILE
+constexpr int kNoOwner = -1;
 
 struct Buffer {
   bool queued = false, done = false;
   uint32_t bytesused = 0, sequence = 0, flags = 0;
   timeval timestamp{};
+  size_t offset = 0, span = 0;  // place in the memfd (the mmap offset) and page-rounded size
+  uint32_t length = 0;          // as reported: CREATE_BUFS may ask for more than the format needs
+};
+
+// One open() of a device. Each has its own socketpair, so poll on any file of the device sees
+// the queue's state: every live file's socket holds one byte per buffer ready to dequeue.
+struct File {
+  int app_fd = -1, peer_fd = -1;  // app_fd < 0: a free slot
+  int priority = V4L2_PRIORITY_DEFAULT;
+  bool dead = false;  // opened before an unplug: ENODEV for good, even once the device is back
 };
 
 // Plain data only: the table is usable before any constructor has run (a preloaded library can
@@ -61,9 +75,12 @@ struct Device {
   size_t jpeg_size = 0;
   // Negotiated format.
   uint32_t fourcc = 0, bpl = 0, sizeimage = 0;
-  // Open file.
-  int app_fd = -1, peer_fd = -1, memfd = -1;
-  size_t buf_size = 0;
+  // Open files, and the queue shared by them.
+  File files[kMaxFiles];
+  int files_end = 0;  // one past the highest slot in use: bounds the fd look-ups
+  int owner = kNoOwner;
+  int memfd = -1;
+  size_t mem_size = 0;
   uint32_t n_buffers = 0;
   Buffer bufs[kMaxBuffers];
   uint32_t queue[kMaxBuffers];
@@ -72,8 +89,7 @@ struct Device {
   uint32_t d_head = 0, d_count = 0;
   bool streaming = false;
   uint32_t sequence = 0;
-  void* mapped[kMaxBuffers * 2] = {};  // live mmap()s of this device's buffers (REQBUFS 0 is EBUSY)
-  int priority = V4L2_PRIORITY_DEFAULT;
+  void* mapped[kMaxBuffers * 4] = {};  // live mmap()s of this device's buffers (REQBUFS 0 is EBUSY)
   timespec next_due{};
   // Faults and counters.
   bool unplugged = false, paused = false;
@@ -125,32 +141,93 @@ Device* find_path(const char* path) {
     if (d.used && std::strcmp(d.path, path) == 0) return &d;
   return nullptr;
 }
-Device* find_fd(int fd) {
+// The device and file an application fd belongs to (dead files included).
+Device* find_fd(int fd, File** file = nullptr) {
   if (fd < 0) return nullptr;
-  for (Device& d : g_devices)
-    if (d.used && d.app_fd == fd) return &d;
+  for (Device& d : g_devices) {
+    if (!d.used) continue;
+    for (int i = 0; i < d.files_end; ++i)
+      if (d.files[i].app_fd == fd) {
+        if (file) *file = &d.files[i];
+        return &d;
+      }
+  }
   return nullptr;
 }
 
+bool live(const File& f) { return f.app_fd >= 0 && !f.dead; }
+int slot_of(const Device& d, const File& f) { return int(&f - d.files); }
+
+void close_real(int fd) {
+  REAL(close, int (*)(int));
+  if (fd >= 0) real_close(fd);
+}
+
+// Readiness bytes: every live file's socket holds one per buffer waiting in the done queue.
+void write_ready(int peer_fd, uint32_t n) {
+  REAL(write, ssize_t (*)(int, const void*, size_t));
+  const char bytes[kMaxBuffers] = {};
+  if (peer_fd >= 0 && n > 0) (void)real_write(peer_fd, bytes, n <= kMaxBuffers ? n : kMaxBuffers);
+}
+void notify_files(Device& d) {
+  for (int i = 0; i < d.files_end; ++i)
+    if (live(d.files[i])) write_ready(d.files[i].peer_fd, 1);
+}
+void consume_files(Device& d) {
+  char byte;
+  for (int i = 0; i < d.files_end; ++i)
+    if (live(d.files[i])) (void)recv(d.files[i].app_fd, &byte, 1, MSG_DONTWAIT);
+}
+void drain_files(Device& d) {
+  char sink[64];
+  for (int i = 0; i < d.files_end; ++i)
+    if (live(d.files[i]))
+      while (recv(d.files[i].app_fd, sink, sizeof sink, MSG_DONTWAIT) > 0) {
+      }
+}
+
+void stop_streaming(Device& d) {
+  d.streaming = false;
+  d.q_head = d.q_count = d.d_head = d.d_count = 0;
+  for (uint32_t i = 0; i < d.n_buffers; ++i) d.bufs[i].queued = d.bufs[i].done = false;
+  drain_files(d);
+}
+
+// Frees the queue's buffers; the queue has no owner afterwards.
 void release_buffers(Device& d) {
-  if (d.memfd >= 0) {
-    REAL(close, int (*)(int));
-    real_close(d.memfd);
-  }
+  close_real(d.memfd);
   d.memfd = -1;
+  d.mem_size = 0;
   d.n_buffers = 0;
   d.q_head = d.q_count = d.d_head = d.d_count = 0;
   for (Buffer& b : d.bufs) b = Buffer{};
+  d.owner = kNoOwner;
+  drain_files(d);
 }
 
-void close_device_file(Device& d) {
-  REAL(close, int (*)(int));
-  d.streaming = false;
+// The owner going away stops the stream and frees the buffers; mappings stay valid (the memfd
+// lives on in them), as a kernel driver's orphaned buffers do.
+void release_queue(Device& d) {
+  stop_streaming(d);
   release_buffers(d);
-  for (void*& m : d.mapped) m = nullptr;  // the mappings outlive the file, as with a kernel driver
-  if (d.peer_fd >= 0) real_close(d.peer_fd);
-  d.peer_fd = -1;
-  d.app_fd = -1;  // the application closes its own end
+  for (void*& m : d.mapped) m = nullptr;
+}
+
+void close_file(Device& d, File& f) {
+  if (d.owner == slot_of(d, f)) release_queue(d);
+  close_real(f.peer_fd);
+  f = File{};  // the application closes its own end
+  while (d.files_end > 0 && d.files[d.files_end - 1].app_fd < 0) --d.files_end;
+}
+
+// Device reconfigured or removed: its files are forgotten (their fds become plain sockets).
+void forget_files(Device& d) {
+  release_queue(d);
+  for (File& f : d.files) {
+    close_real(f.peer_fd);
+    f = File{};
+  }
+  d.files_end = 0;
 }
 
 int parse_spec(const char* spec) {
@@ -207,7 +284,7 @@ int parse_spec(const char* spec) {
   Lock lock;
   Device* slot = find_path(d.path);
   if (slot) {
-    close_device_file(*slot);
+    forget_files(*slot);
     std::free(slot->jpeg);
   }
   if (!slot)
@@ -296,12 +373,12 @@ void produce(Device& d, const timespec& now) {
   d.q_head = (d.q_head + 1) % kMaxBuffers;
   --d.q_count;
   REAL(mmap, void* (*)(void*, size_t, int, int, int, off_t));
-  void* p = real_mmap(nullptr, d.buf_size, PROT_READ | PROT_WRITE, MAP_SHARED, d.memfd, off_t(index * d.buf_size));
   Buffer& b = d.bufs[index];
+  void* p = real_mmap(nullptr, b.span, PROT_READ | PROT_WRITE, MAP_SHARED, d.memfd, off_t(b.offset));
   if (p != MAP_FAILED) {
     fill(d, index, static_cast<uint8_t*>(p));
     REAL(munmap, int (*)(void*, size_t));
-    real_munmap(p, d.buf_size);
+    real_munmap(p, b.span);
   }
   b.flags = 0;
   if (d.corrupt_next > 0) {
@@ -323,9 +400,7 @@ void produce(Device& d, const timespec& now) {
   d.done[(d.d_head + d.d_count) % kMaxBuffers] = index;
   ++d.d_count;
   ++d.frames;
-  const char byte = 1;
-  REAL(write, ssize_t (*)(int, const void*, size_t));
-  (void)real_write(d.peer_fd, &byte, 1);
+  notify_files(d);
   d.next_due = now;
   add_ms(&d.next_due, 1000 / long(d.fps) + d.delay_ms);
 }
@@ -400,10 +475,10 @@ void fill_buffer(const Device& d, uint32_t i, v4l2_buffer* b) {
   b->type = type;
   b->memory = V4L2_MEMORY_MMAP;
   b->index = i;
-  b->length = d.sizeimage;
-  b->m.offset = uint32_t(i * d.buf_size);
-  b->field = V4L2_FIELD_NONE;
   const Buffer& x = d.bufs[i];
+  b->length = x.length;
+  b->m.offset = uint32_t(x.offset);
+  b->field = V4L2_FIELD_NONE;
   b->flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | V4L2_BUF_FLAG_TSTAMP_SRC_EOF | x.flags;
   if (x.queued) b->flags |= V4L2_BUF_FLAG_QUEUED;
   if (x.done) b->flags |= V4L2_BUF_FLAG_DONE;
@@ -417,9 +492,55 @@ int fail(int e) {
   return -1;
 }
 
-int device_ioctl(Device& d, unsigned long request, void* arg) {
-  if (d.unplugged) return fail(ENODEV);
+int max_priority(const Device& d) {
+  int p = V4L2_PRIORITY_UNSET;
+  for (int i = 0; i < d.files_end; ++i)
+    if (live(d.files[i]) && d.files[i].priority > p) p = d.files[i].priority;
+  return p;
+}
+
+// Another file holds the queue's buffers: its queue ioctls are not this file's to make.
+bool busy(const Device& d, const File& f) { return d.owner != kNoOwner && d.owner != slot_of(d, f); }
+
+// The ioctls the V4L2 core refuses (EBUSY) to a file whose priority another file outranks.
+bool priority_checked(unsigned long request) {
+  switch (request) {
+    case VIDIOC_S_FMT:
+    case VIDIOC_S_PARM:
+    case VIDIOC_S_INPUT:
+    case VIDIOC_S_PRIORITY:
+    case VIDIOC_REQBUFS:
+    case VIDIOC_CREATE_BUFS:
+    case VIDIOC_STREAMON:
+    case VIDIOC_STREAMOFF:
+      return true;
+    default:
+      return false;
+  }
+}
+
+// Appends n buffers of `length` bytes to the memfd; false (nothing added) when out of memory.
+bool add_buffers(Device& d, uint32_t n, uint32_t length) {
+  const size_t page = size_t(sysconf(_SC_PAGESIZE));
+  const size_t span = (size_t(length) + page - 1) / page * page;
+  if (d.memfd < 0) d.memfd = memfd_create("ep_v4l2_emu", MFD_CLOEXEC);
+  if (d.memfd < 0 || ftruncate(d.memfd, off_t(d.mem_size + span * n)) != 0) return false;
+  for (uint32_t k = 0; k < n; ++k) {
+    Buffer& b = d.bufs[d.n_buffers + k];
+    b = Buffer{};
+    b.offset = d.mem_size + span * k;
+    b.span = span;
+    b.length = length;
+  }
+  d.mem_size += span * n;
+  d.n_buffers += n;
+  return true;
+}
+
+int device_ioctl(Device& d, File& f, unsigned long request, void* arg) {
+  if (d.unplugged || f.dead) return fail(ENODEV);
   if (!arg) return fail(_IOC_DIR(request) == _IOC_NONE ? ENOTTY : EFAULT);
+  if (priority_checked(request) && f.priority < max_priority(d)) return fail(EBUSY);
   switch (request) {
     case VIDIOC_QUERYCAP: {
       auto* c = static_cast<v4l2_capability*>(arg);
@@ -518,44 +639,54 @@ int device_ioctl(Device& d, unsigned long request, void* arg) {
       return 0;
     case VIDIOC_S_INPUT:
       return *static_cast<int*>(arg) == 0 ? 0 : fail(EINVAL);
-    case VIDIOC_G_PRIORITY:
-      *static_cast<uint32_t*>(arg) = uint32_t(d.priority);
+    case VIDIOC_G_PRIORITY:  // the device's: the highest of its files'
+      *static_cast<uint32_t*>(arg) = uint32_t(max_priority(d));
       return 0;
     case VIDIOC_S_PRIORITY: {
       const uint32_t p = *static_cast<uint32_t*>(arg);
-      if (p > V4L2_PRIORITY_RECORD) return fail(EINVAL);
-      d.priority = p == V4L2_PRIORITY_UNSET ? int(V4L2_PRIORITY_DEFAULT) : int(p);
+      if (p != V4L2_PRIORITY_BACKGROUND && p != V4L2_PRIORITY_INTERACTIVE && p != V4L2_PRIORITY_RECORD)
+        return fail(EINVAL);
+      f.priority = int(p);
       return 0;
     }
     case VIDIOC_REQBUFS: {
       auto* r = static_cast<v4l2_requestbuffers*>(arg);
-      if (r->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || r->memory != V4L2_MEMORY_MMAP) return fail(EINVAL);
-      if (d.streaming && r->count) return fail(EBUSY);
-      for (void* m : d.mapped)
-        if (m) return fail(EBUSY);  // buffers still mapped cannot be freed
       std::memset(r->reserved, 0, sizeof r->reserved);
       r->capabilities = V4L2_BUF_CAP_SUPPORTS_MMAP;
       r->flags = 0;
-      d.streaming = false;
+      if (r->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || r->memory != V4L2_MEMORY_MMAP) return fail(EINVAL);
+      if (busy(d, f) || d.streaming) return fail(EBUSY);  // count 0 included, as vb2 answers
+      for (void* m : d.mapped)
+        if (m) return fail(EBUSY);  // buffers still mapped cannot be freed
       release_buffers(d);
-      // Drain any readiness bytes left from an earlier stream.
-      char sink[64];
-      while (recv(d.app_fd, sink, sizeof sink, MSG_DONTWAIT) > 0) {
-      }
-      if (r->count == 0) return 0;
+      if (r->count == 0) return 0;  // and the queue has no owner any more
       const uint32_t n = r->count > d.buffers_max ? d.buffers_max : (r->count < 2 ? 2 : r->count);
-      const size_t page = size_t(sysconf(_SC_PAGESIZE));
-      d.buf_size = (d.sizeimage + page - 1) / page * page;
-      d.memfd = memfd_create("ep_v4l2_emu", MFD_CLOEXEC);
-      if (d.memfd < 0 || ftruncate(d.memfd, off_t(d.buf_size * n)) != 0) {
+      if (!add_buffers(d, n, d.sizeimage)) {
         release_buffers(d);
         return fail(ENOMEM);
       }
-      d.n_buffers = n;
+      d.owner = slot_of(d, f);
       r->count = n;
       return 0;
     }
-    case VIDIOC_QUERYBUF: {
+    case VIDIOC_CREATE_BUFS: {
+      auto* c = static_cast<v4l2_create_buffers*>(arg);
+      std::memset(c->reserved, 0, sizeof c->reserved);
+      c->capabilities = V4L2_BUF_CAP_SUPPORTS_MMAP;
+      c->flags = 0;
+      c->index = d.n_buffers;
+      if (c->memory != V4L2_MEMORY_MMAP || c->format.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return fail(EINVAL);
+      if (c->count == 0) return 0;  // only checks the memory and type
+      if (busy(d, f)) return fail(EBUSY);
+      if (c->format.fmt.pix.sizeimage < d.sizeimage) return fail(EINVAL);  // too small for the format
+      if (d.n_buffers >= d.buffers_max) return fail(ENOBUFS);
+      const uint32_t room = d.buffers_max - d.n_buffers, n = c->count < room ? c->count : room;
+      if (!add_buffers(d, n, c->format.fmt.pix.sizeimage)) return fail(ENOMEM);
+      d.owner = slot_of(d, f);
+      c->count = n;
+      return 0;
+    }
+    case VIDIOC_QUERYBUF: {  // any file may look at (and map) the buffers
       auto* b = static_cast<v4l2_buffer*>(arg);
       if (b->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b->index >= d.n_buffers) return fail(EINVAL);
       fill_buffer(d, b->index, b);
@@ -563,6 +694,7 @@ int device_ioctl(Device& d, unsigned long request, void* arg) {
     }
     case VIDIOC_QBUF: {
       auto* b = static_cast<v4l2_buffer*>(arg);
+      if (busy(d, f)) return fail(EBUSY);
       if (b->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b->memory != V4L2_MEMORY_MMAP || b->index >= d.n_buffers)
         return fail(EINVAL);
       Buffer& x = d.bufs[b->index];
@@ -576,22 +708,24 @@ int device_ioctl(Device& d, unsigned long request, void* arg) {
     }
     case VIDIOC_DQBUF: {
       auto* b = static_cast<v4l2_buffer*>(arg);
+      if (busy(d, f)) return fail(EBUSY);
       if (b->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b->memory != V4L2_MEMORY_MMAP) return fail(EINVAL);
       if (!d.streaming) return fail(EINVAL);
       if (d.d_count == 0) {
-        const bool nonblocking = fcntl(d.app_fd, F_GETFL) & O_NONBLOCK;
+        const int fd = f.app_fd;
+        const bool nonblocking = fcntl(fd, F_GETFL) & O_NONBLOCK;
         if (nonblocking) return fail(EAGAIN);
-        // Blocking: wait for the readiness byte without holding the device lock.
-        const int fd = d.app_fd;
+        // Blocking: wait for a readiness byte without holding the device lock.
         pthread_mutex_unlock(&g_mutex);
         pollfd p{fd, POLLIN, 0};
         poll(&p, 1, 5000);
         pthread_mutex_lock(&g_mutex);
-        if (d.unplugged) return fail(ENODEV);
-        if (d.d_count == 0) return fail(EAGAIN);
+        if (f.app_fd != fd) return fail(EBADF);  // closed meanwhile
+        if (d.unplugged || f.dead) return fail(ENODEV);
+        if (busy(d, f)) return fail(EBUSY);
+        if (!d.streaming || d.d_count == 0) return fail(EAGAIN);
       }
-      char byte;
-      (void)recv(d.app_fd, &byte, 1, MSG_DONTWAIT);
+      consume_files(d);
       const uint32_t i = d.done[d.d_head];
       d.d_head = (d.d_head + 1) % kMaxBuffers;
       --d.d_count;
@@ -602,6 +736,7 @@ int device_ioctl(Device& d, unsigned long request, void* arg) {
     case VIDIOC_STREAMON:
     case VIDIOC_STREAMOFF: {
       const int type = *static_cast<int*>(arg);
+      if (busy(d, f)) return fail(EBUSY);
       if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return fail(EINVAL);
       if (request == VIDIOC_STREAMON) {
         if (!d.n_buffers) return fail(EINVAL);
@@ -613,12 +748,7 @@ int device_ioctl(Device& d, unsigned long request, void* arg) {
         }
         return 0;
       }
-      d.streaming = false;
-      d.q_head = d.q_count = d.d_head = d.d_count = 0;
-      for (uint32_t i = 0; i < d.n_buffers; ++i) d.bufs[i].queued = d.bufs[i].done = false;
-      char sink[64];
-      while (recv(d.app_fd, sink, sizeof sink, MSG_DONTWAIT) > 0) {
-      }
+      stop_streaming(d);
       return 0;
     }
     default:
@@ -629,14 +759,21 @@ int device_ioctl(Device& d, unsigned long request, void* arg) {
 // ---------------------------------------------------------------- file operations
 int open_device(Device& d, int flags) {
   if (d.unplugged) return fail(ENOENT);
-  if (d.app_fd >= 0) return fail(EBUSY);  // one open at a time
+  File* f = nullptr;
+  for (File& x : d.files)
+    if (x.app_fd < 0) {
+      f = &x;
+      break;
+    }
+  if (!f) return fail(EMFILE);  // the fixed file table is full
   int sv[2];
   if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0) return -1;
   if (flags & O_NONBLOCK) fcntl(sv[0], F_SETFL, O_NONBLOCK);
-  d.app_fd = sv[0];
-  d.peer_fd = sv[1];
-  d.priority = V4L2_PRIORITY_DEFAULT;
-  set_format(d, d.fourcc ? d.fourcc : d.formats[0]);
+  *f = File{};
+  f->app_fd = sv[0];
+  f->peer_fd = sv[1];
+  if (slot_of(d, *f) >= d.files_end) d.files_end = slot_of(d, *f) + 1;
+  write_ready(f->peer_fd, d.d_count);  // a file opened mid-stream sees the buffers already waiting
   ++d.opens;
   return sv[0];
 }
@@ -710,7 +847,7 @@ extern "C" int ep_v4l2_emu_configure(const char* spec) {
 extern "C" void ep_v4l2_emu_reset(void) {
   Lock lock;
   for (Device& d : g_devices) {
-    if (d.used) close_device_file(d);
+    if (d.used) forget_files(d);
     std::free(d.jpeg);
     d = Device{};
   }
@@ -725,16 +862,16 @@ extern "C" int ep_v4l2_emu_set(const char* path, const char* key, long value) {
   if (k == "unplug") {
     const bool was = d->unplugged;
     d->unplugged = value != 0;
-    if (d->unplugged && !was && d->peer_fd >= 0) {
-      REAL(close, int (*)(int));
-      real_close(d->peer_fd);  // the application's end now reports POLLHUP
-      d->peer_fd = -1;
+    if (d->unplugged && !was) {
+      for (int i = 0; i < d->files_end; ++i) {
+        close_real(d->files[i].peer_fd);  // every open file now reports POLLHUP
+        d->files[i].peer_fd = -1;
+      }
       d->streaming = false;
     }
     if (!d->unplugged && was) {
-      release_buffers(*d);
-      for (void*& m : d->mapped) m = nullptr;
-      d->app_fd = -1;  // a new open gets a new file; the old fd stays dead
+      release_queue(*d);
+      for (int i = 0; i < d->files_end; ++i) d->files[i].dead = true;  // old fds stay dead; new opens work
     }
   } else if (k == "pause") d->paused = value != 0;
   else if (k == "delay_ms") d->delay_ms = value;
@@ -754,6 +891,11 @@ extern "C" long ep_v4l2_emu_get(const char* path, const char* key) {
   if (k == "frames") return d->frames;
   if (k == "opens") return d->opens;
   if (k == "streaming") return d->streaming;
+  if (k == "files") {
+    long n = 0;
+    for (int i = 0; i < d->files_end; ++i) n += live(d->files[i]);
+    return n;
+  }
   return -1;
 }
 
@@ -857,7 +999,8 @@ FILE* fopen64(const char* path, const char* mode) {
 int close(int fd) {
   {
     Lock lock;
-    if (Device* d = find_fd(fd)) close_device_file(*d);
+    File* f = nullptr;
+    if (Device* d = find_fd(fd, &f)) close_file(*d, *f);
   }
   REAL(close, int (*)(int));
   return real_close(fd);
@@ -870,8 +1013,8 @@ int ioctl(int fd, unsigned long request, ...) {
   va_end(ap);
   {
     Lock lock;
-    if (Device* d = find_fd(fd)) return device_ioctl(*d, request, arg);
-    // An fd of a device that was unplugged while open.
+    File* f = nullptr;
+    if (Device* d = find_fd(fd, &f)) return device_ioctl(*d, *f, request, arg);
   }
   REAL(ioctl, int (*)(int, unsigned long, ...));
   return real_ioctl(fd, request, arg);
@@ -882,13 +1025,17 @@ void* mmap(void* addr, size_t length, int prot, int flags, int fd, off_t offset)
   int memfd = -1;
   {
     Lock lock;
-    if (Device* d = find_fd(fd)) {
-      if (d->unplugged) {
+    File* f = nullptr;
+    if (Device* d = find_fd(fd, &f)) {
+      if (d->unplugged || f->dead) {
         errno = ENODEV;
         return MAP_FAILED;
       }
-      if (!(flags & MAP_SHARED) || d->buf_size == 0 || offset < 0 || size_t(offset) % d->buf_size != 0 ||
-          size_t(offset) / d->buf_size >= d->n_buffers || length == 0 || length > d->buf_size) {
+      // Any file of the device may map a buffer, by the offset QUERYBUF gives.
+      const Buffer* b = nullptr;
+      for (uint32_t i = 0; i < d->n_buffers; ++i)
+        if (offset >= 0 && d->bufs[i].offset == size_t(offset)) b = &d->bufs[i];
+      if (!(flags & MAP_SHARED) || !b || length == 0 || length > b->span) {
         errno = EINVAL;
         return MAP_FAILED;
       }
@@ -924,8 +1071,9 @@ int munmap(void* addr, size_t length) {
 ssize_t read(int fd, void* buf, size_t n) {
   {
     Lock lock;
-    if (Device* d = find_fd(fd)) {
-      errno = d->unplugged ? ENODEV : EINVAL;
+    File* f = nullptr;
+    if (Device* d = find_fd(fd, &f)) {
+      errno = d->unplugged || f->dead ? ENODEV : EINVAL;
       return -1;
     }
   }
@@ -935,8 +1083,9 @@ ssize_t read(int fd, void* buf, size_t n) {
 ssize_t write(int fd, const void* buf, size_t n) {
   {
     Lock lock;
-    if (Device* d = find_fd(fd)) {
-      errno = d->unplugged ? ENODEV : EINVAL;
+    File* f = nullptr;
+    if (Device* d = find_fd(fd, &f)) {
+      errno = d->unplugged || f->dead ? ENODEV : EINVAL;
       return -1;
     }
   }

@@ -7,9 +7,17 @@
 //                 refuse=MJPG;jpeg=/path/frame.jpg;card=Emulated camera;minor=0"
 // Several specs in EP_V4L2_EMU are separated by '|'.
 //
-// Readiness goes through a real socketpair, so poll/select/epoll work natively: one byte per
-// filled buffer; an unplug closes the device's end, which the application sees as POLLHUP,
-// and every ioctl then fails with ENODEV. Buffers live in one memfd.
+// A node may be open many times (up to 128 files; then EMFILE), as a kernel node can: formats,
+// parameters and priorities follow the V4L2 core's rules across files, and the file that
+// allocates buffers (REQBUFS, CREATE_BUFS) owns the queue: the others' REQBUFS/CREATE_BUFS/
+// QBUF/DQBUF/STREAMON/STREAMOFF fail with EBUSY until the owner frees them (REQBUFS 0) or
+// closes (which stops the stream and frees the buffers; existing mappings stay valid).
+//
+// Readiness goes through a real socketpair per file, so poll/select/epoll work natively: each
+// file's socket holds one byte per buffer waiting to be dequeued (non-owners see them too, as
+// on a kernel queue); an unplug closes the device's ends, which every file sees as POLLHUP,
+// and every ioctl then fails with ENODEV; files opened before an unplug stay dead after the
+// device comes back. Buffers live in one memfd.
 #pragma once
 
 #ifdef __cplusplus
@@ -26,7 +34,7 @@ void ep_v4l2_emu_reset(void);  // removes every device (closes their fds)
 //   "corrupt_next" N: the next N frames carry V4L2_BUF_FLAG_ERROR.
 //   "short_next" N: the next N frames have half their bytes.
 //   "timestamp_offset_us" N: added to every timestamp (to skew a colour/depth pair).
-// Read-only: "frames" (filled so far), "opens", "streaming".
+// Read-only: "frames" (filled so far), "opens" (ever), "files" (open now), "streaming".
 int ep_v4l2_emu_set(const char* path, const char* key, long value);
 long ep_v4l2_emu_get(const char* path, const char* key);
 

@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 SOURCE = "synthetic:?frames=100000&width=160&height=120"
@@ -84,22 +85,31 @@ def run_multiview(embodied, model, tmp, env):
     out = os.path.join(tmp, "multiview.jsonl")
     proc = subprocess.Popen([embodied, "run", "--model", model, "--source", SOURCE, "--out", out, "--mode", "multiview",
                              "--window", "4"], env=env, stderr=subprocess.PIPE, text=True)
-    time.sleep(8)
+    # The start line comes after the signal handlers are installed; then let a few views in.
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    end = time.monotonic() + 300
+    while not any(" mode, device " in l for l in lines) and proc.poll() is None and time.monotonic() < end:
+        time.sleep(0.1)
+    time.sleep(3)
     if proc.poll() is not None:
-        return f"multiview: ended before the signal (exit {proc.returncode})"
+        return f"multiview: ended before the signal (exit {proc.returncode})\n{''.join(lines)}"
     proc.send_signal(signal.SIGINT)
     try:
-        _, err = proc.communicate(timeout=180)
+        proc.wait(timeout=180)
+        reader.join(timeout=10)
+        err = "".join(lines)
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.communicate()
         return "multiview: did not stop within 180 s of the signal"
     if proc.returncode != 0:
         return f"multiview: exit {proc.returncode}\n{err}"
-    lines = [json.loads(l) for l in open(out).read().splitlines()]
-    if len(lines) != 1 or "boxes" not in lines[0]:
-        return f"multiview: {len(lines)} answers after SIGINT, one expected\n{err}"
-    print(f"multiview: SIGINT after some views, one answer of frame {lines[0]['frame']}")
+    answers = [json.loads(l) for l in open(out).read().splitlines()]
+    if len(answers) != 1 or "boxes" not in answers[0]:
+        return f"multiview: {len(answers)} answers after SIGINT, one expected\n{err}"
+    print(f"multiview: SIGINT after some views, one answer of frame {answers[0]['frame']}")
     return None
 
 

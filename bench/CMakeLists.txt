@@ -11,6 +11,10 @@ target_link_libraries(bench_conv2d PRIVATE ep_bench_support)
 add_executable(bench_sparse_conv bench_sparse_conv.cpp)
 target_link_libraries(bench_sparse_conv PRIVATE ep_bench_support)
 
+# Dense 3D convolution at occupancy-neck shapes, texel and storage-buffer input reads.
+add_executable(bench_conv3d bench_conv3d.cpp)
+target_link_libraries(bench_conv3d PRIVATE ep_bench_support)
+
 # Matmul shaders against the measured lavapipe FMA peak, and the load-path micro-benchmarks.
 add_executable(bench_matmul bench_matmul.cpp)
 target_link_libraries(bench_matmul PRIVATE ep_runtime benchmark::benchmark)

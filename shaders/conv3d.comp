@@ -12,7 +12,8 @@
 //   input  [C4in][X][Y][Z] vec4            weights [OCB][C4in][K][K][K][OCV][4] vec4 (halves: uvec2)
 //   bias   [OCB * OCV] vec4                output / residual [C4out][Xo][Yo][Zo] vec4
 // where OCB = ceil(C4out / OCV); padded weight blocks are zero. One dispatch per weight chunk
-// (whole output blocks), block_offset its first block.
+// (whole output blocks), block_offset its first block. With TEXEL the input is read through a
+// texel buffer (texelFetch of vec4 texels), which lavapipe gathers with vector loads.
 #extension GL_GOOGLE_include_directive : require
 #include "activation.glsl"
 #ifndef SHARED_WEIGHTS
@@ -31,6 +32,9 @@
 #ifndef FP16_W
 #define FP16_W 0
 #endif
+#ifndef TEXEL
+#define TEXEL 0
+#endif
 
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint K = 3;
@@ -39,7 +43,13 @@ layout(constant_id = 2) const uint ACT = 0;
 layout(constant_id = 3) const uint RESIDUAL = 0;  // 0 none, 1 before the activation, 2 after
 layout(constant_id = 4) const uint SG = 8;        // subgroup size (SHARED_WEIGHTS variants)
 
+#if TEXEL
+layout(binding = 0) uniform samplerBuffer x_texels;
+#define LOAD_X(i) texelFetch(x_texels, int(i))
+#else
 layout(std430, binding = 0) readonly buffer Input { vec4 x[]; };
+#define LOAD_X(i) x[i]
+#endif
 #if FP16_W
 layout(std430, binding = 1) readonly buffer Weights { uvec2 wh[]; };  // 4 halves per vec4
 vec4 w_at(uint i) { const uvec2 h = wh[i]; return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y)); }
@@ -91,7 +101,7 @@ void main() {
         vec4 row[SPAN];
         for (uint s = 0; s < SPAN; ++s) {
           const int iz = iz0 + int(s);
-          row[s] = (col_ok && iz >= 0 && iz < int(p.zi)) ? x[col + uint(iz)] : vec4(0.0);
+          row[s] = (col_ok && iz >= 0 && iz < int(p.zi)) ? LOAD_X(col + uint(iz)) : vec4(0.0);
         }
         const uint w_base = ((((block * p.c4in + c) * K + kx) * K + ky) * K) * OCV * 4;
 #if SHARED_WEIGHTS

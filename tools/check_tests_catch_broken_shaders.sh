@@ -50,6 +50,7 @@ mutations=(
   "shaders/depth_points.comp|s/if (prefix\[mid\] <= r) lo = mid;/if (prefix[mid] < r) lo = mid;/|*DepthPoints*"
   "shaders/depth_points.comp|s/if (i + 1u < pixels \&\& valid_raw(word >> 16))/if (valid_raw(word >> 16))/|*DepthPoints*"
   "shaders/conv3d.comp|s/      vec4 v = acc\[i\]\[j\] + b;/      vec4 v = acc[i][j];/|*Conv3d*"
+  "shaders/conv3d.comp|s/#define LOAD_X(i) texelFetch(x_texels, int(i))/#define LOAD_X(i) texelFetch(x_texels, int(i) + 1)/|Texel/Conv3dParity.*"
   "shaders/conv3d.comp|s/row\[s\] = (col_ok \&\& iz >= 0 \&\& iz < int(p.zi))/row[s] = (col_ok \&\& iz >= 0 \&\& iz <= int(p.zi))/|*Conv3d*"
   "shaders/conv3d.comp|s/      if (RESIDUAL == 2) v += res\[out_base + oz\];/      if (RESIDUAL == 2) v += res[out_base];/|*Conv3d*"
   "shaders/conv3d.comp|s/return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y));/return vec4(unpackHalf2x16(h.y), unpackHalf2x16(h.x));/|*Conv3d*"

@@ -57,6 +57,13 @@ Conv3dTile conv3d_tile(const Conv3dShape& s, const Conv3dOptions& opt) {
   return {4, 2};
 }
 
+bool conv3d_texel_input(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv3dShape& s,
+                        const Conv3dOptions& opt, uint64_t input_offset) {
+  if (!opt.texel || s.transposed || !f.texel_rgba32f) return false;
+  const uint64_t align = std::max<uint64_t>(lim.min_texel_offset_alignment, 16);
+  return conv3d_input_bytes(s) <= lim.max_texel_buffer_elements * 16 && input_offset % align == 0;
+}
+
 uint64_t conv3d_volume_bytes(uint32_t channels, uint32_t x, uint32_t y, uint32_t z) {
   return uint64_t(c4(channels)) * x * y * z * 16;
 }
@@ -144,9 +151,10 @@ Status record_conv3d(vk::GraphBuilder& g, const Conv3dShape& s, const Conv3dOpti
   if (!shared && !(t.pz == 4 && t.ocv == 2)) {
     return Status(StatusCode::kUnsupported, "conv3d: the plain (no subgroup shuffle) variant has the 4 x 2 tile only");
   }
+  const bool texel = conv3d_texel_input(g.context().limits(), f, s, opt, input.offset);
   char shader[64];
-  std::snprintf(shader, sizeof(shader), "%s_pz%u_oc%u%s%s", s.transposed ? "conv_transpose3d" : "conv3d", t.pz, t.ocv,
-                opt.fp16_weights ? "_f16w" : "", shared ? "" : "_plain");
+  std::snprintf(shader, sizeof(shader), "%s_pz%u_oc%u%s%s%s", s.transposed ? "conv_transpose3d" : "conv3d", t.pz, t.ocv,
+                opt.fp16_weights ? "_f16w" : "", texel ? "_texel" : "", shared ? "" : "_plain");
   const uint64_t in_bytes = conv3d_input_bytes(s), out_bytes = conv3d_output_bytes(s);
   const uint64_t bias_bytes = conv3d_packed_bias_floats(s, t) * 4;
   const uint32_t sg = shared ? f.subgroup_size : 1u;

@@ -24,6 +24,7 @@ struct Case {
   bool fp16 = false;
   Conv3dTile tile{};
   bool shared_weights = true;
+  bool texel = true;  // the instantiations below run every case with both input reads
 };
 
 Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout, uint32_t k, uint32_t stride,
@@ -72,6 +73,7 @@ Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
   opt.fp16_weights = c.fp16;
   opt.tile = c.tile;
   opt.shared_weights = c.shared_weights;
+  opt.texel = c.texel;
   conv3d_reference(s, opt, x.data(), wf.data(), bf.data(), res.data(), r.want.data());
 
   const Conv3dTile t = conv3d_tile(s, opt);
@@ -105,6 +107,9 @@ Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
   }
   for (auto& d : chunk_data) gw.emplace_back(g, "w", d.size(), d.data());
   for (auto& b : gw) wv.push_back(b.view());
+  // The input read the case asks for is the one that runs (the texel one fits every case here).
+  EXPECT_EQ(conv3d_texel_input(ctx.limits(), ctx.features(), s, opt, gx.view().offset),
+            c.texel && !s.transposed && ctx.features().texel_rgba32f);
   EXPECT_TRUE(record_conv3d(g, s, opt, *chunks, gx.view(), wv, gb.view(), gr.view(), go.view()).is_ok());
   auto graph = g.build();
   EXPECT_TRUE(graph.has_value()) << graph.status().message();
@@ -139,9 +144,8 @@ Case transposed(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout,
   return c;
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Ops, Conv3dParity,
-    ::testing::Values(
+std::vector<Case> cases(bool texel) {
+  std::vector<Case> v = {
         Case{shape(5, 6, 5, 7, 7, 3, 1, 1), Activation::kRelu},                                  // odd sizes and channels
         Case{shape(8, 8, 6, 8, 12, 3, 2, 1), Activation::kRelu},                                 // stride 2
         Case{shape(8, 7, 5, 5, 8, 3, 2, 1), Activation::kNone},                                  // stride 2, odd sizes
@@ -157,7 +161,38 @@ INSTANTIATE_TEST_SUITE_P(
         Case{shape(8, 6, 6, 8, 8, 3, 1, 1), Activation::kRelu, Residual::kNone, true, {}, false},
         transposed(12, 3, 4, 3, 8, Activation::kRelu, Residual::kNone),                           // z tail
         transposed(8, 2, 2, 4, 6, Activation::kRelu, Residual::kAfterActivation, true),
-        transposed(8, 2, 3, 4, 8, Activation::kNone, Residual::kBeforeActivation, false, false)));
+        transposed(8, 2, 3, 4, 8, Activation::kNone, Residual::kBeforeActivation, false, false)};
+  for (Case& c : v) c.texel = texel;
+  return v;
+}
+
+INSTANTIATE_TEST_SUITE_P(Texel, Conv3dParity, ::testing::ValuesIn(cases(true)));
+INSTANTIATE_TEST_SUITE_P(Storage, Conv3dParity, ::testing::ValuesIn(cases(false)));
+
+// The texel input is taken only where it fits; everything else reads a storage buffer.
+TEST(Conv3dTexelInput, FallsBackWhereTheViewDoesNotFit) {
+  vk::DeviceLimits lim;
+  lim.max_texel_buffer_elements = 1u << 20;
+  lim.min_texel_offset_alignment = 64;
+  vk::DeviceFeatures f;
+  f.texel_rgba32f = true;
+  const Conv3dShape s = shape(16, 16, 16, 16, 16, 3, 1, 1);  // 4 x 4096 input texels
+  Conv3dOptions opt;
+  EXPECT_TRUE(conv3d_texel_input(lim, f, s, opt, 256));
+  Conv3dOptions off = opt;
+  off.texel = false;
+  EXPECT_FALSE(conv3d_texel_input(lim, f, s, off, 256));
+  vk::DeviceFeatures no_texels = f;
+  no_texels.texel_rgba32f = false;
+  EXPECT_FALSE(conv3d_texel_input(lim, no_texels, s, opt, 256));
+  EXPECT_FALSE(conv3d_texel_input(lim, f, s, opt, 16));  // misaligned input
+  EXPECT_FALSE(conv3d_texel_input(lim, f, conv_transpose3d_shape(16, 4, 4, 4, 16), opt, 0));  // own shader
+  vk::DeviceLimits small = lim;
+  small.max_texel_buffer_elements = 4 * 4096 - 1;  // the input does not fit
+  EXPECT_FALSE(conv3d_texel_input(small, f, s, opt, 0));
+  small.max_texel_buffer_elements = 4 * 4096;
+  EXPECT_TRUE(conv3d_texel_input(small, f, s, opt, 0));
+}
 
 // A device that pretends bindings stop at 16 KiB: the weights go to several chunks, one
 // dispatch each, and the result is the same.

@@ -7,7 +7,7 @@ add_test(NAME parity_detection_fixture
 set_tests_properties(parity_detection_fixture PROPERTIES FIXTURES_SETUP detection_fixture SKIP_RETURN_CODE 77
                      TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
 
-add_executable(test_detection_parity test_detection_parity.cpp npy_rows.cpp model_fixture.cpp)
+add_executable(test_detection_parity test_detection_parity.cpp npy_rows.cpp model_fixture.cpp fused_levels.cpp)
 target_link_libraries(test_detection_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
 add_test(NAME parity_detection COMMAND test_detection_parity)
 set_tests_properties(parity_detection PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900
@@ -30,7 +30,7 @@ add_test(NAME parity_grounding_fixture
 set_tests_properties(parity_grounding_fixture PROPERTIES FIXTURES_SETUP grounding_fixture SKIP_RETURN_CODE 77
                      TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
 
-add_executable(test_grounding_parity test_grounding_parity.cpp npy_rows.cpp model_fixture.cpp)
+add_executable(test_grounding_parity test_grounding_parity.cpp npy_rows.cpp model_fixture.cpp fused_levels.cpp)
 target_link_libraries(test_grounding_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
 add_test(NAME parity_grounding COMMAND test_grounding_parity)
 set_tests_properties(parity_grounding PROPERTIES FIXTURES_REQUIRED grounding_fixture TIMEOUT 900

@@ -25,6 +25,7 @@
 #include "nets/ground_decoder.h"
 #include "nets/mink_neck.h"
 #include "nets/text_encoder.h"
+#include "fused_levels.h"
 #include "model_fixture.h"
 #include "npy_rows.h"
 #include "ops/embedding.h"
@@ -67,28 +68,11 @@ TEST_F(GroundingParity, NeckTokensMatchReference) {
   vk::GraphBuilder g(test::device(), test::kernels());
   nets::WeightStore store;
   nets::CountSlots slots;
-  std::array<nets::SparseTensor, 4> levels;
-  std::vector<std::vector<int32_t>> c4s(4);
-  std::vector<std::vector<float>> f4s(4);
-  std::array<uint32_t, 4> rows{};
   const uint32_t overflow = slots.take();
-  for (int l = 0; l < 4; ++l) {
-    std::vector<uint64_t> s;
-    auto c = test::load_i32(dump("sparse_level" + std::to_string(l) + "_coords"), &s);
-    test::NpyF32 f = test::load_f32(dump("fused_level" + std::to_string(l) + "_feats"));
-    rows[l] = static_cast<uint32_t>(s[0]);
-    const uint32_t cap = rows[l] + 32, ch = static_cast<uint32_t>(f.shape[1]);
-    c4s[l] = test::coords4(c, rows[l], cap);
-    f4s[l] = test::pad_rows(f.data, rows[l], ch, cap);
-    nets::SparseTensor& t = levels[l];
-    t.channels = ch;
-    t.capacity = cap;
-    t.stride = 8 << l;
-    t.count_index = slots.take();
-    t.coords = g.tensor("fused coords", c4s[l].size() * 4, vk::MemoryCategory::kState, c4s[l].data());
-    t.feats = g.tensor("fused feats", f4s[l].size() * 4, vk::MemoryCategory::kState, f4s[l].data());
-    t.table = nets::make_voxel_table(g, "fused", ops::voxel_table_slots(cap, cap), vk::MemoryCategory::kState);
-  }
+  test::FusedLevels fused;
+  test::load_fused_levels(dir_ + "/dump", g, slots, &fused);
+  std::array<nets::SparseTensor, 4>& levels = fused.levels;
+  const std::array<uint32_t, 4>& rows = fused.rows;
   auto neck = nets::MinkNeck::load(g, store, *source_, *spec, levels, slots, false);
   ASSERT_TRUE(neck.has_value()) << neck.status().message();
   const uint32_t D = spec->out_channels, T = neck->token_capacity();

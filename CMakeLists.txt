@@ -29,6 +29,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 find_package(OpenCVParts REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
+include(cmake/Layers.cmake)
 include(cmake/Shaders.cmake)
 
 enable_testing()

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "bench_support.h"
-#include "ops/conv2d.h"
+#include "embodied/ops/conv2d.h"
 
 namespace ep::bench {
 namespace {

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "bench_support.h"
-#include "ops/conv3d.h"
-#include "ops/half.h"
+#include "embodied/ops/conv3d.h"
+#include "embodied/ops/half.h"
 
 namespace ep::bench {
 namespace {

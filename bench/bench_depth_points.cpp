@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "bench_support.h"
-#include "ops/depth_points.h"
+#include "embodied/ops/depth_points.h"
 
 namespace ep::bench {
 namespace {

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "bench_support.h"
-#include "io/npy.h"
-#include "nets/mink_resnet.h"
-#include "nets/resnet.h"
+#include "embodied/io/npy.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/nets/resnet.h"
 #include "nets/mink_cpu.h"
 #include "nets/resnet_cpu.h"
 

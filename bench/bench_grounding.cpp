@@ -14,11 +14,11 @@
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
-#include "model/model_file.h"
-#include "perception/grounder.h"
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/io/npy.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/grounder.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace {
 

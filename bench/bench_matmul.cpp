@@ -20,11 +20,11 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
-#include "ops/matmul.h"
-#include "vk/context.h"
-#include "vk/graph.h"
-#include "vk/kernel_cache.h"
+#include "embodied/core/status.h"
+#include "embodied/ops/matmul.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/graph.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace {
 

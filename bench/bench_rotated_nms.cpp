@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-#include "perception/rotated_nms.h"
+#include "embodied/perception/rotated_nms.h"
 
 namespace {
 

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "bench_support.h"
-#include "ops/kernel_map.h"
-#include "ops/sparse_conv.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/ops/sparse_conv.h"
 
 namespace ep::bench {
 namespace {

@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <memory>
 
-#include "vk/graph.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::bench {
 namespace {

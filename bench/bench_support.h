@@ -4,8 +4,8 @@
 
 #include <benchmark/benchmark.h>
 
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::bench {
 

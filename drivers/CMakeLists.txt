@@ -15,13 +15,13 @@ file(GLOB EP_DRIVER_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/align/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/synthetic/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/capture/*.cpp)
-add_library(ep_drivers STATIC ${EP_DRIVER_SOURCES})
-target_include_directories(ep_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Included as "embodied/drivers/<file>.h" (cmake/Layers.cmake).
+ep_layer(drivers DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES ${EP_DRIVER_SOURCES})
 # The built axis alignment is bit-exact with the reference: no fused multiply-adds.
 target_compile_options(ep_drivers PRIVATE -ffp-contract=off)
 target_link_libraries(ep_drivers
   PUBLIC ep_core Eigen3::Eigen
-  PRIVATE ep_runtime OpenCV::core OpenCV::imgproc OpenCV::imgcodecs nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE ep_io OpenCV::core OpenCV::imgproc OpenCV::imgcodecs nlohmann_json::nlohmann_json Threads::Threads)
 
 # V4L2 needs only the kernel UAPI headers; libv4lconvert does the pixel conversions.
 if(EP_V4LCONVERT_FOUND)

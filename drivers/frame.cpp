@@ -1,9 +1,9 @@
-#include "frame.h"
+#include "embodied/drivers/frame.h"
 
 #include <cstdio>
 #include <new>
 
-#include "pose/pose_validation.h"
+#include "embodied/drivers/pose/pose_validation.h"
 
 namespace ep::drivers {
 

@@ -12,7 +12,7 @@
 #include <memory>
 #include <span>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::drivers {
 

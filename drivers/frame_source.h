@@ -12,8 +12,8 @@
 #include <span>
 #include <string>
 
-#include "core/status.h"
-#include "frame.h"
+#include "embodied/core/status.h"
+#include "embodied/drivers/frame.h"
 
 namespace ep::drivers {
 

@@ -1,6 +1,6 @@
-#include "pose_source.h"
+#include "embodied/drivers/pose_source.h"
 
-#include "pose/pose_validation.h"
+#include "embodied/drivers/pose/pose_validation.h"
 
 namespace ep::drivers {
 

@@ -1,27 +1,27 @@
-#include "source_factory.h"
+#include "embodied/drivers/source_factory.h"
 
 #include <sys/stat.h>
 
 #include <Eigen/Geometry>
 
-#include "align/axis_alignment.h"
-#include "pose/matrix_list_pose_source.h"
-#include "pose/tum_file_pose_source.h"
-#include "pose/tum_stream_pose_source.h"
-#include "recorded/layouts.h"
-#include "recorded/manifest.h"
-#include "recorded/matrix_text.h"
-#include "recorded/text_numbers.h"
-#include "source_uri.h"
-#include "synthetic/synthetic_source.h"
+#include "embodied/drivers/align/axis_alignment.h"
+#include "embodied/drivers/pose/matrix_list_pose_source.h"
+#include "embodied/drivers/pose/tum_file_pose_source.h"
+#include "embodied/drivers/pose/tum_stream_pose_source.h"
+#include "embodied/drivers/recorded/layouts.h"
+#include "embodied/drivers/recorded/manifest.h"
+#include "embodied/drivers/recorded/matrix_text.h"
+#include "embodied/drivers/recorded/text_numbers.h"
+#include "embodied/drivers/source_uri.h"
+#include "embodied/drivers/synthetic/synthetic_source.h"
 #if EP_HAVE_V4L2
-#include "v4l2/v4l2_source.h"
+#include "embodied/drivers/v4l2/v4l2_source.h"
 #endif
 #if EP_HAVE_OPENNI2
-#include "openni2/openni2_source.h"
+#include "embodied/drivers/openni2/openni2_source.h"
 #endif
 #if EP_HAVE_LIBCAMERA
-#include "libcamera/libcamera_source.h"
+#include "embodied/drivers/libcamera/libcamera_source.h"
 #endif
 
 namespace ep::drivers {

@@ -4,9 +4,9 @@
 #include <memory>
 #include <string_view>
 
-#include "frame_source.h"
-#include "pose_source.h"
-#include "recorded/recorded_sequence.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/pose_source.h"
+#include "embodied/drivers/recorded/recorded_sequence.h"
 
 namespace ep::drivers {
 

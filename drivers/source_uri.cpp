@@ -1,8 +1,8 @@
-#include "source_uri.h"
+#include "embodied/drivers/source_uri.h"
 
 #include <cmath>
 
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 

@@ -1,38 +1,42 @@
-# The runtime library, one folder per layer:
-#   core/  status values, host arena, allocation accounting, logging
-#   vk/    Vulkan context, kernels from embedded SPIR-V, graph planning and recording
-#   plan/  lifetime-based memory planner
-#   ops/   one op family per file: shader dispatch + scalar CPU reference
-add_library(ep_core STATIC
-  core/status.cpp
-  core/host_arena.cpp
-  core/alloc_stats.cpp
-  core/log.cpp
-  core/process_memory.cpp
-)
-target_include_directories(ep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ep_core PUBLIC Threads::Threads)
+# The runtime: one library per layer (cmake/Layers.cmake), each linking only the layers below
+# it in docs/ARCHITECTURE.md; a wrong-direction include fails to compile.
+#   core        status values, host arena, allocation accounting, logging
+#   plan        lifetime-based memory planner
+#   vk          Vulkan context, kernels from embedded SPIR-V, graph planning and recording
+#   io          small file formats (.npy, JSON writer, base64)
+#   model       model file format, loader, model definitions
+#   ops         one op family per file: shader dispatch + scalar CPU reference
+#   nets        networks built from ops
+#   text        tokenizer
+#   eval        metrics
+#   perception  pipelines: frames in, answers out
+#   session     a captured frame (drivers/) as a pipeline's input
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json 3.2 REQUIRED)
+
+ep_layer(core SOURCES core/status.cpp core/host_arena.cpp core/alloc_stats.cpp core/log.cpp core/process_memory.cpp
+         DEPS Threads::Threads)
+ep_layer(plan DEPS ep_core)
+ep_layer(vk DEPS ep_core Vulkan::Vulkan PRIVATE_DEPS ep_plan ep_shaders)
+ep_layer(io DEPS ep_core)
+ep_layer(model DEPS ep_core PRIVATE_DEPS ZLIB::ZLIB nlohmann_json::nlohmann_json)
+ep_layer(ops DEPS ep_vk PRIVATE_DEPS OpenCV::core OpenCV::imgproc)
+ep_layer(nets DEPS ep_ops)
+ep_layer(text DEPS ep_core)
+ep_layer(eval DEPS ep_core)
+ep_layer(perception DEPS ep_nets ep_model ep_io PRIVATE_DEPS ep_text Eigen3::Eigen)
+ep_layer(session DEPS ep_perception ep_drivers)
+
+# ops/depth_points.cpp: its float64 reference keeps NOTES.md's operation order, nothing fused.
+set_source_files_properties(ops/depth_points.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+
+# Every layer at once, for the tools, tests and benchmarks (not for the layers themselves).
+add_library(ep_runtime INTERFACE)
+target_link_libraries(ep_runtime INTERFACE ep_perception ep_text ep_eval ep_io ep_model ep_nets ep_ops ep_vk ep_plan ep_core)
 
 # Interposers for malloc / operator new; linked only into binaries that report allocations.
 add_library(ep_alloc_hooks OBJECT core/alloc_hooks.cpp)
-target_include_directories(ep_alloc_hooks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-
-#   io/    small file formats (.npy, JSON helpers)
-#   model/ model file format and loader
-#   nets/, perception/, text/, eval/: networks, pipelines, tokenizer, metrics
-# Each folder's .cpp files join the library; adding a file needs no edit here.
-file(GLOB EP_RUNTIME_SOURCES CONFIGURE_DEPENDS
-  vk/*.cpp plan/*.cpp ops/*.cpp io/*.cpp model/*.cpp nets/*.cpp perception/*.cpp text/*.cpp eval/*.cpp)
-add_library(ep_runtime STATIC ${EP_RUNTIME_SOURCES})
-target_include_directories(ep_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ep_runtime PUBLIC ep_core ep_shaders Vulkan::Vulkan)
-# ops/depth_points.cpp: its float64 reference keeps NOTES.md's operation order, nothing fused.
-set_source_files_properties(ops/depth_points.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
-# ops/image_resize.cpp: the host resize of camera images (bit-exact with the official cv2 path).
-target_link_libraries(ep_runtime PRIVATE OpenCV::core OpenCV::imgproc)
-# zlib's crc32 checks model files (runtime/model).
-find_package(ZLIB REQUIRED)
-target_link_libraries(ep_runtime PRIVATE ZLIB::ZLIB Eigen3::Eigen)
+target_link_libraries(ep_alloc_hooks PUBLIC ep_core)
 
 # Binaries that report allocation counts link this instead of ep_alloc_hooks directly; in
 # sanitizer builds the sanitizer owns malloc, so the hooks are left out.

@@ -1,9 +1,9 @@
-#include "align/axis_alignment.h"
+#include "embodied/drivers/align/axis_alignment.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 

@@ -16,7 +16,7 @@
 #include <string_view>
 #include <vector>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::drivers {
 

@@ -1,8 +1,8 @@
-#include "capture/capture_thread.h"
+#include "embodied/drivers/capture/capture_thread.h"
 
-#include "capture/shutdown.h"
-#include "core/alloc_stats.h"
-#include "core/log.h"
+#include "embodied/drivers/capture/shutdown.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/log.h"
 
 namespace ep::drivers {
 

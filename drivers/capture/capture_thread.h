@@ -12,9 +12,9 @@
 #include <mutex>
 #include <thread>
 
-#include "capture/frame_queue.h"
-#include "frame_source.h"
-#include "pose_source.h"
+#include "embodied/drivers/capture/frame_queue.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/pose_source.h"
 
 namespace ep::drivers {
 

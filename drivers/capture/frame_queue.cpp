@@ -1,4 +1,4 @@
-#include "capture/frame_queue.h"
+#include "embodied/drivers/capture/frame_queue.h"
 
 namespace ep::drivers {
 

@@ -17,8 +17,8 @@
 #include <mutex>
 #include <vector>
 
-#include "core/status.h"
-#include "frame.h"
+#include "embodied/core/status.h"
+#include "embodied/drivers/frame.h"
 
 namespace ep::drivers {
 

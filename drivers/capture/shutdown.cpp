@@ -1,4 +1,4 @@
-#include "capture/shutdown.h"
+#include "embodied/drivers/capture/shutdown.h"
 
 #include <csignal>
 #include <cstring>

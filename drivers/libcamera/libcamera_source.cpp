@@ -1,4 +1,4 @@
-#include "libcamera/libcamera_source.h"
+#include "embodied/drivers/libcamera/libcamera_source.h"
 
 #include <libcamera/version.h>
 
@@ -24,8 +24,8 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "core/alloc_stats.h"
-#include "core/log.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/log.h"
 
 namespace ep::drivers {
 

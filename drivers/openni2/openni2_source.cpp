@@ -1,4 +1,4 @@
-#include "openni2/openni2_source.h"
+#include "embodied/drivers/openni2/openni2_source.h"
 
 #include <OpenNI.h>
 
@@ -8,8 +8,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "core/alloc_stats.h"
-#include "core/log.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/log.h"
 
 namespace ep::drivers {
 

@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
-#include "frame_source.h"
-#include "source_factory.h"
-#include "source_uri.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/source_factory.h"
+#include "embodied/drivers/source_uri.h"
 
 namespace ep::drivers {
 

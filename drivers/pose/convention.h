@@ -3,7 +3,7 @@
 
 #include <Eigen/Core>
 
-#include "pose_source.h"
+#include "embodied/drivers/pose_source.h"
 
 namespace ep::drivers {
 

@@ -1,10 +1,10 @@
-#include "pose/matrix_list_pose_source.h"
+#include "embodied/drivers/pose/matrix_list_pose_source.h"
 
 #include <cmath>
 
-#include "pose/convention.h"
-#include "pose/pose_validation.h"
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/pose/convention.h"
+#include "embodied/drivers/pose/pose_validation.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 

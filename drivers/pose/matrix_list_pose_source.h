@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-#include "pose_source.h"
+#include "embodied/drivers/pose_source.h"
 
 namespace ep::drivers {
 

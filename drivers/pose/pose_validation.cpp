@@ -1,4 +1,4 @@
-#include "pose/pose_validation.h"
+#include "embodied/drivers/pose/pose_validation.h"
 
 #include <Eigen/Dense>
 #include <cmath>

@@ -3,7 +3,7 @@
 
 #include <Eigen/Core>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::drivers {
 

@@ -1,8 +1,8 @@
-#include "pose/tum_file_pose_source.h"
+#include "embodied/drivers/pose/tum_file_pose_source.h"
 
-#include "pose/convention.h"
-#include "pose/pose_validation.h"
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/pose/convention.h"
+#include "embodied/drivers/pose/pose_validation.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 

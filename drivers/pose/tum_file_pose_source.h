@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "pose/tum_trajectory.h"
-#include "pose_source.h"
+#include "embodied/drivers/pose/tum_trajectory.h"
+#include "embodied/drivers/pose_source.h"
 
 namespace ep::drivers {
 

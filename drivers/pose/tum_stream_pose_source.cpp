@@ -1,4 +1,4 @@
-#include "pose/tum_stream_pose_source.h"
+#include "embodied/drivers/pose/tum_stream_pose_source.h"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -7,11 +7,11 @@
 #include <cerrno>
 #include <cstring>
 
-#include "core/alloc_stats.h"
-#include "core/log.h"
-#include "pose/convention.h"
-#include "pose/pose_validation.h"
-#include "recorded/text_numbers.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/log.h"
+#include "embodied/drivers/pose/convention.h"
+#include "embodied/drivers/pose/pose_validation.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 

@@ -1,9 +1,9 @@
-#include "pose/tum_trajectory.h"
+#include "embodied/drivers/pose/tum_trajectory.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 

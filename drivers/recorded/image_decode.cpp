@@ -1,4 +1,4 @@
-#include "recorded/image_decode.h"
+#include "embodied/drivers/recorded/image_decode.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -10,7 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 
 namespace ep::drivers {
 

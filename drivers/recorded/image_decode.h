@@ -11,7 +11,7 @@
 #include <span>
 #include <string>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::drivers {
 

@@ -1,14 +1,14 @@
-#include "recorded/layouts.h"
+#include "embodied/drivers/recorded/layouts.h"
 
 #include <algorithm>
 #include <filesystem>
 #include <system_error>
 
-#include "core/log.h"
-#include "pose/convention.h"
-#include "pose/tum_trajectory.h"
-#include "recorded/matrix_text.h"
-#include "recorded/text_numbers.h"
+#include "embodied/core/log.h"
+#include "embodied/drivers/pose/convention.h"
+#include "embodied/drivers/pose/tum_trajectory.h"
+#include "embodied/drivers/recorded/matrix_text.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace fs = std::filesystem;
 

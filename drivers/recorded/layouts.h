@@ -19,7 +19,7 @@
 
 #include <string>
 
-#include "recorded/recorded_sequence.h"
+#include "embodied/drivers/recorded/recorded_sequence.h"
 
 namespace ep::drivers {
 

@@ -1,10 +1,10 @@
-#include "recorded/manifest.h"
+#include "embodied/drivers/recorded/manifest.h"
 
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 namespace {

@@ -5,7 +5,7 @@
 #include <string>
 #include <string_view>
 
-#include "recorded/recorded_sequence.h"
+#include "embodied/drivers/recorded/recorded_sequence.h"
 
 namespace ep::drivers {
 

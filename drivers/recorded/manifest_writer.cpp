@@ -1,4 +1,4 @@
-#include "recorded/manifest_writer.h"
+#include "embodied/drivers/recorded/manifest_writer.h"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>

@@ -13,8 +13,8 @@
 
 #include <string>
 
-#include "core/status.h"
-#include "frame.h"
+#include "embodied/core/status.h"
+#include "embodied/drivers/frame.h"
 
 namespace ep::drivers {
 

@@ -1,8 +1,8 @@
-#include "recorded/matrix_text.h"
+#include "embodied/drivers/recorded/matrix_text.h"
 
 #include <cmath>
 
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 namespace ep::drivers {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::drivers {
 

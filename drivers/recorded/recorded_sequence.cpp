@@ -1,13 +1,13 @@
-#include "recorded/recorded_sequence.h"
+#include "embodied/drivers/recorded/recorded_sequence.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cstdio>
 
-#include "align/axis_alignment.h"
-#include "core/alloc_stats.h"
-#include "io/npy.h"
-#include "recorded/matrix_text.h"
+#include "embodied/drivers/align/axis_alignment.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/io/npy.h"
+#include "embodied/drivers/recorded/matrix_text.h"
 
 namespace ep::drivers {
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "frame_source.h"
-#include "recorded/image_decode.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/recorded/image_decode.h"
 
 namespace ep::drivers {
 

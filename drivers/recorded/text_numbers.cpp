@@ -1,4 +1,4 @@
-#include "recorded/text_numbers.h"
+#include "embodied/drivers/recorded/text_numbers.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>

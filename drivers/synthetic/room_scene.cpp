@@ -1,4 +1,4 @@
-#include "synthetic/room_scene.h"
+#include "embodied/drivers/synthetic/room_scene.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>

@@ -1,9 +1,9 @@
-#include "synthetic/synthetic_source.h"
+#include "embodied/drivers/synthetic/synthetic_source.h"
 
 #include <Eigen/Geometry>
 #include <thread>
 
-#include "synthetic/room_scene.h"
+#include "embodied/drivers/synthetic/room_scene.h"
 
 namespace ep::drivers {
 

@@ -10,7 +10,7 @@
 #include <chrono>
 #include <cstdint>
 
-#include "frame_source.h"
+#include "embodied/drivers/frame_source.h"
 
 namespace ep::drivers {
 

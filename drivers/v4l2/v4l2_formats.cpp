@@ -1,4 +1,4 @@
-#include "v4l2/v4l2_formats.h"
+#include "embodied/drivers/v4l2/v4l2_formats.h"
 
 #include <libv4l-plugin.h>
 #include <libv4lconvert.h>
@@ -6,7 +6,7 @@
 
 #include <cstring>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 
 namespace ep::drivers::v4l2 {
 

@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <span>
 
-#include "core/status.h"
-#include "v4l2/v4l2_io.h"
+#include "embodied/core/status.h"
+#include "embodied/drivers/v4l2/v4l2_io.h"
 
 struct v4lconvert_data;
 

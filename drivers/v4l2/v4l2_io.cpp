@@ -1,4 +1,4 @@
-#include "v4l2/v4l2_io.h"
+#include "embodied/drivers/v4l2/v4l2_io.h"
 
 #include <fcntl.h>
 #include <sys/ioctl.h>

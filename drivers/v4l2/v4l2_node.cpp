@@ -1,4 +1,4 @@
-#include "v4l2/v4l2_node.h"
+#include "embodied/drivers/v4l2/v4l2_node.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -7,8 +7,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/log.h"
-#include "v4l2/v4l2_formats.h"
+#include "embodied/core/log.h"
+#include "embodied/drivers/v4l2/v4l2_formats.h"
 
 namespace ep::drivers::v4l2 {
 

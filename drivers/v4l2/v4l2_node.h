@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
-#include "v4l2/v4l2_io.h"
+#include "embodied/core/status.h"
+#include "embodied/drivers/v4l2/v4l2_io.h"
 
 namespace ep::drivers::v4l2 {
 

@@ -1,4 +1,4 @@
-#include "v4l2/v4l2_source.h"
+#include "embodied/drivers/v4l2/v4l2_source.h"
 
 #include <fcntl.h>
 
@@ -8,8 +8,8 @@
 #include <cstring>
 #include <filesystem>
 
-#include "core/log.h"
-#include "recorded/matrix_text.h"
+#include "embodied/core/log.h"
+#include "embodied/drivers/recorded/matrix_text.h"
 
 namespace ep::drivers::v4l2 {
 

@@ -13,11 +13,11 @@
 #include <memory>
 #include <optional>
 
-#include "frame_source.h"
-#include "source_factory.h"
-#include "source_uri.h"
-#include "v4l2/v4l2_formats.h"
-#include "v4l2/v4l2_node.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/source_factory.h"
+#include "embodied/drivers/source_uri.h"
+#include "embodied/drivers/v4l2/v4l2_formats.h"
+#include "embodied/drivers/v4l2/v4l2_node.h"
 
 namespace ep::drivers::v4l2 {
 

@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 
 extern "C" {
 void* __libc_malloc(size_t);

@@ -1,4 +1,4 @@
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 
 #include <atomic>
 

@@ -1,4 +1,4 @@
-#include "core/host_arena.h"
+#include "embodied/core/host_arena.h"
 
 #include <cstdlib>
 #include <cstring>

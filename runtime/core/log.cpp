@@ -1,4 +1,4 @@
-#include "core/log.h"
+#include "embodied/core/log.h"
 
 #include <unistd.h>
 

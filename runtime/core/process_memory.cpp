@@ -1,4 +1,4 @@
-#include "core/process_memory.h"
+#include "embodied/core/process_memory.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>

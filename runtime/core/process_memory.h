@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep {
 

@@ -1,4 +1,4 @@
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 #include <cstdio>
 #include <cstring>

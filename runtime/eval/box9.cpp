@@ -1,4 +1,4 @@
-#include "eval/box9.h"
+#include "embodied/eval/box9.h"
 
 #include <cmath>
 

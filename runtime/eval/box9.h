@@ -6,7 +6,7 @@
 
 #include <array>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::eval {
 

@@ -1,4 +1,4 @@
-#include "eval/box_iou.h"
+#include "embodied/eval/box_iou.h"
 
 #include <algorithm>
 #include <cmath>

@@ -5,8 +5,8 @@
 // a zero extent are handled: their overlap is 0 (or the shared volume), never NaN.
 #pragma once
 
-#include "core/status.h"
-#include "eval/box9.h"
+#include "embodied/core/status.h"
+#include "embodied/eval/box9.h"
 
 namespace ep::eval {
 

@@ -1,4 +1,4 @@
-#include "eval/detection_ap.h"
+#include "embodied/eval/detection_ap.h"
 
 #include <algorithm>
 #include <cfloat>
@@ -8,7 +8,7 @@
 #include <map>
 #include <new>
 
-#include "eval/box_iou.h"
+#include "embodied/eval/box_iou.h"
 
 namespace ep::eval {
 

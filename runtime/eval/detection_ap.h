@@ -21,8 +21,8 @@
 #include <span>
 #include <vector>
 
-#include "core/status.h"
-#include "eval/box9.h"
+#include "embodied/core/status.h"
+#include "embodied/eval/box9.h"
 
 namespace ep::eval {
 

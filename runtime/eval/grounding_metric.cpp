@@ -1,4 +1,4 @@
-#include "eval/grounding_metric.h"
+#include "embodied/eval/grounding_metric.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <new>
 #include <numeric>
 
-#include "eval/box_iou.h"
+#include "embodied/eval/box_iou.h"
 
 namespace ep::eval {
 namespace {

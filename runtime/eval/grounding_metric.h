@@ -18,8 +18,8 @@
 #include <string_view>
 #include <vector>
 
-#include "core/status.h"
-#include "eval/box9.h"
+#include "embodied/core/status.h"
+#include "embodied/eval/box9.h"
 
 namespace ep::eval {
 

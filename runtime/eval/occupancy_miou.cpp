@@ -1,4 +1,4 @@
-#include "eval/occupancy_miou.h"
+#include "embodied/eval/occupancy_miou.h"
 
 #include <limits>
 

@@ -14,7 +14,7 @@
 #include <span>
 #include <vector>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::eval {
 

@@ -1,4 +1,4 @@
-#include "io/base64.h"
+#include "embodied/io/base64.h"
 
 namespace ep::io {
 

@@ -1,4 +1,4 @@
-#include "io/npy.h"
+#include "embodied/io/npy.h"
 
 #include <cstdio>
 #include <cstring>

@@ -1,10 +1,10 @@
-#include "model/hyper_table.h"
+#include "embodied/model/hyper_table.h"
 
 #include <cinttypes>
 #include <cstdio>
 
-#include "model/byte_reader.h"
-#include "model/utf8.h"
+#include "embodied/model/byte_reader.h"
+#include "embodied/model/utf8.h"
 
 namespace ep::model {
 namespace {

@@ -1,4 +1,4 @@
-#include "model/model_file.h"
+#include "embodied/model/model_file.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -13,9 +13,9 @@
 #include <cstdio>
 #include <cstring>
 
-#include "model/byte_reader.h"
-#include "model/model_spec.h"
-#include "model/utf8.h"
+#include "embodied/model/byte_reader.h"
+#include "embodied/model/model_spec.h"
+#include "embodied/model/utf8.h"
 
 namespace ep::model {
 namespace {

@@ -17,9 +17,9 @@
 #include <string_view>
 #include <vector>
 
-#include "core/status.h"
-#include "model/hyper_table.h"
-#include "model/model_kind.h"
+#include "embodied/core/status.h"
+#include "embodied/model/hyper_table.h"
+#include "embodied/model/model_kind.h"
 
 namespace ep::model {
 

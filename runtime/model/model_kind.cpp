@@ -1,4 +1,4 @@
-#include "model/model_kind.h"
+#include "embodied/model/model_kind.h"
 
 namespace ep::model {
 

@@ -1,4 +1,4 @@
-#include "model/model_spec.h"
+#include "embodied/model/model_spec.h"
 
 #include <string_view>
 

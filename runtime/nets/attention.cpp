@@ -1,7 +1,7 @@
-#include "nets/attention.h"
+#include "embodied/nets/attention.h"
 
-#include "ops/matmul.h"
-#include "ops/softmax.h"
+#include "embodied/ops/matmul.h"
+#include "embodied/ops/softmax.h"
 
 namespace ep::nets {
 

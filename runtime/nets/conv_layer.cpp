@@ -1,4 +1,4 @@
-#include "nets/conv_layer.h"
+#include "embodied/nets/conv_layer.h"
 
 namespace ep::nets {
 

@@ -4,9 +4,9 @@
 
 #include <string>
 
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/conv2d.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/conv2d.h"
 
 namespace ep::nets {
 

@@ -1,10 +1,10 @@
-#include "nets/fcaf3d_head.h"
+#include "embodied/nets/fcaf3d_head.h"
 
 #include <algorithm>
 
-#include "ops/compact_rows.h"
-#include "ops/generative_conv.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/compact_rows.h"
+#include "embodied/ops/generative_conv.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::nets {
 namespace {

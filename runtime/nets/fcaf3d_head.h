@@ -14,15 +14,15 @@
 #include <string>
 #include <vector>
 
-#include "nets/sparse_layers.h"
-#include "nets/sparse_tensor.h"
-#include "nets/tensor_source.h"
-#include "nets/top_down.h"
-#include "nets/weight_store.h"
-#include "ops/generative_conv.h"
-#include "ops/head_scores.h"
-#include "ops/sparse_union.h"
-#include "ops/topk_select.h"
+#include "embodied/nets/sparse_layers.h"
+#include "embodied/nets/sparse_tensor.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/top_down.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/generative_conv.h"
+#include "embodied/ops/head_scores.h"
+#include "embodied/ops/sparse_union.h"
+#include "embodied/ops/topk_select.h"
 
 namespace ep::nets {
 

@@ -1,15 +1,15 @@
-#include "nets/ground_decoder.h"
+#include "embodied/nets/ground_decoder.h"
 
 #include <cmath>
 
-#include "nets/attention.h"
-#include "ops/compact_rows.h"
-#include "ops/elementwise.h"
-#include "ops/ground_boxes.h"
-#include "ops/layer_norm.h"
-#include "ops/prefix_scan.h"
-#include "ops/row_max.h"
-#include "ops/topk_select.h"
+#include "embodied/nets/attention.h"
+#include "embodied/ops/compact_rows.h"
+#include "embodied/ops/elementwise.h"
+#include "embodied/ops/ground_boxes.h"
+#include "embodied/ops/layer_norm.h"
+#include "embodied/ops/prefix_scan.h"
+#include "embodied/ops/row_max.h"
+#include "embodied/ops/topk_select.h"
 
 namespace ep::nets {
 namespace {

@@ -27,10 +27,10 @@
 #include <string>
 #include <vector>
 
-#include "nets/linear_layer.h"
-#include "nets/sparse_tensor.h"
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
+#include "embodied/nets/linear_layer.h"
+#include "embodied/nets/sparse_tensor.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
 
 namespace ep::nets {
 

@@ -1,7 +1,7 @@
-#include "nets/imvoxel_neck.h"
+#include "embodied/nets/imvoxel_neck.h"
 
-#include "ops/dense_grid.h"
-#include "ops/half.h"
+#include "embodied/ops/dense_grid.h"
+#include "embodied/ops/half.h"
 
 namespace ep::nets {
 namespace {

@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/conv3d.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/conv3d.h"
 
 namespace ep::nets {
 

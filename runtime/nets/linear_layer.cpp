@@ -1,4 +1,4 @@
-#include "nets/linear_layer.h"
+#include "embodied/nets/linear_layer.h"
 
 namespace ep::nets {
 

@@ -6,9 +6,9 @@
 
 #include <string>
 
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/matmul.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/matmul.h"
 
 namespace ep::nets {
 

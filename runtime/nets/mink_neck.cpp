@@ -1,4 +1,4 @@
-#include "nets/mink_neck.h"
+#include "embodied/nets/mink_neck.h"
 
 namespace ep::nets {
 

@@ -11,10 +11,10 @@
 #include <array>
 #include <string>
 
-#include "nets/sparse_tensor.h"
-#include "nets/tensor_source.h"
-#include "nets/top_down.h"
-#include "nets/weight_store.h"
+#include "embodied/nets/sparse_tensor.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/top_down.h"
+#include "embodied/nets/weight_store.h"
 
 namespace ep::nets {
 

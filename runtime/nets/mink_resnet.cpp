@@ -1,4 +1,4 @@
-#include "nets/mink_resnet.h"
+#include "embodied/nets/mink_resnet.h"
 
 #include <algorithm>
 #include <cmath>

@@ -9,12 +9,12 @@
 #include <string>
 #include <vector>
 
-#include "nets/sparse_layers.h"
-#include "nets/sparse_tensor.h"
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/sparse_norm.h"
-#include "ops/sparse_pool.h"
+#include "embodied/nets/sparse_layers.h"
+#include "embodied/nets/sparse_tensor.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/sparse_norm.h"
+#include "embodied/ops/sparse_pool.h"
 
 namespace ep::nets {
 

@@ -1,6 +1,6 @@
-#include "nets/resnet.h"
+#include "embodied/nets/resnet.h"
 
-#include "ops/upsample_add.h"
+#include "embodied/ops/upsample_add.h"
 
 namespace ep::nets {
 namespace {

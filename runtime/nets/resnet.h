@@ -12,10 +12,10 @@
 #include <utility>
 #include <vector>
 
-#include "nets/conv_layer.h"
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/max_pool2d.h"
+#include "embodied/nets/conv_layer.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/max_pool2d.h"
 
 namespace ep::nets {
 

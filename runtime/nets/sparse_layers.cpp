@@ -1,6 +1,6 @@
-#include "nets/sparse_layers.h"
+#include "embodied/nets/sparse_layers.h"
 
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::nets {
 

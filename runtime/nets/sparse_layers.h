@@ -4,11 +4,11 @@
 
 #include <string>
 
-#include "nets/sparse_tensor.h"
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/kernel_map.h"
-#include "ops/sparse_conv.h"
+#include "embodied/nets/sparse_tensor.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/ops/sparse_conv.h"
 
 namespace ep::nets {
 

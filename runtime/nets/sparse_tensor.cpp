@@ -1,8 +1,8 @@
-#include "nets/sparse_tensor.h"
+#include "embodied/nets/sparse_tensor.h"
 
 #include <string>
 
-#include "ops/sparse_conv.h"
+#include "embodied/ops/sparse_conv.h"
 
 namespace ep::nets {
 

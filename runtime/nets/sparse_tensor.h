@@ -5,8 +5,8 @@
 
 #include <cstdint>
 
-#include "ops/voxel_hash.h"
-#include "vk/graph.h"
+#include "embodied/ops/voxel_hash.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::nets {
 

@@ -1,4 +1,4 @@
-#include "nets/tensor_source.h"
+#include "embodied/nets/tensor_source.h"
 
 #include <algorithm>
 

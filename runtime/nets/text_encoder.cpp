@@ -1,10 +1,10 @@
-#include "nets/text_encoder.h"
+#include "embodied/nets/text_encoder.h"
 
 #include <cmath>
 
-#include "nets/attention.h"
-#include "ops/embedding.h"
-#include "ops/layer_norm.h"
+#include "embodied/nets/attention.h"
+#include "embodied/ops/embedding.h"
+#include "embodied/ops/layer_norm.h"
 
 namespace ep::nets {
 namespace {

@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "nets/linear_layer.h"
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
+#include "embodied/nets/linear_layer.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
 
 namespace ep::nets {
 

@@ -1,12 +1,12 @@
-#include "nets/top_down.h"
+#include "embodied/nets/top_down.h"
 
 #include <algorithm>
 
-#include "ops/compact_rows.h"
-#include "ops/head_scores.h"
-#include "ops/prefix_scan.h"
-#include "ops/sparse_union.h"
-#include "ops/topk_select.h"
+#include "embodied/ops/compact_rows.h"
+#include "embodied/ops/head_scores.h"
+#include "embodied/ops/prefix_scan.h"
+#include "embodied/ops/sparse_union.h"
+#include "embodied/ops/topk_select.h"
 
 namespace ep::nets {
 namespace {

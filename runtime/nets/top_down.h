@@ -14,11 +14,11 @@
 #include <functional>
 #include <string>
 
-#include "nets/sparse_layers.h"
-#include "nets/sparse_tensor.h"
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/generative_conv.h"
+#include "embodied/nets/sparse_layers.h"
+#include "embodied/nets/sparse_tensor.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/generative_conv.h"
 
 namespace ep::nets {
 

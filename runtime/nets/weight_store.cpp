@@ -1,8 +1,8 @@
-#include "nets/weight_store.h"
+#include "embodied/nets/weight_store.h"
 
 #include <cstring>
 
-#include "ops/half.h"
+#include "embodied/ops/half.h"
 
 namespace ep::nets {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "vk/graph.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::nets {
 

@@ -1,8 +1,8 @@
-#include "ops/compact_rows.h"
+#include "embodied/ops/compact_rows.h"
 
 #include <algorithm>
 
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 

@@ -1,4 +1,4 @@
-#include "ops/conv2d.h"
+#include "embodied/ops/conv2d.h"
 
 #include <algorithm>
 #include <cmath>

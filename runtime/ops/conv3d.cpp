@@ -1,10 +1,10 @@
-#include "ops/conv3d.h"
+#include "embodied/ops/conv3d.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
 
-#include "ops/conv2d.h"
+#include "embodied/ops/conv2d.h"
 
 namespace ep::ops {
 namespace {

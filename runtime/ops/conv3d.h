@@ -16,9 +16,9 @@
 #include <span>
 #include <vector>
 
-#include "core/status.h"
-#include "ops/activation.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/ops/activation.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

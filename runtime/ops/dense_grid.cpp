@@ -1,9 +1,9 @@
-#include "ops/dense_grid.h"
+#include "embodied/ops/dense_grid.h"
 
 #include <algorithm>
 
-#include "ops/dispatch_grid.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/dispatch_grid.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

@@ -10,8 +10,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/status.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

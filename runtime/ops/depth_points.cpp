@@ -1,11 +1,11 @@
-#include "ops/depth_points.h"
+#include "embodied/ops/depth_points.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 
-#include "ops/dispatch_grid.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/dispatch_grid.h"
+#include "embodied/ops/prefix_scan.h"
 
 // Built with -ffp-contract=off (runtime/CMakeLists.txt): the reference's float64 sums must not
 // become fused multiply-adds on targets that have them.

@@ -3,7 +3,7 @@
 
 #include <cstdint>
 
-#include "vk/graph.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

@@ -1,6 +1,6 @@
-#include "ops/elementwise.h"
+#include "embodied/ops/elementwise.h"
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 

@@ -4,9 +4,9 @@
 
 #include <cstdint>
 
-#include "core/status.h"
-#include "ops/activation.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/ops/activation.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

@@ -1,9 +1,9 @@
-#include "ops/embedding.h"
+#include "embodied/ops/embedding.h"
 
 #include <algorithm>
 #include <numeric>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 

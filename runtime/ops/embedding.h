@@ -8,8 +8,8 @@
 
 #include <cstdint>
 
-#include "core/status.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

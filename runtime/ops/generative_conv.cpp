@@ -1,9 +1,9 @@
-#include "ops/generative_conv.h"
+#include "embodied/ops/generative_conv.h"
 
 #include <algorithm>
 #include <cstring>
 
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

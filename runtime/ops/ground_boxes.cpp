@@ -1,10 +1,10 @@
-#include "ops/ground_boxes.h"
+#include "embodied/ops/ground_boxes.h"
 
 #include <algorithm>
 #include <bit>
 #include <cmath>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 namespace {

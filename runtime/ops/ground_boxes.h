@@ -16,8 +16,8 @@
 #include <array>
 #include <cstdint>
 
-#include "core/status.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

@@ -1,4 +1,4 @@
-#include "ops/half.h"
+#include "embodied/ops/half.h"
 
 #include <bit>
 

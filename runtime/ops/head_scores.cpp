@@ -1,8 +1,8 @@
-#include "ops/head_scores.h"
+#include "embodied/ops/head_scores.h"
 
 #include <cmath>
 
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

@@ -1,9 +1,9 @@
-#include "ops/image_resize.h"
+#include "embodied/ops/image_resize.h"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 
 namespace ep::ops {
 namespace {

@@ -10,7 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::ops {
 

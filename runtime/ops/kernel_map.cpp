@@ -1,6 +1,6 @@
-#include "ops/kernel_map.h"
+#include "embodied/ops/kernel_map.h"
 
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 

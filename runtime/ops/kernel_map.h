@@ -8,9 +8,9 @@
 #include <map>
 #include <vector>
 
-#include "core/status.h"
-#include "ops/voxel_hash.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/ops/voxel_hash.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

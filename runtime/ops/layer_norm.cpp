@@ -1,9 +1,9 @@
-#include "ops/layer_norm.h"
+#include "embodied/ops/layer_norm.h"
 
 #include <bit>
 #include <cmath>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 

@@ -1,4 +1,4 @@
-#include "ops/matmul.h"
+#include "embodied/ops/matmul.h"
 
 #include <algorithm>
 #include <numeric>

@@ -1,9 +1,9 @@
-#include "ops/max_pool2d.h"
+#include "embodied/ops/max_pool2d.h"
 
 #include <algorithm>
 #include <limits>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 

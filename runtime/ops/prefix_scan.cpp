@@ -1,4 +1,4 @@
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 
 #include <algorithm>
 

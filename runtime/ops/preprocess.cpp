@@ -1,9 +1,9 @@
-#include "ops/preprocess.h"
+#include "embodied/ops/preprocess.h"
 
 #include <bit>
 #include <cmath>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 

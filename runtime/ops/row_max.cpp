@@ -1,10 +1,10 @@
-#include "ops/row_max.h"
+#include "embodied/ops/row_max.h"
 
 #include <bit>
 #include <cmath>
 #include <limits>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 

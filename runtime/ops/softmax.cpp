@@ -1,10 +1,10 @@
-#include "ops/softmax.h"
+#include "embodied/ops/softmax.h"
 
 #include <bit>
 #include <cmath>
 #include <limits>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 

@@ -1,11 +1,11 @@
-#include "ops/sparse_conv.h"
+#include "embodied/ops/sparse_conv.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
 
-#include "ops/kernel_map.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

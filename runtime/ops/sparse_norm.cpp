@@ -1,11 +1,11 @@
-#include "ops/sparse_norm.h"
+#include "embodied/ops/sparse_norm.h"
 
 #include <array>
 #include <cmath>
 #include <cstring>
 
-#include "ops/dispatch_grid.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/dispatch_grid.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

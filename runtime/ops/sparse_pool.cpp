@@ -1,9 +1,9 @@
-#include "ops/sparse_pool.h"
+#include "embodied/ops/sparse_pool.h"
 
 #include <algorithm>
 
-#include "ops/kernel_map.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 

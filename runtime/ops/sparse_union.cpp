@@ -1,9 +1,9 @@
-#include "ops/sparse_union.h"
+#include "embodied/ops/sparse_union.h"
 
 #include <algorithm>
 #include <map>
 
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

@@ -7,10 +7,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/status.h"
-#include "ops/kernel_map.h"
-#include "ops/voxel_hash.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/ops/voxel_hash.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

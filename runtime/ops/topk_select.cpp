@@ -1,11 +1,11 @@
-#include "ops/topk_select.h"
+#include "embodied/ops/topk_select.h"
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 
-#include "ops/dispatch_grid.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/dispatch_grid.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 

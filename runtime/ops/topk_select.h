@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/status.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

@@ -1,9 +1,9 @@
-#include "ops/upsample_add.h"
+#include "embodied/ops/upsample_add.h"
 
 #include <bit>
 #include <cmath>
 
-#include "ops/dispatch_grid.h"
+#include "embodied/ops/dispatch_grid.h"
 
 namespace ep::ops {
 namespace {

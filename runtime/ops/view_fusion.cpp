@@ -1,11 +1,11 @@
-#include "ops/view_fusion.h"
+#include "embodied/ops/view_fusion.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
-#include "ops/dispatch_grid.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/dispatch_grid.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

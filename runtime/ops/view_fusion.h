@@ -18,9 +18,9 @@
 #include <span>
 #include <vector>
 
-#include "core/status.h"
-#include "ops/kernel_map.h"
-#include "vk/graph.h"
+#include "embodied/core/status.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::ops {
 

@@ -1,11 +1,11 @@
-#include "ops/voxel_hash.h"
+#include "embodied/ops/voxel_hash.h"
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 
-#include "ops/dispatch_grid.h"
-#include "ops/prefix_scan.h"
+#include "embodied/ops/dispatch_grid.h"
+#include "embodied/ops/prefix_scan.h"
 
 namespace ep::ops {
 namespace {

@@ -1,4 +1,4 @@
-#include "perception/answer_json.h"
+#include "embodied/perception/answer_json.h"
 
 namespace ep::perception {
 namespace {

@@ -13,7 +13,7 @@
 #include <span>
 #include <string_view>
 
-#include "io/json_writer.h"
+#include "embodied/io/json_writer.h"
 
 namespace ep::perception {
 

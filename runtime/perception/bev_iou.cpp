@@ -1,4 +1,4 @@
-#include "perception/bev_iou.h"
+#include "embodied/perception/bev_iou.h"
 
 #include <algorithm>
 #include <cmath>

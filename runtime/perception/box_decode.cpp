@@ -1,4 +1,4 @@
-#include "perception/box_decode.h"
+#include "embodied/perception/box_decode.h"
 
 #include <cmath>
 

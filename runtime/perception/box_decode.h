@@ -15,7 +15,7 @@
 #include <cstddef>
 #include <span>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::perception {
 

@@ -1,10 +1,10 @@
-#include "perception/detection_json.h"
+#include "embodied/perception/detection_json.h"
 
 #include <charconv>
 #include <cmath>
 
-#include "io/json_writer.h"
-#include "perception/box_decode.h"
+#include "embodied/io/json_writer.h"
+#include "embodied/perception/box_decode.h"
 
 namespace ep::perception {
 namespace {

@@ -20,8 +20,8 @@
 #include <span>
 #include <string_view>
 
-#include "core/status.h"
-#include "perception/answer_json.h"
+#include "embodied/core/status.h"
+#include "embodied/perception/answer_json.h"
 
 namespace ep::perception {
 

@@ -1,12 +1,12 @@
-#include "perception/detector.h"
+#include "embodied/perception/detector.h"
 
 #include <algorithm>
 #include <cstring>
 
-#include "core/log.h"
-#include "ops/preprocess.h"
-#include "perception/detector_impl.h"
-#include "perception/model_source.h"
+#include "embodied/core/log.h"
+#include "embodied/ops/preprocess.h"
+#include "embodied/perception/detector_impl.h"
+#include "embodied/perception/model_source.h"
 
 namespace ep::perception {
 namespace {

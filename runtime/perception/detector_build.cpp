@@ -2,9 +2,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "perception/box_decode.h"
-#include "perception/detector_impl.h"
-#include "perception/model_source.h"
+#include "embodied/perception/box_decode.h"
+#include "embodied/perception/detector_impl.h"
+#include "embodied/perception/model_source.h"
 
 namespace ep::perception {
 namespace {

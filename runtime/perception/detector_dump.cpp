@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
-#include "perception/detector_impl.h"
+#include "embodied/io/npy.h"
+#include "embodied/perception/detector_impl.h"
 
 namespace ep::perception {
 namespace {

@@ -5,11 +5,11 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/log.h"
-#include "ops/image_resize.h"
-#include "perception/box_decode.h"
-#include "perception/detector_impl.h"
-#include "perception/view_geometry.h"
+#include "embodied/core/log.h"
+#include "embodied/ops/image_resize.h"
+#include "embodied/perception/box_decode.h"
+#include "embodied/perception/detector_impl.h"
+#include "embodied/perception/view_geometry.h"
 
 namespace ep::perception {
 namespace {

@@ -6,11 +6,11 @@
 #include <string>
 #include <vector>
 
-#include "core/host_arena.h"
-#include "nets/fcaf3d_head.h"
-#include "perception/detector.h"
-#include "perception/rotated_nms.h"
-#include "perception/scene_encoder.h"
+#include "embodied/core/host_arena.h"
+#include "embodied/nets/fcaf3d_head.h"
+#include "embodied/perception/detector.h"
+#include "embodied/perception/rotated_nms.h"
+#include "embodied/perception/scene_encoder.h"
 
 namespace ep::perception {
 

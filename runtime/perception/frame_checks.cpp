@@ -1,8 +1,8 @@
-#include "perception/frame_checks.h"
+#include "embodied/perception/frame_checks.h"
 
 #include <cmath>
 
-#include "perception/view_geometry.h"
+#include "embodied/perception/view_geometry.h"
 
 namespace ep::perception {
 

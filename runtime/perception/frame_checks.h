@@ -5,8 +5,8 @@
 
 #include <cstdint>
 
-#include "core/status.h"
-#include "perception/detector.h"
+#include "embodied/core/status.h"
+#include "embodied/perception/detector.h"
 
 namespace ep::perception {
 

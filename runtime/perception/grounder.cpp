@@ -1,7 +1,7 @@
 // Grounder: planning (one graph: the scene segments with the neck and the decoder's scene part,
 // then per text-length bucket a text-encoder segment and a decoder segment), the scene state
 // per frame, and ground(): tokenizer, two segment runs, read-back and ranking on the host.
-#include "perception/grounder.h"
+#include "embodied/perception/grounder.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,16 +10,16 @@
 #include <filesystem>
 #include <limits>
 
-#include "core/host_arena.h"
-#include "io/npy.h"
-#include "nets/ground_decoder.h"
-#include "nets/mink_neck.h"
-#include "nets/text_encoder.h"
-#include "ops/embedding.h"
-#include "ops/ground_boxes.h"
-#include "perception/model_source.h"
-#include "perception/scene_encoder.h"
-#include "text/bpe_tokenizer.h"
+#include "embodied/core/host_arena.h"
+#include "embodied/io/npy.h"
+#include "embodied/nets/ground_decoder.h"
+#include "embodied/nets/mink_neck.h"
+#include "embodied/nets/text_encoder.h"
+#include "embodied/ops/embedding.h"
+#include "embodied/ops/ground_boxes.h"
+#include "embodied/perception/model_source.h"
+#include "embodied/perception/scene_encoder.h"
+#include "embodied/text/bpe_tokenizer.h"
 
 namespace ep::perception {
 namespace {

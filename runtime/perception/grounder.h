@@ -28,12 +28,12 @@
 #include <string_view>
 #include <vector>
 
-#include "core/status.h"
-#include "model/model_file.h"
-#include "perception/detector.h"
-#include "vk/context.h"
-#include "vk/graph.h"
-#include "vk/kernel_cache.h"
+#include "embodied/core/status.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/detector.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/graph.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::perception {
 

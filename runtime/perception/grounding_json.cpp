@@ -1,9 +1,9 @@
-#include "perception/grounding_json.h"
+#include "embodied/perception/grounding_json.h"
 
 #include <cstring>
 
-#include "io/json_writer.h"
-#include "text/utf8.h"
+#include "embodied/io/json_writer.h"
+#include "embodied/text/utf8.h"
 
 namespace ep::perception {
 namespace {

@@ -16,8 +16,8 @@
 #include <span>
 #include <string_view>
 
-#include "core/status.h"
-#include "perception/grounder.h"
+#include "embodied/core/status.h"
+#include "embodied/perception/grounder.h"
 
 namespace ep::perception {
 

@@ -1,4 +1,4 @@
-#include "perception/model_source.h"
+#include "embodied/perception/model_source.h"
 
 namespace ep::perception {
 

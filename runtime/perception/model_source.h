@@ -2,8 +2,8 @@
 // from it by official key name, fp16 tensors converted to fp32.
 #pragma once
 
-#include "model/model_file.h"
-#include "nets/tensor_source.h"
+#include "embodied/model/model_file.h"
+#include "embodied/nets/tensor_source.h"
 
 namespace ep::perception {
 

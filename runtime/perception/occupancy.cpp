@@ -1,8 +1,8 @@
-#include "perception/occupancy.h"
+#include "embodied/perception/occupancy.h"
 
-#include "perception/model_source.h"
-#include "perception/occupancy_impl.h"
-#include "perception/spec_source.h"
+#include "embodied/perception/model_source.h"
+#include "embodied/perception/occupancy_impl.h"
+#include "embodied/perception/spec_source.h"
 
 namespace ep::perception {
 namespace {

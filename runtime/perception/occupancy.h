@@ -28,13 +28,13 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
-#include "model/hyper_table.h"
-#include "model/model_file.h"
-#include "perception/detector.h"  // FrameInput, StageTime
-#include "vk/context.h"
-#include "vk/graph.h"
-#include "vk/kernel_cache.h"
+#include "embodied/core/status.h"
+#include "embodied/model/hyper_table.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/detector.h"  // FrameInput, StageTime
+#include "embodied/vk/context.h"
+#include "embodied/vk/graph.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::perception {
 

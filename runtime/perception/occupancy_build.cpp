@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
-#include "nets/sparse_layers.h"
-#include "ops/dense_grid.h"
-#include "ops/preprocess.h"
-#include "ops/voxel_hash.h"
-#include "perception/occupancy_impl.h"
+#include "embodied/nets/sparse_layers.h"
+#include "embodied/ops/dense_grid.h"
+#include "embodied/ops/preprocess.h"
+#include "embodied/ops/voxel_hash.h"
+#include "embodied/perception/occupancy_impl.h"
 
 namespace ep::perception {
 namespace {

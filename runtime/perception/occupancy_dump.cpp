@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
-#include "ops/conv2d.h"
-#include "ops/conv3d.h"
-#include "perception/occupancy_impl.h"
+#include "embodied/io/npy.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/conv3d.h"
+#include "embodied/perception/occupancy_impl.h"
 
 namespace ep::perception {
 namespace {

@@ -6,11 +6,11 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/log.h"
-#include "ops/image_resize.h"
-#include "perception/frame_checks.h"
-#include "perception/occupancy_impl.h"
-#include "perception/view_geometry.h"
+#include "embodied/core/log.h"
+#include "embodied/ops/image_resize.h"
+#include "embodied/perception/frame_checks.h"
+#include "embodied/perception/occupancy_impl.h"
+#include "embodied/perception/view_geometry.h"
 
 namespace ep::perception {
 namespace {

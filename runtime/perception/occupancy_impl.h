@@ -6,13 +6,13 @@
 #include <string>
 #include <vector>
 
-#include "core/host_arena.h"
-#include "nets/imvoxel_neck.h"
-#include "nets/mink_resnet.h"
-#include "nets/resnet.h"
-#include "ops/depth_points.h"
-#include "ops/view_fusion.h"
-#include "perception/occupancy.h"
+#include "embodied/core/host_arena.h"
+#include "embodied/nets/imvoxel_neck.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/nets/resnet.h"
+#include "embodied/ops/depth_points.h"
+#include "embodied/ops/view_fusion.h"
+#include "embodied/perception/occupancy.h"
 
 namespace ep::perception {
 

@@ -1,9 +1,9 @@
-#include "perception/occupancy_json.h"
+#include "embodied/perception/occupancy_json.h"
 
 #include <algorithm>
 
-#include "io/base64.h"
-#include "io/json_writer.h"
+#include "embodied/io/base64.h"
+#include "embodied/io/json_writer.h"
 
 namespace ep::perception {
 

@@ -19,8 +19,8 @@
 #include <span>
 #include <string_view>
 
-#include "core/status.h"
-#include "perception/detection_json.h"
+#include "embodied/core/status.h"
+#include "embodied/perception/detection_json.h"
 
 namespace ep::perception {
 

@@ -1,4 +1,4 @@
-#include "perception/rotated_nms.h"
+#include "embodied/perception/rotated_nms.h"
 
 #include <algorithm>
 #include <bit>
@@ -6,8 +6,8 @@
 #include <cstring>
 #include <type_traits>
 
-#include "perception/bev_iou.h"
-#include "perception/box_decode.h"
+#include "embodied/perception/bev_iou.h"
+#include "embodied/perception/box_decode.h"
 
 namespace ep::perception {
 namespace {

@@ -29,7 +29,7 @@
 #include <limits>
 #include <span>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::perception {
 

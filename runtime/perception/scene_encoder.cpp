@@ -1,6 +1,6 @@
 // SceneEncoder: planning and recording of the shared front end, and its per-frame host work
 // (checks, resize, parameter blocks). Nothing in the frame loop allocates.
-#include "perception/scene_encoder.h"
+#include "embodied/perception/scene_encoder.h"
 
 #include <algorithm>
 #include <chrono>
@@ -8,14 +8,14 @@
 #include <cstring>
 #include <filesystem>
 
-#include "core/log.h"
-#include "io/npy.h"
-#include "nets/sparse_layers.h"
-#include "ops/image_resize.h"
-#include "ops/preprocess.h"
-#include "ops/voxel_hash.h"
-#include "perception/frame_checks.h"
-#include "perception/view_geometry.h"
+#include "embodied/core/log.h"
+#include "embodied/io/npy.h"
+#include "embodied/nets/sparse_layers.h"
+#include "embodied/ops/image_resize.h"
+#include "embodied/ops/preprocess.h"
+#include "embodied/ops/voxel_hash.h"
+#include "embodied/perception/frame_checks.h"
+#include "embodied/perception/view_geometry.h"
 
 namespace ep::perception {
 namespace {

@@ -23,16 +23,16 @@
 #include <string>
 #include <vector>
 
-#include "core/host_arena.h"
-#include "nets/mink_resnet.h"
-#include "nets/resnet.h"
-#include "nets/top_down.h"
-#include "nets/tensor_source.h"
-#include "nets/weight_store.h"
-#include "ops/depth_points.h"
-#include "ops/view_fusion.h"
-#include "perception/detector.h"
-#include "vk/graph.h"
+#include "embodied/core/host_arena.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/nets/resnet.h"
+#include "embodied/nets/top_down.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/nets/weight_store.h"
+#include "embodied/ops/depth_points.h"
+#include "embodied/ops/view_fusion.h"
+#include "embodied/perception/detector.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::perception {
 

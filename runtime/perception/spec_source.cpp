@@ -1,6 +1,6 @@
-#include "perception/spec_source.h"
+#include "embodied/perception/spec_source.h"
 
-#include "model/model_spec.h"
+#include "embodied/model/model_spec.h"
 
 namespace ep::perception {
 

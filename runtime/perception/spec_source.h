@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "model/hyper_table.h"
-#include "model/model_kind.h"
-#include "nets/tensor_source.h"
+#include "embodied/model/hyper_table.h"
+#include "embodied/model/model_kind.h"
+#include "embodied/nets/tensor_source.h"
 
 namespace ep::perception {
 

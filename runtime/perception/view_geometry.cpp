@@ -1,4 +1,4 @@
-#include "perception/view_geometry.h"
+#include "embodied/perception/view_geometry.h"
 
 #include <Eigen/Dense>
 #include <cmath>

@@ -5,7 +5,7 @@
 
 #include <array>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::perception {
 

@@ -1,4 +1,4 @@
-#include "plan/lifetime_planner.h"
+#include "embodied/plan/lifetime_planner.h"
 
 #include <algorithm>
 #include <numeric>

@@ -8,7 +8,7 @@
 #include <span>
 #include <vector>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::plan {
 

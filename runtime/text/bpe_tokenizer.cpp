@@ -1,4 +1,4 @@
-#include "text/bpe_tokenizer.h"
+#include "embodied/text/bpe_tokenizer.h"
 
 #include <cstdio>
 #include <new>
@@ -6,11 +6,11 @@
 #include <unordered_map>
 #include <utility>
 
-#include "text/byte_unicode.h"
-#include "text/merges_txt.h"
-#include "text/pretokenizer.h"
-#include "text/utf8.h"
-#include "text/vocab_json.h"
+#include "embodied/text/byte_unicode.h"
+#include "embodied/text/merges_txt.h"
+#include "embodied/text/pretokenizer.h"
+#include "embodied/text/utf8.h"
+#include "embodied/text/vocab_json.h"
 
 namespace ep::text {
 namespace {

@@ -1,4 +1,4 @@
-#include "text/byte_unicode.h"
+#include "embodied/text/byte_unicode.h"
 
 #include <array>
 

@@ -1,8 +1,8 @@
-#include "text/merges_txt.h"
+#include "embodied/text/merges_txt.h"
 
 #include <new>
 
-#include "text/utf8.h"
+#include "embodied/text/utf8.h"
 
 namespace ep::text {
 

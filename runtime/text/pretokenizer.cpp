@@ -1,7 +1,7 @@
-#include "text/pretokenizer.h"
+#include "embodied/text/pretokenizer.h"
 
-#include "text/unicode_class.h"
-#include "text/utf8.h"
+#include "embodied/text/unicode_class.h"
+#include "embodied/text/utf8.h"
 
 namespace ep::text {
 namespace {

@@ -1,4 +1,4 @@
-#include "text/unicode_class.h"
+#include "embodied/text/unicode_class.h"
 
 #include <array>
 #include <cstddef>
@@ -13,7 +13,7 @@ struct Range {
 };
 
 constexpr Range kRanges[] = {
-#include "text/unicode_class_table.inc"
+#include "embodied/text/unicode_class_table.inc"
 };
 
 constexpr std::array<CharClass, 128> make_ascii_classes() {

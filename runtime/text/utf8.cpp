@@ -1,4 +1,4 @@
-#include "text/utf8.h"
+#include "embodied/text/utf8.h"
 
 namespace ep::text {
 namespace {

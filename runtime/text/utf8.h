@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <string_view>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::text {
 

@@ -1,11 +1,11 @@
-#include "text/vocab_json.h"
+#include "embodied/text/vocab_json.h"
 
 #include <new>
 #include <string>
 #include <string_view>
 #include <unordered_set>
 
-#include "text/utf8.h"
+#include "embodied/text/utf8.h"
 
 namespace ep::text {
 namespace {

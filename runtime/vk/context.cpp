@@ -1,13 +1,13 @@
-#include "vk/context.h"
+#include "embodied/vk/context.h"
 
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
 #include <cstring>
 
-#include "core/alloc_stats.h"
-#include "core/log.h"
-#include "vk/vk_status.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/log.h"
+#include "embodied/vk/vk_status.h"
 
 namespace ep::vk {
 

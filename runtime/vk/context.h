@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::vk {
 

@@ -1,4 +1,4 @@
-#include "vk/graph.h"
+#include "embodied/vk/graph.h"
 
 #include <algorithm>
 #include <map>
@@ -8,10 +8,10 @@
 #include <cstring>
 #include <cstring>
 
-#include "core/alloc_stats.h"
-#include "core/log.h"
-#include "plan/lifetime_planner.h"
-#include "vk/vk_status.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/log.h"
+#include "embodied/plan/lifetime_planner.h"
+#include "embodied/vk/vk_status.h"
 
 namespace ep::vk {
 

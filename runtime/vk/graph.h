@@ -30,9 +30,9 @@
 #include <string_view>
 #include <vector>
 
-#include "core/status.h"
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/core/status.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::vk {
 

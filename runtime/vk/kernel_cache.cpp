@@ -1,12 +1,12 @@
-#include "vk/kernel_cache.h"
+#include "embodied/vk/kernel_cache.h"
 
 #include <cstdio>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "core/log.h"
-#include "vk/shader_blob.h"
-#include "vk/vk_status.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/log.h"
+#include "embodied/vk/shader_blob.h"
+#include "embodied/vk/vk_status.h"
 
 namespace ep::vk {
 

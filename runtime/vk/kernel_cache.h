@@ -13,9 +13,9 @@
 #include <string>
 #include <string_view>
 
-#include "core/status.h"
-#include "vk/context.h"
-#include "vk/spirv_reflect.h"
+#include "embodied/core/status.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/spirv_reflect.h"
 
 namespace ep::vk {
 

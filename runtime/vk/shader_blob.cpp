@@ -1,4 +1,4 @@
-#include "vk/shader_blob.h"
+#include "embodied/vk/shader_blob.h"
 
 namespace ep::vk {
 

@@ -1,4 +1,4 @@
-#include "vk/spirv_reflect.h"
+#include "embodied/vk/spirv_reflect.h"
 
 #include <unordered_map>
 #include <vector>

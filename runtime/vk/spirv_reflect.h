@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <span>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::vk {
 

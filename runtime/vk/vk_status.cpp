@@ -1,4 +1,4 @@
-#include "vk/vk_status.h"
+#include "embodied/vk/vk_status.h"
 
 namespace ep::vk {
 

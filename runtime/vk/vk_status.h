@@ -3,7 +3,7 @@
 
 #include <vulkan/vulkan.h>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::vk {
 

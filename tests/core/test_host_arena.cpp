@@ -2,7 +2,7 @@
 
 #include <cstdint>
 
-#include "core/host_arena.h"
+#include "embodied/core/host_arena.h"
 
 namespace ep {
 namespace {

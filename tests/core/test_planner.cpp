@@ -3,7 +3,7 @@
 #include <random>
 #include <vector>
 
-#include "plan/lifetime_planner.h"
+#include "embodied/plan/lifetime_planner.h"
 
 namespace ep::plan {
 namespace {

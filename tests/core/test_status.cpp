@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep {
 namespace {

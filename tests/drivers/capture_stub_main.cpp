@@ -7,11 +7,11 @@
 #include <cstdlib>
 #include <thread>
 
-#include "capture/capture_thread.h"
-#include "capture/frame_queue.h"
-#include "capture/shutdown.h"
-#include "core/alloc_stats.h"
-#include "source_factory.h"
+#include "embodied/drivers/capture/capture_thread.h"
+#include "embodied/drivers/capture/frame_queue.h"
+#include "embodied/drivers/capture/shutdown.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/drivers/source_factory.h"
 
 using namespace ep::drivers;
 

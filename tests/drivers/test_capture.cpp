@@ -16,12 +16,12 @@
 #include <thread>
 #include <vector>
 
-#include "capture/capture_thread.h"
-#include "capture/frame_queue.h"
-#include "core/alloc_stats.h"
+#include "embodied/drivers/capture/capture_thread.h"
+#include "embodied/drivers/capture/frame_queue.h"
+#include "embodied/core/alloc_stats.h"
 #include "drivers_test_support.h"
-#include "pose/tum_stream_pose_source.h"
-#include "source_factory.h"
+#include "embodied/drivers/pose/tum_stream_pose_source.h"
+#include "embodied/drivers/source_factory.h"
 
 extern char** environ;
 

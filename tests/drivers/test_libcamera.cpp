@@ -5,8 +5,8 @@
 
 #include <libcamera/version.h>
 
-#include "libcamera/libcamera_source.h"
-#include "source_factory.h"
+#include "embodied/drivers/libcamera/libcamera_source.h"
+#include "embodied/drivers/source_factory.h"
 
 namespace ep::drivers {
 namespace {

@@ -7,8 +7,8 @@
 #include <chrono>
 #include <thread>
 
-#include "openni2/openni2_source.h"
-#include "source_factory.h"
+#include "embodied/drivers/openni2/openni2_source.h"
+#include "embodied/drivers/source_factory.h"
 
 namespace ep::drivers {
 namespace {

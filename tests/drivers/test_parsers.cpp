@@ -5,15 +5,15 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
-#include "align/axis_alignment.h"
-#include "pose/matrix_list_pose_source.h"
-#include "pose/pose_validation.h"
-#include "pose/tum_trajectory.h"
-#include "recorded/layouts.h"
-#include "recorded/manifest.h"
-#include "recorded/matrix_text.h"
-#include "source_factory.h"
-#include "source_uri.h"
+#include "embodied/drivers/align/axis_alignment.h"
+#include "embodied/drivers/pose/matrix_list_pose_source.h"
+#include "embodied/drivers/pose/pose_validation.h"
+#include "embodied/drivers/pose/tum_trajectory.h"
+#include "embodied/drivers/recorded/layouts.h"
+#include "embodied/drivers/recorded/manifest.h"
+#include "embodied/drivers/recorded/matrix_text.h"
+#include "embodied/drivers/source_factory.h"
+#include "embodied/drivers/source_uri.h"
 
 namespace ep::drivers {
 namespace {

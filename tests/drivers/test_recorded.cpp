@@ -11,12 +11,12 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 #include "drivers_test_support.h"
-#include "io/npy.h"
-#include "pose_source.h"
-#include "recorded/matrix_text.h"
-#include "source_factory.h"
+#include "embodied/io/npy.h"
+#include "embodied/drivers/pose_source.h"
+#include "embodied/drivers/recorded/matrix_text.h"
+#include "embodied/drivers/source_factory.h"
 
 namespace fs = std::filesystem;
 

@@ -9,11 +9,11 @@
 #include <ctime>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "pose/pose_validation.h"
-#include "source_factory.h"
-#include "synthetic/room_scene.h"
-#include "synthetic/synthetic_source.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/drivers/pose/pose_validation.h"
+#include "embodied/drivers/source_factory.h"
+#include "embodied/drivers/synthetic/room_scene.h"
+#include "embodied/drivers/synthetic/synthetic_source.h"
 
 namespace ep::drivers {
 namespace {

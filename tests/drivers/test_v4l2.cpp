@@ -16,10 +16,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 #include "drivers_test_support.h"
-#include "source_factory.h"
-#include "v4l2/v4l2_source.h"
+#include "embodied/drivers/source_factory.h"
+#include "embodied/drivers/v4l2/v4l2_source.h"
 #include "v4l2_emulator.h"
 
 namespace ep::drivers::v4l2 {

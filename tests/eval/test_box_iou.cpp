@@ -5,7 +5,7 @@
 #include <numbers>
 #include <random>
 
-#include "eval/box_iou.h"
+#include "embodied/eval/box_iou.h"
 
 namespace ep::eval {
 namespace {

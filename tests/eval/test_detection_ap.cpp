@@ -4,7 +4,7 @@
 #include <cmath>
 #include <vector>
 
-#include "eval/detection_ap.h"
+#include "embodied/eval/detection_ap.h"
 
 namespace ep::eval {
 namespace {

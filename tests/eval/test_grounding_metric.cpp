@@ -2,7 +2,7 @@
 
 #include <vector>
 
-#include "eval/grounding_metric.h"
+#include "embodied/eval/grounding_metric.h"
 
 namespace ep::eval {
 namespace {

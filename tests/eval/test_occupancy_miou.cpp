@@ -3,7 +3,7 @@
 #include <cmath>
 #include <vector>
 
-#include "eval/occupancy_miou.h"
+#include "embodied/eval/occupancy_miou.h"
 
 namespace ep::eval {
 namespace {

@@ -11,8 +11,8 @@
 #include <string>
 #include <string_view>
 
-#include "text/bpe_tokenizer.h"
-#include "text/utf8.h"
+#include "embodied/text/bpe_tokenizer.h"
+#include "embodied/text/utf8.h"
 #include "tiny_vocab.h"
 
 namespace {

@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <span>
 
-#include "text/bpe_tokenizer.h"
+#include "embodied/text/bpe_tokenizer.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   size_t cut = size / 2;

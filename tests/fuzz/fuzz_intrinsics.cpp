@@ -4,9 +4,9 @@
 #include <cstdint>
 #include <string_view>
 
-#include "align/axis_alignment.h"
-#include "recorded/matrix_text.h"
-#include "source_uri.h"
+#include "embodied/drivers/align/axis_alignment.h"
+#include "embodied/drivers/recorded/matrix_text.h"
+#include "embodied/drivers/source_uri.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

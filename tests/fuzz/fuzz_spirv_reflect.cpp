@@ -4,7 +4,7 @@
 #include <cstring>
 #include <vector>
 
-#include "vk/spirv_reflect.h"
+#include "embodied/vk/spirv_reflect.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::vector<uint32_t> words(size / 4);

@@ -5,9 +5,9 @@
 #include <cstdint>
 #include <string_view>
 
-#include "pose/matrix_list_pose_source.h"
-#include "pose/tum_trajectory.h"
-#include "recorded/layouts.h"
+#include "embodied/drivers/pose/matrix_list_pose_source.h"
+#include "embodied/drivers/pose/tum_trajectory.h"
+#include "embodied/drivers/recorded/layouts.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <vector>
 
-#include "io/npy.h"
+#include "embodied/io/npy.h"
 
 namespace ep::io {
 namespace {

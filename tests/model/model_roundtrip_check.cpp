@@ -9,8 +9,8 @@
 #include <set>
 #include <string>
 
-#include "io/npy.h"
-#include "model/model_file.h"
+#include "embodied/io/npy.h"
+#include "embodied/model/model_file.h"
 
 namespace {
 

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "model/model_file.h"
-#include "model/model_spec.h"
+#include "embodied/model/model_file.h"
+#include "embodied/model/model_spec.h"
 
 namespace ep::model {
 namespace {

@@ -5,10 +5,10 @@
 #include <random>
 #include <string>
 
-#include "ops/sparse_conv.h"
-#include "ops/sparse_norm.h"
-#include "ops/sparse_pool.h"
-#include "ops/voxel_hash.h"
+#include "embodied/ops/sparse_conv.h"
+#include "embodied/ops/sparse_norm.h"
+#include "embodied/ops/sparse_pool.h"
+#include "embodied/ops/voxel_hash.h"
 
 namespace ep::test {
 namespace {

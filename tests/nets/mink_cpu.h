@@ -5,9 +5,9 @@
 #include <array>
 #include <vector>
 
-#include "nets/mink_resnet.h"
-#include "nets/tensor_source.h"
-#include "ops/kernel_map.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/nets/tensor_source.h"
+#include "embodied/ops/kernel_map.h"
 
 namespace ep::test {
 

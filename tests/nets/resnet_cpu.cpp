@@ -5,8 +5,8 @@
 #include <random>
 #include <string>
 
-#include "ops/conv2d.h"
-#include "ops/upsample_add.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/upsample_add.h"
 
 namespace ep::test {
 namespace {

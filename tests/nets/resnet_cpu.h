@@ -5,8 +5,8 @@
 #include <array>
 #include <vector>
 
-#include "nets/resnet.h"
-#include "nets/tensor_source.h"
+#include "embodied/nets/resnet.h"
+#include "embodied/nets/tensor_source.h"
 
 namespace ep::test {
 

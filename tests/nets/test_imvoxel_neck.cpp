@@ -6,10 +6,10 @@
 #include <random>
 #include <vector>
 
-#include "nets/imvoxel_neck.h"
-#include "ops/conv3d.h"
-#include "ops/dense_grid.h"
-#include "ops/half.h"
+#include "embodied/nets/imvoxel_neck.h"
+#include "embodied/ops/conv3d.h"
+#include "embodied/ops/dense_grid.h"
+#include "embodied/ops/half.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -4,8 +4,8 @@
 #include <vector>
 
 #include "mink_cpu.h"
-#include "nets/mink_resnet.h"
-#include "ops/voxel_hash.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/ops/voxel_hash.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -2,8 +2,8 @@
 
 #include <vector>
 
-#include "nets/resnet.h"
-#include "ops/conv2d.h"
+#include "embodied/nets/resnet.h"
+#include "embodied/ops/conv2d.h"
 #include "resnet_cpu.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"

@@ -7,8 +7,8 @@
 #include <cmath>
 #include <limits>
 
-#include "ops/matmul.h"
-#include "ops/softmax.h"
+#include "embodied/ops/matmul.h"
+#include "embodied/ops/softmax.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

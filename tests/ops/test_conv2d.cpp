@@ -6,7 +6,7 @@
 #include <ostream>
 #include <vector>
 
-#include "ops/conv2d.h"
+#include "embodied/ops/conv2d.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <vector>
 
-#include "ops/conv2d.h"
-#include "ops/conv3d.h"
-#include "ops/half.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/conv3d.h"
+#include "embodied/ops/half.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

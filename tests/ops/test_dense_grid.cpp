@@ -6,8 +6,8 @@
 #include <random>
 #include <vector>
 
-#include "ops/conv3d.h"
-#include "ops/dense_grid.h"
+#include "embodied/ops/conv3d.h"
+#include "embodied/ops/dense_grid.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

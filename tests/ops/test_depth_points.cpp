@@ -17,11 +17,11 @@
 #include <string>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "io/npy.h"
-#include "ops/depth_points.h"
-#include "ops/prefix_scan.h"
-#include "ops/voxel_hash.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/io/npy.h"
+#include "embodied/ops/depth_points.h"
+#include "embodied/ops/prefix_scan.h"
+#include "embodied/ops/voxel_hash.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "ops/elementwise.h"
+#include "embodied/ops/elementwise.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

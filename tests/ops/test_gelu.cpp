@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "ops/elementwise.h"
+#include "embodied/ops/elementwise.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -8,10 +8,10 @@
 #include <cstring>
 #include <limits>
 
-#include "ops/embedding.h"
-#include "ops/ground_boxes.h"
-#include "ops/half.h"
-#include "ops/row_max.h"
+#include "embodied/ops/embedding.h"
+#include "embodied/ops/ground_boxes.h"
+#include "embodied/ops/half.h"
+#include "embodied/ops/row_max.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -5,7 +5,7 @@
 #include <limits>
 #include <random>
 
-#include "ops/half.h"
+#include "embodied/ops/half.h"
 
 namespace ep::ops {
 namespace {

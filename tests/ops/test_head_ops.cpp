@@ -8,13 +8,13 @@
 #include <set>
 #include <vector>
 
-#include "ops/compact_rows.h"
-#include "ops/generative_conv.h"
-#include "ops/head_scores.h"
-#include "ops/prefix_scan.h"
-#include "ops/sparse_union.h"
-#include "ops/topk_select.h"
-#include "ops/voxel_hash.h"
+#include "embodied/ops/compact_rows.h"
+#include "embodied/ops/generative_conv.h"
+#include "embodied/ops/head_scores.h"
+#include "embodied/ops/prefix_scan.h"
+#include "embodied/ops/sparse_union.h"
+#include "embodied/ops/topk_select.h"
+#include "embodied/ops/voxel_hash.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

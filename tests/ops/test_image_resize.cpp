@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "io/npy.h"
-#include "ops/image_resize.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/io/npy.h"
+#include "embodied/ops/image_resize.h"
 
 namespace ep::ops {
 namespace {

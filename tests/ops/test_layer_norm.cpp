@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "ops/layer_norm.h"
+#include "embodied/ops/layer_norm.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -3,8 +3,8 @@
 #include <cstring>
 #include <string>
 
-#include "ops/half.h"
-#include "ops/matmul.h"
+#include "embodied/ops/half.h"
+#include "embodied/ops/matmul.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "ops/max_pool2d.h"
+#include "embodied/ops/max_pool2d.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -3,7 +3,7 @@
 #include <random>
 #include <vector>
 
-#include "ops/prefix_scan.h"
+#include "embodied/ops/prefix_scan.h"
 #include "support/vk_fixture.h"
 
 namespace ep::ops {

@@ -3,7 +3,7 @@
 #include <random>
 #include <string>
 
-#include "ops/preprocess.h"
+#include "embodied/ops/preprocess.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -4,7 +4,7 @@
 #include <limits>
 #include <string>
 
-#include "ops/softmax.h"
+#include "embodied/ops/softmax.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -6,9 +6,9 @@
 #include <random>
 #include <vector>
 
-#include "ops/kernel_map.h"
-#include "ops/sparse_conv.h"
-#include "ops/voxel_hash.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/ops/sparse_conv.h"
+#include "embodied/ops/voxel_hash.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -3,9 +3,9 @@
 #include <random>
 #include <vector>
 
-#include "ops/kernel_map.h"
-#include "ops/sparse_norm.h"
-#include "ops/sparse_pool.h"
+#include "embodied/ops/kernel_map.h"
+#include "embodied/ops/sparse_norm.h"
+#include "embodied/ops/sparse_pool.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "ops/upsample_add.h"
+#include "embodied/ops/upsample_add.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -8,8 +8,8 @@
 #include <cstring>
 #include <vector>
 
-#include "ops/conv2d.h"
-#include "ops/view_fusion.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/view_fusion.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "ops/voxel_hash.h"
+#include "embodied/ops/voxel_hash.h"
 #include "support/vk_fixture.h"
 
 namespace ep::ops {

@@ -1,7 +1,7 @@
 #include "fused_levels.h"
 
 #include "npy_rows.h"
-#include "ops/voxel_hash.h"
+#include "embodied/ops/voxel_hash.h"
 
 namespace ep::test {
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "nets/sparse_tensor.h"
-#include "vk/graph.h"
+#include "embodied/nets/sparse_tensor.h"
+#include "embodied/vk/graph.h"
 
 namespace ep::test {
 

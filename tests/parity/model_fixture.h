@@ -5,8 +5,8 @@
 #include <memory>
 #include <string>
 
-#include "model/model_file.h"
-#include "perception/model_source.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/model_source.h"
 #include "support/vk_fixture.h"
 
 namespace ep::test {

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
-#include "ops/kernel_map.h"
+#include "embodied/io/npy.h"
+#include "embodied/ops/kernel_map.h"
 
 namespace ep::test {
 

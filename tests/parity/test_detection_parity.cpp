@@ -11,16 +11,16 @@
 #include <string>
 #include <vector>
 
-#include "model/model_file.h"
-#include "nets/fcaf3d_head.h"
-#include "nets/mink_resnet.h"
-#include "nets/resnet.h"
+#include "embodied/model/model_file.h"
+#include "embodied/nets/fcaf3d_head.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/nets/resnet.h"
 #include "fused_levels.h"
 #include "model_fixture.h"
 #include "npy_rows.h"
-#include "ops/conv2d.h"
-#include "ops/view_fusion.h"
-#include "perception/model_source.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/view_fusion.h"
+#include "embodied/perception/model_source.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

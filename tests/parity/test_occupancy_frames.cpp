@@ -14,11 +14,11 @@
 #include <string>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "model/model_file.h"
-#include "perception/occupancy.h"
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/occupancy.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep {
 namespace {

@@ -12,18 +12,18 @@
 #include <string>
 #include <vector>
 
-#include "model/model_file.h"
-#include "nets/imvoxel_neck.h"
-#include "nets/mink_resnet.h"
-#include "nets/resnet.h"
+#include "embodied/model/model_file.h"
+#include "embodied/nets/imvoxel_neck.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/nets/resnet.h"
 #include "model_fixture.h"
 #include "npy_rows.h"
-#include "ops/conv2d.h"
-#include "ops/conv3d.h"
-#include "ops/dense_grid.h"
-#include "ops/view_fusion.h"
-#include "perception/model_source.h"
-#include "perception/occupancy_impl.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/conv3d.h"
+#include "embodied/ops/dense_grid.h"
+#include "embodied/ops/view_fusion.h"
+#include "embodied/perception/model_source.h"
+#include "embodied/perception/occupancy_impl.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

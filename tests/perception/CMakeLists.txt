@@ -21,9 +21,9 @@ set_tests_properties(perception_postprocess_matches_numpy PROPERTIES SKIP_RETURN
 # The continuous detector over many frames at tiny widths (the tiny model of the model tests'
 # fixture, the synthetic room at 160x120): zero allocations after the first frame, bad frames
 # refused without changing the state, frames without depth accepted and counted.
-add_executable(test_detector_frames test_detector_frames.cpp ${CMAKE_SOURCE_DIR}/tools/embodied/frame_input.cpp)
+add_executable(test_detector_frames test_detector_frames.cpp)
 target_include_directories(test_detector_frames PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(test_detector_frames PRIVATE ep_test_support ep_drivers ep_alloc_accounting GTest::gtest_main)
+target_link_libraries(test_detector_frames PRIVATE ep_test_support ep_session ep_alloc_accounting GTest::gtest_main)
 target_compile_definitions(test_detector_frames PRIVATE EP_TINY_MODEL_DIR="${CMAKE_BINARY_DIR}/tests/model/tiny")
 gtest_discover_tests(test_detector_frames DISCOVERY_TIMEOUT 60 TEST_LIST test_detector_frames_TESTS
   PROPERTIES FIXTURES_REQUIRED ep_tiny_models TIMEOUT 600)

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <numeric>
 
-#include "perception/bev_iou.h"
+#include "embodied/perception/bev_iou.h"
 
 namespace ep::test {
 

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "perception/rotated_nms.h"
+#include "embodied/perception/rotated_nms.h"
 
 namespace ep::test {
 

@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
-#include "perception/box_decode.h"
-#include "perception/rotated_nms.h"
+#include "embodied/io/npy.h"
+#include "embodied/perception/box_decode.h"
+#include "embodied/perception/rotated_nms.h"
 
 namespace {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "perception/box_decode.h"
+#include "embodied/perception/box_decode.h"
 
 namespace ep::perception {
 namespace {

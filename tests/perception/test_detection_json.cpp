@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 #include "detection_json_reader.h"
-#include "perception/detection_json.h"
+#include "embodied/perception/detection_json.h"
 
 namespace ep::perception {
 namespace {

@@ -14,13 +14,13 @@
 #include <memory>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "core/process_memory.h"
-#include "model/model_file.h"
-#include "perception/detector.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/process_memory.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/detector.h"
 #include "support/vk_fixture.h"
-#include "synthetic/synthetic_source.h"
-#include "tools/embodied/frame_input.h"
+#include "embodied/drivers/synthetic/synthetic_source.h"
+#include "embodied/session/frame_input.h"
 
 namespace ep {
 namespace {
@@ -49,7 +49,7 @@ class Frames {
   // The next frame, as the detector sees it (valid until the next call).
   Expected<FrameInput> next() {
     EP_RETURN_IF_ERROR(source_.next(frame_, std::chrono::milliseconds(1000)));
-    return cli::to_frame_input(frame_);
+    return session::to_frame_input(frame_);
   }
 
  private:

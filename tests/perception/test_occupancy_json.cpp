@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "io/base64.h"
-#include "perception/occupancy_json.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/io/base64.h"
+#include "embodied/perception/occupancy_json.h"
 
 namespace ep::perception {
 namespace {

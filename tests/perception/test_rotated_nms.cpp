@@ -5,10 +5,10 @@
 #include <random>
 #include <vector>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 #include "nms_case.h"
-#include "perception/bev_iou.h"
-#include "perception/rotated_nms.h"
+#include "embodied/perception/bev_iou.h"
+#include "embodied/perception/rotated_nms.h"
 
 namespace ep::test {
 namespace {

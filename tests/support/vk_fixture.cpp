@@ -3,7 +3,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 
 namespace ep::test {
 namespace {

@@ -10,9 +10,9 @@
 #include <span>
 #include <vector>
 
-#include "vk/context.h"
-#include "vk/graph.h"
-#include "vk/kernel_cache.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/graph.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::test {
 

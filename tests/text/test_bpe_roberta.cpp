@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "text/bpe_tokenizer.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/text/bpe_tokenizer.h"
 
 namespace ep::text {
 namespace {

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "text/bpe_tokenizer.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/text/bpe_tokenizer.h"
 #include "tiny_vocab.h"
 
 namespace ep::text {

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "text/pretokenizer.h"
+#include "embodied/text/pretokenizer.h"
 
 namespace ep::text {
 namespace {

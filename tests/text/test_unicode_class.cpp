@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "text/unicode_class.h"
+#include "embodied/text/unicode_class.h"
 
 namespace ep::text {
 namespace {

@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "text/utf8.h"
+#include "embodied/text/utf8.h"
 
 namespace ep::text {
 namespace {

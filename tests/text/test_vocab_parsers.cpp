@@ -2,8 +2,8 @@
 
 #include <string>
 
-#include "text/merges_txt.h"
-#include "text/vocab_json.h"
+#include "embodied/text/merges_txt.h"
+#include "embodied/text/vocab_json.h"
 
 namespace ep::text {
 namespace {

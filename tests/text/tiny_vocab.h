@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "text/byte_unicode.h"
-#include "text/utf8.h"
+#include "embodied/text/byte_unicode.h"
+#include "embodied/text/utf8.h"
 
 namespace ep::text::test {
 

@@ -5,7 +5,7 @@
 #include <iostream>
 #include <string>
 
-#include "text/bpe_tokenizer.h"
+#include "embodied/text/bpe_tokenizer.h"
 
 namespace {
 

@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "ops/elementwise.h"
+#include "embodied/ops/elementwise.h"
 #include "support/vk_fixture.h"
 
 namespace ep::vk {

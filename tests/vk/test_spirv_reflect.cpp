@@ -2,8 +2,8 @@
 
 #include <vector>
 
-#include "vk/shader_blob.h"
-#include "vk/spirv_reflect.h"
+#include "embodied/vk/shader_blob.h"
+#include "embodied/vk/spirv_reflect.h"
 
 namespace ep::vk {
 namespace {

@@ -5,10 +5,10 @@
 #include <cstdio>
 #include <vector>
 
-#include "core/alloc_stats.h"
-#include "core/host_arena.h"
-#include "ops/conv2d.h"
-#include "ops/elementwise.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/host_arena.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/elementwise.h"
 #include "support/vk_fixture.h"
 
 namespace ep {

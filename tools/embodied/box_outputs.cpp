@@ -8,8 +8,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "core/alloc_stats.h"
-#include "perception/view_geometry.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/perception/view_geometry.h"
 
 namespace ep::cli {
 namespace {

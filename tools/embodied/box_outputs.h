@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
-#include "perception/detector.h"
+#include "embodied/core/status.h"
+#include "embodied/perception/detector.h"
 
 namespace ep::cli {
 

@@ -28,20 +28,20 @@
 
 #include <nlohmann/json.hpp>
 
-#include "capture/capture_thread.h"
-#include "capture/frame_queue.h"
-#include "core/alloc_stats.h"
-#include "core/process_memory.h"
-#include "io/json_writer.h"
-#include "model/model_file.h"
-#include "perception/detector.h"
-#include "recorded/manifest_writer.h"
-#include "source_factory.h"
+#include "embodied/drivers/capture/capture_thread.h"
+#include "embodied/drivers/capture/frame_queue.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/process_memory.h"
+#include "embodied/io/json_writer.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/detector.h"
+#include "embodied/drivers/recorded/manifest_writer.h"
+#include "embodied/drivers/source_factory.h"
 #include "tools/embodied/command.h"
-#include "tools/embodied/frame_input.h"
+#include "embodied/session/frame_input.h"
 #include "tools/embodied/run_common.h"
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 extern char** environ;
 
@@ -405,7 +405,7 @@ Expected<std::vector<RecomputeRow>> emulate_recompute(const BenchOptions& o, con
       }
       EP_RETURN_IF_ERROR(s);
       const auto t0 = Clock::now();
-      EP_RETURN_IF_ERROR(det->push_frame(to_frame_input(frame)));
+      EP_RETURN_IF_ERROR(det->push_frame(session::to_frame_input(frame)));
       row.views_ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     }
     const auto t0 = Clock::now();
@@ -535,7 +535,7 @@ int cmd_bench(int argc, char** argv) {
       vk_before = (*ctx)->creation_counts();
     }
     const auto t0 = Clock::now();
-    Status s = (*det)->push_frame(to_frame_input(*f));
+    Status s = (*det)->push_frame(session::to_frame_input(*f));
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     (*queue)->end_read();
     if (!s.is_ok()) {

@@ -4,15 +4,15 @@
 #include <cstring>
 
 #include "tools/embodied/command.h"
-#include "vk/context.h"
+#include "embodied/vk/context.h"
 #if EP_HAVE_V4L2
-#include "v4l2/v4l2_source.h"
+#include "embodied/drivers/v4l2/v4l2_source.h"
 #endif
 #if EP_HAVE_OPENNI2
-#include "openni2/openni2_source.h"
+#include "embodied/drivers/openni2/openni2_source.h"
 #endif
 #if EP_HAVE_LIBCAMERA
-#include "libcamera/libcamera_source.h"
+#include "embodied/drivers/libcamera/libcamera_source.h"
 #endif
 
 namespace ep::cli {

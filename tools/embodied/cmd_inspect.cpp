@@ -6,7 +6,7 @@
 #include <cstring>
 #include <string>
 
-#include "model/model_file.h"
+#include "embodied/model/model_file.h"
 #include "tools/embodied/command.h"
 
 namespace ep::cli {

@@ -11,24 +11,24 @@
 #include <string>
 #include <vector>
 
-#include "capture/capture_thread.h"
-#include "capture/frame_queue.h"
-#include "capture/shutdown.h"
-#include "core/alloc_stats.h"
-#include "core/process_memory.h"
-#include "model/model_file.h"
-#include "perception/detection_json.h"
-#include "perception/detector.h"
-#include "perception/grounder.h"
-#include "perception/grounding_json.h"
-#include "source_factory.h"
+#include "embodied/drivers/capture/capture_thread.h"
+#include "embodied/drivers/capture/frame_queue.h"
+#include "embodied/drivers/capture/shutdown.h"
+#include "embodied/core/alloc_stats.h"
+#include "embodied/core/process_memory.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/detection_json.h"
+#include "embodied/perception/detector.h"
+#include "embodied/perception/grounder.h"
+#include "embodied/perception/grounding_json.h"
+#include "embodied/drivers/source_factory.h"
 #include "tools/embodied/box_outputs.h"
 #include "tools/embodied/command.h"
-#include "tools/embodied/frame_input.h"
+#include "embodied/session/frame_input.h"
 #include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::cli {
 namespace {
@@ -362,7 +362,7 @@ int cmd_run(int argc, char** argv) {
     }
     ++frames;
     const auto t_frame = std::chrono::steady_clock::now();
-    const perception::FrameInput input = to_frame_input(*f);
+    const perception::FrameInput input = session::to_frame_input(*f);
     Status s = task->push(input);
     const int64_t index = static_cast<int64_t>(f->index);
     if (s.is_ok() && !multiview) {

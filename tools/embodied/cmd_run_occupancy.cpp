@@ -11,19 +11,18 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "model/model_file.h"
-#include "perception/occupancy.h"
-#include "perception/occupancy_json.h"
+#include "embodied/model/model_definition.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/occupancy.h"
+#include "embodied/perception/occupancy_json.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/run_common.h"
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::cli {
 namespace {
@@ -89,54 +88,6 @@ Status write_ply(const std::string& path, const perception::OccupancyGrid& g, st
   return ok ? Status::ok() : Status::error(StatusCode::kIoError, "writing '%s' failed", path.c_str());
 }
 
-// Hyper-parameters of a model definition (models/<kind>.json, FORMAT.md section 8 keys): the
-// `hyper` object with the variant's members on top.
-Expected<model::HyperTable> definition_hyper(const std::string& spec) {
-  std::string path = spec, variant = "official";
-  if (const size_t colon = spec.rfind(':'); colon != std::string::npos && spec.find(".json", colon) == std::string::npos) {
-    path = spec.substr(0, colon);
-    variant = spec.substr(colon + 1);
-  }
-  nlohmann::json j;
-  try {
-    std::ifstream in(path);
-    if (!in) return Status::error(StatusCode::kNotFound, "cannot read '%s'", path.c_str());
-    j = nlohmann::json::parse(in);
-    if (j.value("kind", "") != "occupancy") return Status::error(StatusCode::kInvalidArgument, "'%s' is not an occupancy definition", path.c_str());
-    if (!j.contains("variants") || !j["variants"].contains(variant)) {
-      return Status::error(StatusCode::kNotFound, "'%s' has no variant '%s'", path.c_str(), variant.c_str());
-    }
-    nlohmann::json h = j["hyper"];
-    for (auto& [k, v] : j["variants"][variant].items()) h[k] = v;
-    model::HyperTable t;
-    for (auto& [k, v] : h.items()) {
-      model::HyperValue hv;
-      hv.key = k;
-      if (v.is_number_integer()) {
-        hv.type = model::HyperType::kInt, hv.ints = {v.get<int64_t>()};
-      } else if (v.is_number()) {
-        hv.type = model::HyperType::kFloat, hv.floats = {v.get<double>()};
-      } else if (v.is_string()) {
-        hv.type = model::HyperType::kString, hv.strings = {v.get<std::string>()};
-      } else if (v.is_array() && !v.empty() && v[0].is_string()) {
-        hv.type = model::HyperType::kStringList;
-        for (auto& e : v) hv.strings.push_back(e.get<std::string>());
-      } else if (v.is_array()) {
-        bool all_int = true;
-        for (auto& e : v) all_int = all_int && e.is_number_integer();
-        hv.type = all_int ? model::HyperType::kIntList : model::HyperType::kFloatList;
-        for (auto& e : v) all_int ? hv.ints.push_back(e.get<int64_t>()) : hv.floats.push_back(e.get<double>());
-      } else {
-        continue;
-      }
-      EP_RETURN_IF_ERROR(t.add(std::move(hv)));
-    }
-    return t;
-  } catch (const std::exception& e) {
-    return Status::error(StatusCode::kCorruptData, "'%s': %s", path.c_str(), e.what());
-  }
-}
-
 double mib(uint64_t b) { return double(b) / (1 << 20); }
 
 int print_plan(const RunOptions& o, const perception::OccupancyCapacities& cap, const perception::OccupancyOptions& opt,
@@ -144,7 +95,7 @@ int print_plan(const RunOptions& o, const perception::OccupancyCapacities& cap, 
   Expected<model::HyperTable> hyper = Status(StatusCode::kInternal, "unset");
   std::unique_ptr<model::ModelFile> file;
   if (o.model.rfind("definition:", 0) == 0) {
-    hyper = definition_hyper(o.model.substr(11));
+    hyper = model::read_definition_hyper(o.model.substr(11), "occupancy");
   } else {
     auto m = model::ModelFile::open(o.model);
     if (!m) return fail("model", m.status());

@@ -2,7 +2,7 @@
 // process exit code (0 on success; non-zero with a one-line reason on stderr otherwise).
 #pragma once
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::cli {
 

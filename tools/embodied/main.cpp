@@ -2,7 +2,7 @@
 #include <cstdio>
 #include <cstring>
 
-#include "core/alloc_stats.h"
+#include "embodied/core/alloc_stats.h"
 #include "tools/embodied/command.h"
 
 namespace {

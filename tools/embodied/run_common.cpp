@@ -3,7 +3,7 @@
 #include <cinttypes>
 #include <cstdio>
 
-#include "source_factory.h"
+#include "embodied/drivers/source_factory.h"
 
 namespace ep::cli {
 

@@ -7,14 +7,14 @@
 #include <span>
 #include <string>
 
-#include "core/status.h"
-#include "model/model_file.h"
-#include "perception/detector.h"
-#include "frame_source.h"
-#include "pose_source.h"
+#include "embodied/core/status.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/detector.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/pose_source.h"
 #include "tools/embodied/run_options.h"
-#include "vk/context.h"
-#include "vk/kernel_cache.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::cli {
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
+#include "embodied/core/status.h"
 
 namespace ep::cli {
 

@@ -1,6 +1,6 @@
-#include "tools/embodied/frame_input.h"
+#include "embodied/session/frame_input.h"
 
-namespace ep::cli {
+namespace ep::session {
 namespace {
 
 std::array<double, 16> to_array(const Eigen::Matrix4d& m) {
@@ -37,4 +37,4 @@ perception::FrameInput to_frame_input(const drivers::Frame& f) {
   return in;
 }
 
-}  // namespace ep::cli
+}  // namespace ep::session

@@ -1,5 +1,6 @@
-# Finds the OpenCV modules the project uses (core, imgproc, imgcodecs) from Debian's per-module
-# -dev packages, without the full libopencv-dev meta package. Defines OpenCV::<module> targets.
+# Finds the OpenCV modules the project uses (core, imgproc; imgcodecs, optional, only for the
+# tests that compare with OpenCV's decoder) from Debian's per-module -dev packages, without the
+# full libopencv-dev meta package. Defines OpenCV::<module> targets.
 find_path(OpenCVParts_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4)
 set(OpenCVParts_LIBS "")
 foreach(m core imgproc imgcodecs)
@@ -13,4 +14,4 @@ foreach(m core imgproc imgcodecs)
 endforeach()
 include(FindPackageHandleStandardArgs)
 find_package_handle_standard_args(OpenCVParts REQUIRED_VARS OpenCVParts_INCLUDE_DIR
-  OpenCVParts_core_LIBRARY OpenCVParts_imgproc_LIBRARY OpenCVParts_imgcodecs_LIBRARY)
+  OpenCVParts_core_LIBRARY OpenCVParts_imgproc_LIBRARY)

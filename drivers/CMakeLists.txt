@@ -21,7 +21,7 @@ ep_layer(drivers DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES ${EP_DRIVER_SOURCES})
 target_compile_options(ep_drivers PRIVATE -ffp-contract=off)
 target_link_libraries(ep_drivers
   PUBLIC ep_core Eigen3::Eigen
-  PRIVATE ep_io OpenCV::core OpenCV::imgproc OpenCV::imgcodecs nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE ep_io OpenCV::core OpenCV::imgproc nlohmann_json::nlohmann_json Threads::Threads)
 
 # V4L2 needs only the kernel UAPI headers; libv4lconvert does the pixel conversions.
 if(EP_V4LCONVERT_FOUND)

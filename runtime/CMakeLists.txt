@@ -3,7 +3,7 @@
 #   core        status values, host arena, allocation accounting, logging
 #   plan        lifetime-based memory planner
 #   vk          Vulkan context, kernels from embedded SPIR-V, graph planning and recording
-#   io          small file formats (.npy, JSON writer, base64)
+#   io          small file formats (.npy, JSON writer, base64, JPEG / PNG images)
 #   model       model file format, loader, model definitions
 #   ops         one op family per file: shader dispatch + scalar CPU reference
 #   nets        networks built from ops
@@ -13,12 +13,15 @@
 #   session     a captured frame (drivers/) as a pipeline's input
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
+find_package(PNG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(EP_TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 
 ep_layer(core SOURCES core/status.cpp core/host_arena.cpp core/alloc_stats.cpp core/log.cpp core/process_memory.cpp
          DEPS Threads::Threads)
 ep_layer(plan DEPS ep_core)
 ep_layer(vk DEPS ep_core Vulkan::Vulkan PRIVATE_DEPS ep_plan ep_shaders)
-ep_layer(io DEPS ep_core)
+ep_layer(io DEPS ep_core PRIVATE_DEPS PNG::PNG PkgConfig::EP_TURBOJPEG)
 ep_layer(model DEPS ep_core PRIVATE_DEPS ZLIB::ZLIB nlohmann_json::nlohmann_json)
 ep_layer(ops DEPS ep_vk PRIVATE_DEPS OpenCV::core OpenCV::imgproc)
 ep_layer(nets DEPS ep_ops)

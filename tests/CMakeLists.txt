@@ -1,4 +1,8 @@
 find_package(GTest REQUIRED)
+# Several tests compare with OpenCV's own image decoder (the runtime does not link it).
+if(NOT TARGET OpenCV::imgcodecs)
+  message(FATAL_ERROR "the tests need OpenCV's imgcodecs (libopencv-imgcodecs-dev); -DEP_BUILD_TESTS=OFF builds without them")
+endif()
 include(GoogleTest)
 
 add_library(ep_test_support STATIC support/vk_fixture.cpp support/parity.cpp)

@@ -8,8 +8,10 @@ packages=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   # Vulkan loader, headers, the CPU driver (lavapipe), validation layers, shader compiler
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools glslang-tools spirv-tools
-  # geometry, image I/O and colour conversion
-  libeigen3-dev libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  # geometry, colour conversion and resizing; JPEG and PNG files (TurboJPEG, libpng)
+  libeigen3-dev libopencv-core-dev libopencv-imgproc-dev libturbojpeg0-dev libpng-dev
+  # tests only: OpenCV's decoder, the reference the image codec tests compare with
+  libopencv-imgcodecs-dev
   # model-file checksums (crc32)
   zlib1g-dev
   # scene manifests and answer lines (JSON)

@@ -7,10 +7,9 @@
 #include <cerrno>
 #include <cstring>
 #include <new>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "embodied/core/alloc_stats.h"
+#include "embodied/io/image_codec.h"
 
 namespace ep::drivers {
 
@@ -67,61 +66,30 @@ Expected<size_t> file_size(const std::string& path) {
 }
 
 Expected<ImageShape> probe_image(const std::string& path) {
+  EP_ASSIGN_OR_RETURN(size_t bytes, file_size(path));
+  FileBuffer file;
+  EP_RETURN_IF_ERROR(file.reserve(bytes + 1));
+  EP_RETURN_IF_ERROR(file.read(path));
+  std::span<const uint8_t> head = file.bytes();
   alloc::ScopeGuard codec(alloc::Scope::kCodec);
-  try {
-    const cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
-    if (m.empty()) {
-      if (!file_size(path).has_value()) return Status::error(StatusCode::kNotFound, "%s: no such file", path.c_str());
-      return Status::error(StatusCode::kCorruptData, "%s: not a decodable image", path.c_str());
-    }
-    ImageShape s;
-    s.width = uint32_t(m.cols);
-    s.height = uint32_t(m.rows);
-    s.channels = m.channels();
-    s.depth_bits = m.depth() == CV_16U ? 16 : m.depth() == CV_8U ? 8 : 0;
-    return s;
-  } catch (const cv::Exception& e) {
-    return Status::error(StatusCode::kCorruptData, "%s: %s", path.c_str(), e.what());
-  }
+  EP_ASSIGN_OR_RETURN(io::ImageInfo info, io::read_image_info(head, path.c_str()));
+  ImageShape s;
+  s.width = info.width;
+  s.height = info.height;
+  s.channels = info.channels;
+  s.depth_bits = info.depth_bits;
+  return s;
 }
-
-namespace {
-
-// OpenCV 4.6's imdecode(buf, flags, &dst) returns dst even when decoding failed, so failures
-// would go unseen; the plain form returns an empty Mat instead. Its output Mat is a codec
-// allocation (this function runs in the codec scope) and is copied into the frame's buffer.
-Status decode_into(std::span<const uint8_t> bytes, int flags, int type, void* dst, uint32_t width, uint32_t height,
-                   const char* kind, const char* what) {
-  if (bytes.empty()) return Status::error(StatusCode::kCorruptData, "%s: empty %s file", what, kind);
-  alloc::ScopeGuard codec(alloc::Scope::kCodec);
-  try {
-    const cv::Mat src(1, int(bytes.size()), CV_8U, const_cast<uint8_t*>(bytes.data()));
-    const cv::Mat decoded = cv::imdecode(src, flags);
-    if (decoded.empty()) return Status::error(StatusCode::kCorruptData, "%s: %s is not a decodable image", what, kind);
-    if (decoded.type() != type)
-      return Status::error(StatusCode::kCorruptData, "%s: %s has %d channel(s) of %d bits; %s expected", what, kind,
-                           decoded.channels(), decoded.depth() == CV_16U ? 16 : 8,
-                           type == CV_16UC1 ? "one 16-bit channel" : "8-bit colour");
-    if (decoded.cols != int(width) || decoded.rows != int(height))
-      return Status::error(StatusCode::kCorruptData, "%s: %s is %dx%d, the sequence's is %ux%u", what, kind,
-                           decoded.cols, decoded.rows, width, height);
-    cv::Mat out(int(height), int(width), type, dst);
-    decoded.copyTo(out);
-    return Status::ok();
-  } catch (const cv::Exception& e) {
-    return Status::error(StatusCode::kCorruptData, "%s: decoding %s: %s", what, kind, e.what());
-  }
-}
-
-}  // namespace
 
 Status decode_colour(std::span<const uint8_t> bytes, uint8_t* dst, uint32_t width, uint32_t height, const char* what) {
-  return decode_into(bytes, cv::IMREAD_COLOR, CV_8UC3, dst, width, height, "colour image", what);
+  alloc::ScopeGuard codec(alloc::Scope::kCodec);
+  return io::decode_bgr8(bytes, dst, width, height, what);
 }
 
 Status decode_depth16(std::span<const uint8_t> bytes, uint16_t* dst, uint32_t width, uint32_t height,
                       const char* what) {
-  return decode_into(bytes, cv::IMREAD_UNCHANGED, CV_16UC1, dst, width, height, "depth image", what);
+  alloc::ScopeGuard codec(alloc::Scope::kCodec);
+  return io::decode_grey16(bytes, dst, width, height, what);
 }
 
 }  // namespace ep::drivers

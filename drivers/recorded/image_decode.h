@@ -1,8 +1,9 @@
 // Reading image files of recorded sequences into fixed buffers and decoding them in place.
 //
 // File bytes go into a FileBuffer sized once at open (the largest file of the sequence); the
-// decoder (OpenCV imgcodecs) output is copied into the Frame's buffers. Decoding runs inside
-// alloc::ScopeGuard(kCodec): libjpeg/libpng's own allocations are reported as codec ones.
+// decoders (io/image_codec: TurboJPEG, libpng) write straight into the Frame's buffers. Decoding
+// runs inside alloc::ScopeGuard(kCodec): libjpeg/libpng's own allocations are reported as codec
+// ones. A truncated or corrupt file is refused (kCorruptData, counted by the capture loop).
 #pragma once
 
 #include <cstddef>
@@ -37,7 +38,7 @@ struct ImageShape {
   int channels = 0;
   int depth_bits = 8;
 };
-// Decodes a whole image once to learn its shape (start-up only: allocates).
+// Reads an image file's header to learn its shape (start-up only: allocates).
 Expected<ImageShape> probe_image(const std::string& path);
 
 // Decodes 8-bit colour (any channel count, converted to BGR) into dst (width*height*3 bytes).

@@ -1,12 +1,11 @@
 #include "embodied/drivers/recorded/manifest_writer.h"
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <system_error>
+
+#include "embodied/io/image_codec.h"
 
 namespace ep::drivers {
 namespace {
@@ -23,17 +22,6 @@ std::string matrix_json(const Eigen::Matrix4d& m) {
     s += "]";
   }
   return s + "]";
-}
-
-Status write_png(const std::string& path, const cv::Mat& image) {
-  try {
-    if (!cv::imwrite(path, image, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
-      return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
-    }
-  } catch (const cv::Exception& e) {
-    return Status::error(StatusCode::kIoError, "writing '%s': %s", path.c_str(), e.what());
-  }
-  return Status::ok();
 }
 
 }  // namespace
@@ -70,10 +58,9 @@ Status ManifestWriter::add(const Frame& f) {
   char stem[32];
   std::snprintf(stem, sizeof stem, "%06llu.png", static_cast<unsigned long long>(f.index));
   const std::string colour = std::string("color/") + stem, depth = std::string("depth/") + stem;
-  const cv::Mat bgr(int(f.colour_height), int(f.colour_width), CV_8UC3, const_cast<uint8_t*>(f.colour()));
-  const cv::Mat d(int(f.depth_height), int(f.depth_width), CV_16UC1, const_cast<uint16_t*>(f.depth()));
-  EP_RETURN_IF_ERROR(write_png(dir_ + "/" + colour, bgr));
-  EP_RETURN_IF_ERROR(write_png(dir_ + "/" + depth, d));
+  EP_RETURN_IF_ERROR(io::write_png_bgr8(dir_ + "/" + colour, f.colour(), f.colour_width, f.colour_height,
+                                        size_t(f.colour_width) * 3, /*compression=*/1));
+  EP_RETURN_IF_ERROR(io::write_png_grey16(dir_ + "/" + depth, f.depth(), f.depth_width, f.depth_height, /*compression=*/1));
   std::string v = views_ ? ",\n    {" : "\n    {";
   v += "\"image\": \"" + colour + "\", \"depth\": \"" + depth + "\",\n     \"cam2img\": " + matrix_json(f.cam2img) +
        ",\n     \"depth_cam2img\": " + matrix_json(f.depth_cam2img) + ",\n     \"cam2global\": " + matrix_json(f.cam2global);

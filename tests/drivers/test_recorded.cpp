@@ -165,7 +165,9 @@ TEST(Frames, BrokenImageIsSkippedWithItsNameAndTheSequenceGoesOn) {
       std::snprintf(name, sizeof name, "frame-%06d%s", i, ext);
       fs::copy_file(src_dir + "/" + name, t / name);
     }
-  fs::resize_file(t / "frame-000010.color.jpg", 100);  // truncated JPEG
+  // Cut to 5000 bytes: the header and part of the scan survive, which libjpeg alone would
+  // decode to an image grey below the cut, with only a warning.
+  fs::resize_file(t / "frame-000010.color.jpg", 5000);
   write_file(t / "frame-000020.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0\n");  // 15 numbers
   auto src = open_source("frames:" + t.str());
   ASSERT_TRUE(src);

@@ -5,9 +5,9 @@
 #include <cstring>
 #include <filesystem>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "embodied/io/image_codec.h"
 #include "embodied/core/alloc_stats.h"
 #include "embodied/perception/view_geometry.h"
 
@@ -92,7 +92,7 @@ Status BoxOutputs::write(int64_t frame, const perception::FrameInput* f, const p
       cv::putText(img, label, pts[6], cv::FONT_HERSHEY_SIMPLEX, 0.4, col, 1, cv::LINE_AA);
     }
     const std::string path = overlay_dir_ + name_for(frame, "png");
-    if (!cv::imwrite(path, img)) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
+    EP_RETURN_IF_ERROR(io::write_png_bgr8(path, img.data, uint32_t(img.cols), uint32_t(img.rows), img.step));
   }
   if (!ply_dir_.empty()) {
     const std::string path = ply_dir_ + name_for(frame, "ply");

@@ -432,8 +432,8 @@ int cmd_run(int argc, char** argv) {
   if (!o.quiet) {
     std::fprintf(stderr,
                  "embodied run: %" PRIu64 " frames, %" PRIu64 " answers, %" PRIu64 " refused, %" PRIu64
-                 " dropped, %.1f s; device memory %.1f MiB, host arena %.1f MiB\n",
-                 frames, answers, task->refused_frames(), (*queue)->stats().dropped, secs,
+                 " dropped, %" PRIu64 " unreadable, %.1f s; device memory %.1f MiB, host arena %.1f MiB\n",
+                 frames, answers, task->refused_frames(), (*queue)->stats().dropped, capture.stats().corrupt, secs,
                  double(task->device_bytes()) / (1 << 20), double(task->host_bytes()) / (1 << 20));
   }
   return exit_code;

@@ -2,7 +2,6 @@
 // perception::OccupancyPredictor, one JSON line per answer (perception/occupancy_json.h),
 // optional top-down PNGs and PLYs of the occupied cells, dumps; and --plan, the memory plan of a
 // model without allocating it.
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -15,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "embodied/io/image_codec.h"
 #include "embodied/model/model_definition.h"
 #include "embodied/model/model_file.h"
 #include "embodied/perception/occupancy.h"
@@ -57,7 +57,7 @@ Status write_png(const std::string& path, const perception::OccupancyGrid& g, st
         for (int z = Z - 1; z >= 0 && !top; --z) top = labels[(size_t(x) * Y + y) * Z + z];
         img(cv::Rect(x * s, (Y - 1 - y) * s, s, s)).setTo(class_colour(top));
       }
-    if (!cv::imwrite(path, img)) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
+    EP_RETURN_IF_ERROR(io::write_png_bgr8(path, img.data, uint32_t(img.cols), uint32_t(img.rows), img.step));
   } catch (const cv::Exception& e) {
     return Status::error(StatusCode::kIoError, "writing '%s': %s", path.c_str(), e.what());
   }

@@ -11,6 +11,7 @@
 #   eval        metrics
 #   perception  pipelines: frames in, answers out
 #   session     a captured frame (drivers/) as a pipeline's input
+#   service     what a deployed process needs beside the pipelines: answers streamed over sockets
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
 find_package(PNG REQUIRED)
@@ -29,6 +30,7 @@ ep_layer(text DEPS ep_core)
 ep_layer(eval DEPS ep_core)
 ep_layer(perception DEPS ep_nets ep_model ep_io PRIVATE_DEPS ep_text Eigen3::Eigen)
 ep_layer(session DEPS ep_perception ep_drivers)
+ep_layer(service DEPS ep_core)
 
 # ops/depth_points.cpp: its float64 reference keeps NOTES.md's operation order, nothing fused.
 set_source_files_properties(ops/depth_points.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -1,0 +1,2 @@
+ep_test(test_service test_line_broadcaster.cpp)
+target_link_libraries(test_service PRIVATE ep_service)

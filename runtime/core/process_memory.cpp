@@ -1,6 +1,7 @@
 #include "embodied/core/process_memory.h"
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -55,5 +56,7 @@ Expected<uint64_t> file_bytes(const char* path) {
   if (::stat(path, &st) != 0) return Status::error(StatusCode::kIoError, "cannot stat '%s'", path);
   return uint64_t(st.st_size);
 }
+
+void release_freed_heap() { malloc_trim(0); }
 
 }  // namespace ep

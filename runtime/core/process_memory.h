@@ -16,6 +16,11 @@ struct ProcessMemory {
 // Reads VmRSS and VmHWM (kIoError when /proc is unavailable, kCorruptData when unparsable).
 Expected<ProcessMemory> read_process_memory();
 
+// Returns the heap memory freed by the start-up (packed weights, parsing, pipeline creation) to
+// the system, so that it leaves the resident set (glibc keeps freed memory otherwise). Call once,
+// after start-up; it may take milliseconds.
+void release_freed_heap();
+
 // Bytes of a file (e.g. the running binary, /proc/self/exe); kIoError when it cannot be read.
 Expected<uint64_t> file_bytes(const char* path);
 

@@ -339,6 +339,8 @@ Expected<ModelFile> ModelFile::parse(std::unique_ptr<State> s, OpenOptions optio
     const uint32_t crc = static_cast<uint32_t>(crc32_z(0, b.data(), b.size() - kFooterBytes));
     if (crc != s->crc) return corrupt("checksum mismatch: footer says %08x, contents give %08x", s->crc, crc);
     s->crc_verified = true;
+    // The checksum read every page; tensors are read again one at a time when the networks load.
+    if (s->map) madvise(s->map, s->map_bytes, MADV_DONTNEED);
   }
   EP_RETURN_IF_ERROR(check_layout(h, b.size()));
 
@@ -403,6 +405,15 @@ ModelKind ModelFile::kind() const { return static_cast<ModelKind>(s_->header.kin
 std::string_view ModelFile::variant() const { return s_->variant; }
 uint64_t ModelFile::file_bytes() const { return s_->header.file_bytes; }
 uint32_t ModelFile::alignment() const { return s_->header.alignment; }
+void ModelFile::release_pages(uint64_t offset, uint64_t bytes) const {
+  if (!s_->map || offset >= s_->map_bytes) return;
+  const uint64_t page = uint64_t(sysconf(_SC_PAGESIZE));
+  const uint64_t end = bytes > s_->map_bytes - offset ? s_->map_bytes : offset + bytes;
+  const uint64_t first = offset / page * page;
+  const uint64_t last = std::min<uint64_t>((end + page - 1) / page * page, (s_->map_bytes + page - 1) / page * page);
+  madvise(static_cast<uint8_t*>(s_->map) + first, last - first, MADV_DONTNEED);
+}
+
 uint32_t ModelFile::checksum() const { return s_->crc; }
 bool ModelFile::checksum_verified() const { return s_->crc_verified; }
 const HyperTable& ModelFile::hyper() const { return s_->hyper; }

@@ -97,6 +97,13 @@ class ModelFile {
   Status read_f32(std::string_view name, std::span<float> out) const;
   Expected<std::vector<float>> tensor_f32(std::string_view name) const;
 
+  // Drops the resident pages of the mapped file that hold [offset, offset + bytes) (whole pages
+  // around it), so that what was read once (the checksum pass, a tensor already uploaded) does
+  // not stay in the process's resident set. Every byte stays readable: a later access reads the
+  // page from the file again. No-op for a file made from bytes.
+  void release_pages(uint64_t offset = 0, uint64_t bytes = ~uint64_t(0)) const;
+  void release_pages(const TensorView& t) const { release_pages(t.offset, t.bytes); }
+
  private:
   struct State;
   explicit ModelFile(std::unique_ptr<State> state);

@@ -13,19 +13,27 @@ Expected<ConvLayer> load_conv_layer(vk::GraphBuilder& g, WeightStore& store, con
   layer.shape = shape;
   layer.options.act = act;
   layer.options.residual = residual;
-  const uint64_t wshape[] = {shape.cout, shape.cin, shape.kernel_h, shape.kernel_w};
-  EP_ASSIGN_OR_RETURN(HostTensor w, src.get_shaped(prefix + ".weight", wshape));
-  std::vector<float> bias(shape.cout, 0.f);
-  if (src.has(prefix + ".bias")) {
-    const uint64_t bshape[] = {shape.cout};
-    EP_ASSIGN_OR_RETURN(HostTensor b, src.get_shaped(prefix + ".bias", bshape));
-    bias = std::move(b.data);
-  }
+  const std::vector<uint64_t> wshape = {shape.cout, shape.cin, shape.kernel_h, shape.kernel_w};
+  const std::string wkey = prefix + ".weight", bkey = prefix + ".bias";
+  EP_RETURN_IF_ERROR(src.check_shape(wkey, wshape));
+  const bool has_bias = src.has(bkey);
+  const uint64_t bshape[] = {shape.cout};
+  if (has_bias) EP_RETURN_IF_ERROR(src.check_shape(bkey, bshape));
   const ops::Conv2dTile t = ops::conv2d_tile(shape, layer.options);
-  std::vector<float> pw(ops::conv2d_packed_weight_floats(shape, t)), pb(ops::conv2d_packed_bias_floats(shape, t));
-  EP_RETURN_IF_ERROR(ops::pack_conv2d_weights(shape, t, w.data.data(), bias.data(), pw, pb));
-  layer.weights = store.add(g, prefix + ".weight", std::move(pw));
-  layer.bias = store.add(g, prefix + ".bias", std::move(pb));
+  // Packed when uploaded (nets/weight_store.h): the host never holds every layer's copy at once.
+  EP_ASSIGN_OR_RETURN(const WeightStore::TensorPair ids, store.add_packed_pair(
+      g, src, wkey, ops::conv2d_packed_weight_floats(shape, t), bkey, ops::conv2d_packed_bias_floats(shape, t),
+      [&src, shape, t, wkey, bkey, has_bias](std::vector<float>& pw, std::vector<float>& pb) -> Status {
+        EP_ASSIGN_OR_RETURN(HostTensor w, src.get(wkey));
+        std::vector<float> bias(shape.cout, 0.f);
+        if (has_bias) {
+          EP_ASSIGN_OR_RETURN(HostTensor b, src.get(bkey));
+          bias = std::move(b.data);
+        }
+        return ops::pack_conv2d_weights(shape, t, w.data.data(), bias.data(), pw, pb);
+      }));
+  layer.weights = ids.weights;
+  layer.bias = ids.bias;
   return layer;
 }
 

@@ -1,5 +1,8 @@
 #include "embodied/nets/imvoxel_neck.h"
 
+#include <algorithm>
+#include <memory>
+
 #include "embodied/ops/dense_grid.h"
 #include "embodied/ops/half.h"
 
@@ -74,31 +77,63 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
     layer.bias = store.reserve(g, bkey, layer.bias_bytes);
     return layer;
   }
-  std::vector<float> bias(shape.cout, 0.f);
-  if (src.has(bkey)) {
-    const uint64_t bshape[] = {shape.cout};
-    EP_ASSIGN_OR_RETURN(HostTensor b, src.get_shaped(bkey, bshape));
-    bias = std::move(b.data);
-  }
-  std::vector<float> pw(uint64_t(ops::conv3d_blocks(shape, t)) * block_floats), pb(ops::conv3d_packed_bias_floats(shape, t));
-  {
-    EP_ASSIGN_OR_RETURN(HostTensor w, src.get(wkey));
-    EP_RETURN_IF_ERROR(ops::pack_conv3d_weights(shape, t, w.data.data(), bias.data(), pw, pb));
-  }
-  for (size_t i = 0; i < layer.chunks.size(); ++i) {
-    const float* from = pw.data() + layer.chunks.first[i] * block_floats;
-    const uint64_t n = layer.chunks.count[i] * block_floats;
-    if (options.fp16_weights) {
-      std::vector<uint16_t> h(n);
-      ops::floats_to_halves(from, n, h.data());
-      layer.weights.push_back(store.add_halves(g, wkey, std::move(h)));
-    } else if (layer.chunks.size() == 1) {
-      layer.weights.push_back(store.add(g, wkey, std::move(pw)));
-    } else {
-      layer.weights.push_back(store.add(g, wkey, std::vector<float>(from, from + n)));
+  const bool has_bias = src.has(bkey);
+  if (has_bias) {
+    EP_ASSIGN_OR_RETURN(std::vector<uint64_t> bs, src.shape(bkey));
+    if (bs != std::vector<uint64_t>{shape.cout}) {
+      return Status::error(StatusCode::kInvalidArgument, "tensor '%s' has shape %s, expected [%u]", bkey.c_str(),
+                           shape_string(bs).c_str(), shape.cout);
     }
   }
-  layer.bias = store.add(g, bkey, std::move(pb));
+  // The neck's weights are most of the occupancy model (2.8 GB at full width): each layer is
+  // packed when its first chunk is uploaded and freed after its bias, so only one layer's packed
+  // copy is ever on the host (nets/weight_store.h).
+  struct Packed {
+    std::vector<float> pw, pb;
+    bool ready = false;
+  };
+  auto packed = std::make_shared<Packed>();
+  const uint64_t weight_floats = uint64_t(ops::conv3d_blocks(shape, t)) * block_floats;
+  const uint64_t bias_floats = ops::conv3d_packed_bias_floats(shape, t);
+  auto pack = [packed, &src, shape, t, wkey, bkey, has_bias, weight_floats, bias_floats]() -> Status {
+    if (packed->ready) return Status::ok();
+    std::vector<float> bias(shape.cout, 0.f);
+    if (has_bias) {
+      EP_ASSIGN_OR_RETURN(HostTensor b, src.get(bkey));
+      bias = std::move(b.data);
+    }
+    EP_ASSIGN_OR_RETURN(HostTensor w, src.get(wkey));
+    packed->pw.resize(weight_floats);
+    packed->pb.resize(bias_floats);
+    EP_RETURN_IF_ERROR(ops::pack_conv3d_weights(shape, t, w.data.data(), bias.data(), packed->pw, packed->pb));
+    packed->ready = true;
+    return Status::ok();
+  };
+  if (!src.persistent()) EP_RETURN_IF_ERROR(pack());  // the source may not outlive this call
+  for (size_t i = 0; i < layer.chunks.size(); ++i) {
+    const uint64_t first = layer.chunks.first[i] * block_floats, n = layer.chunks.count[i] * block_floats;
+    if (options.fp16_weights) {
+      layer.weights.push_back(store.add_halves_deferred(g, wkey, n, [packed, pack, first](std::span<uint16_t> out) {
+        EP_RETURN_IF_ERROR(pack());
+        ops::floats_to_halves(packed->pw.data() + first, out.size(), out.data());
+        return Status::ok();
+      }));
+    } else {
+      layer.weights.push_back(store.add_deferred(g, wkey, n, [packed, pack, first](std::span<float> out) {
+        EP_RETURN_IF_ERROR(pack());
+        std::copy_n(packed->pw.data() + first, out.size(), out.data());
+        return Status::ok();
+      }));
+    }
+  }
+  // Declared last, uploaded last: the packed copy is freed after it.
+  layer.bias = store.add_deferred(g, bkey, bias_floats, [packed, pack](std::span<float> out) {
+    EP_RETURN_IF_ERROR(pack());
+    std::copy_n(packed->pb.data(), out.size(), out.data());
+    packed->pw = {};
+    packed->pb = {};
+    return Status::ok();
+  });
   return layer;
 }
 

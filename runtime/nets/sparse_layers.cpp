@@ -14,26 +14,29 @@ Expected<SparseConvLayer> load_sparse_conv(vk::GraphBuilder& g, WeightStore& sto
   layer.params.act = act;
   layer.params.residual = residual;
   layer.params.out_capacity = out_capacity;
-  EP_ASSIGN_OR_RETURN(auto shape, src.shape(prefix + ".kernel"));
-  HostTensor w;
-  if (shape.size() == 2 && volume == 1) {
-    const uint64_t s2[] = {cin, cout};
-    EP_ASSIGN_OR_RETURN(w, src.get_shaped(prefix + ".kernel", s2));
-  } else {
-    const uint64_t s3[] = {volume, cin, cout};
-    EP_ASSIGN_OR_RETURN(w, src.get_shaped(prefix + ".kernel", s3));
-  }
-  std::vector<float> bias(cout, 0.f);
-  if (src.has(prefix + ".bias")) {
-    const uint64_t bs[] = {cout};
-    EP_ASSIGN_OR_RETURN(HostTensor b, src.get_shaped(prefix + ".bias", bs));
-    bias = std::move(b.data);
-  }
-  std::vector<float> pw(ops::sparse_conv_packed_weight_floats(layer.params));
-  std::vector<float> pb(ops::sparse_conv_packed_bias_floats(layer.params));
-  EP_RETURN_IF_ERROR(ops::pack_sparse_conv_weights(layer.params, w.data.data(), bias.data(), pw, pb));
-  layer.weights = store.add(g, prefix + ".kernel", std::move(pw));
-  layer.bias = store.add(g, prefix + ".bias", std::move(pb));
+  const std::string wkey = prefix + ".kernel", bkey = prefix + ".bias";
+  EP_ASSIGN_OR_RETURN(auto shape, src.shape(wkey));
+  const std::vector<uint64_t> wshape = shape.size() == 2 && volume == 1 ? std::vector<uint64_t>{cin, cout}
+                                                                         : std::vector<uint64_t>{volume, cin, cout};
+  EP_RETURN_IF_ERROR(src.check_shape(wkey, wshape));
+  const bool has_bias = src.has(bkey);
+  const uint64_t bs[] = {cout};
+  if (has_bias) EP_RETURN_IF_ERROR(src.check_shape(bkey, bs));
+  // Packed when uploaded (nets/weight_store.h): the host never holds every layer's copy at once.
+  const ops::SparseConvParams params = layer.params;
+  EP_ASSIGN_OR_RETURN(const WeightStore::TensorPair ids, store.add_packed_pair(
+      g, src, wkey, ops::sparse_conv_packed_weight_floats(params), bkey, ops::sparse_conv_packed_bias_floats(params),
+      [&src, params, wkey, bkey, has_bias](std::vector<float>& pw, std::vector<float>& pb) -> Status {
+        EP_ASSIGN_OR_RETURN(HostTensor w, src.get(wkey));
+        std::vector<float> bias(params.cout, 0.f);
+        if (has_bias) {
+          EP_ASSIGN_OR_RETURN(HostTensor b, src.get(bkey));
+          bias = std::move(b.data);
+        }
+        return ops::pack_sparse_conv_weights(params, w.data.data(), bias.data(), pw, pb);
+      }));
+  layer.weights = ids.weights;
+  layer.bias = ids.bias;
   return layer;
 }
 

@@ -13,14 +13,28 @@ std::string shape_string(std::span<const uint64_t> shape) {
   return s + "]";
 }
 
-Expected<HostTensor> TensorSource::get_shaped(std::string_view name, std::span<const uint64_t> expected) const {
-  EP_ASSIGN_OR_RETURN(HostTensor t, get(name));
-  if (t.shape.size() != expected.size() || !std::equal(t.shape.begin(), t.shape.end(), expected.begin())) {
+namespace {
+
+Status shape_matches(std::string_view name, std::span<const uint64_t> got, std::span<const uint64_t> expected) {
+  if (got.size() != expected.size() || !std::equal(got.begin(), got.end(), expected.begin())) {
     return Status::error(StatusCode::kInvalidArgument, "tensor '%.*s' has shape %s, expected %s",
-                         static_cast<int>(name.size()), name.data(), shape_string(t.shape).c_str(),
+                         static_cast<int>(name.size()), name.data(), shape_string(got).c_str(),
                          shape_string(expected).c_str());
   }
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<HostTensor> TensorSource::get_shaped(std::string_view name, std::span<const uint64_t> expected) const {
+  EP_ASSIGN_OR_RETURN(HostTensor t, get(name));
+  EP_RETURN_IF_ERROR(shape_matches(name, t.shape, expected));
   return t;
+}
+
+Status TensorSource::check_shape(std::string_view name, std::span<const uint64_t> expected) const {
+  EP_ASSIGN_OR_RETURN(std::vector<uint64_t> got, shape(name));
+  return shape_matches(name, got, expected);
 }
 
 void MapTensorSource::put(std::string name, std::vector<uint64_t> shape, std::vector<float> data) {

@@ -27,9 +27,15 @@ class TensorSource {
   virtual Expected<HostTensor> get(std::string_view name) const = 0;
   // Only the shape (cheap); kNotFound when absent.
   virtual Expected<std::vector<uint64_t>> shape(std::string_view name) const = 0;
+  // True when the tensors stay readable until the graph is built (a model file's do): weights
+  // are then packed when uploaded (nets/weight_store.h). A source that may go away sooner (a
+  // map assembled by a loader) has its weights packed at once.
+  virtual bool persistent() const { return false; }
 
   // get() that also checks the shape, naming the tensor and both shapes on mismatch.
   Expected<HostTensor> get_shaped(std::string_view name, std::span<const uint64_t> expected) const;
+  // The same check on the shape alone (no data read), for weights packed later.
+  Status check_shape(std::string_view name, std::span<const uint64_t> expected) const;
 };
 
 // In-memory tensors, for tests and tools.

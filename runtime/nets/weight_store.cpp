@@ -1,5 +1,6 @@
 #include "embodied/nets/weight_store.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "embodied/ops/half.h"
@@ -20,6 +21,72 @@ vk::TensorId WeightStore::add_halves(vk::GraphBuilder& g, std::string name, std:
   if (plan_only_) return g.tensor(name, n, vk::MemoryCategory::kWeights);
   halves_.push_back(std::move(data));
   return g.tensor(name, n, vk::MemoryCategory::kWeights, halves_.back().data());
+}
+
+vk::TensorId WeightStore::add_deferred(vk::GraphBuilder& g, std::string name, uint64_t floats, FloatFill fill) {
+  const uint64_t n = floats * sizeof(float);
+  bytes_ += n;
+  if (plan_only_) return g.tensor(name, n, vk::MemoryCategory::kWeights);
+  return g.tensor(name, n, vk::MemoryCategory::kWeights, [fill = std::move(fill), floats](std::span<uint8_t> b) {
+    return fill(std::span<float>(reinterpret_cast<float*>(b.data()), floats));
+  });
+}
+
+vk::TensorId WeightStore::add_halves_deferred(vk::GraphBuilder& g, std::string name, uint64_t halves, HalfFill fill) {
+  const uint64_t padded = halves + (halves & 1);
+  const uint64_t n = padded * sizeof(uint16_t);
+  bytes_ += n;
+  if (plan_only_) return g.tensor(name, n, vk::MemoryCategory::kWeights);
+  return g.tensor(name, n, vk::MemoryCategory::kWeights, [fill = std::move(fill), halves](std::span<uint8_t> b) {
+    return fill(std::span<uint16_t>(reinterpret_cast<uint16_t*>(b.data()), halves));
+  });
+}
+
+Expected<WeightStore::TensorPair> WeightStore::add_packed_pair(vk::GraphBuilder& g, const TensorSource& src,
+                                                              const std::string& weights_name, uint64_t weight_floats,
+                                                              const std::string& bias_name, uint64_t bias_floats,
+                                                              PairPack pack) {
+  struct Packed {
+    PairPack pack;
+    std::vector<float> w, b;
+    bool ready = false;
+    Status make(uint64_t wn, uint64_t bn) {
+      if (ready) return Status::ok();
+      w.assign(wn, 0.f);
+      b.assign(bn, 0.f);
+      EP_RETURN_IF_ERROR(pack(w, b));
+      if (w.size() != wn || b.size() != bn)
+        return Status::error(StatusCode::kInternal, "packed %zu + %zu floats, planned %llu + %llu", w.size(), b.size(),
+                             static_cast<unsigned long long>(wn), static_cast<unsigned long long>(bn));
+      ready = true;
+      pack = nullptr;  // what it captured is not needed again
+      return Status::ok();
+    }
+  };
+  auto p = std::make_shared<Packed>();
+  p->pack = std::move(pack);
+  if (plan_only_) {
+    TensorPair pair;
+    pair.weights = reserve(g, weights_name, weight_floats * sizeof(float));
+    pair.bias = reserve(g, bias_name, bias_floats * sizeof(float));
+    return pair;
+  }
+  if (!src.persistent()) EP_RETURN_IF_ERROR(p->make(weight_floats, bias_floats));
+  TensorPair pair;
+  // Uploaded in declaration order: the weights first, then the bias, which frees the copy.
+  pair.weights = add_deferred(g, weights_name, weight_floats, [p, weight_floats, bias_floats](std::span<float> out) {
+    EP_RETURN_IF_ERROR(p->make(weight_floats, bias_floats));
+    std::copy(p->w.begin(), p->w.end(), out.begin());
+    p->w = {};
+    return Status::ok();
+  });
+  pair.bias = add_deferred(g, bias_name, bias_floats, [p, weight_floats, bias_floats](std::span<float> out) {
+    EP_RETURN_IF_ERROR(p->make(weight_floats, bias_floats));
+    std::copy(p->b.begin(), p->b.end(), out.begin());
+    p->b = {};
+    return Status::ok();
+  });
+  return pair;
 }
 
 vk::TensorId WeightStore::reserve(vk::GraphBuilder& g, std::string name, uint64_t bytes) {

@@ -6,9 +6,13 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
+#include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
+#include "embodied/nets/tensor_source.h"
 #include "embodied/vk/graph.h"
 
 namespace ep::nets {
@@ -25,6 +29,25 @@ class WeightStore {
   vk::TensorId add_halves(vk::GraphBuilder& g, std::string name, std::vector<uint16_t> data);
   // Floats rounded to halves (ops/half.h), padded to a whole word.
   vk::TensorId add_halves(vk::GraphBuilder& g, std::string name, const std::vector<float>& data);
+  // A weights tensor packed when the graph uploads it (vk::GraphBuilder::InitProducer): `fill`
+  // writes `floats` floats (or `halves` IEEE halves, padded to a whole word) and may read the
+  // tensor source, which must outlive the build. Large layers use these so that their packed
+  // copies exist one at a time, not all at once (the host peak at start-up). A plan-only store
+  // reserves the bytes and never calls `fill`.
+  using FloatFill = std::function<Status(std::span<float> out)>;
+  using HalfFill = std::function<Status(std::span<uint16_t> out)>;
+  vk::TensorId add_deferred(vk::GraphBuilder& g, std::string name, uint64_t floats, FloatFill fill);
+  vk::TensorId add_halves_deferred(vk::GraphBuilder& g, std::string name, uint64_t halves, HalfFill fill);
+  // A layer's packed weights and bias as two tensors made by one `pack` call: deferred (run when
+  // the first of the two is uploaded; its output freed after the second) when `src` is
+  // persistent, at once otherwise. `pack` may read `src` and nothing else that could go away.
+  using PairPack = std::function<Status(std::vector<float>& weights, std::vector<float>& bias)>;
+  struct TensorPair {
+    vk::TensorId weights = vk::kNoTensor, bias = vk::kNoTensor;
+  };
+  Expected<TensorPair> add_packed_pair(vk::GraphBuilder& g, const TensorSource& src, const std::string& weights_name,
+                                       uint64_t weight_floats, const std::string& bias_name, uint64_t bias_floats,
+                                       PairPack pack);
   // A weights tensor of `bytes` without data: only for a plan-only store.
   vk::TensorId reserve(vk::GraphBuilder& g, std::string name, uint64_t bytes);
   void release() {

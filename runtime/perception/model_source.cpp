@@ -10,6 +10,7 @@ Expected<nets::HostTensor> ModelTensorSource::get(std::string_view name) const {
   h.shape.assign(t.dims().begin(), t.dims().end());
   h.data.resize(t.element_count());
   EP_RETURN_IF_ERROR(model::ModelFile::read_f32(t, h.data));
+  file_.release_pages(t);  // the copy is what the networks pack; the file's pages can go
   return h;
 }
 

@@ -13,6 +13,8 @@ class ModelTensorSource : public nets::TensorSource {
   bool has(std::string_view name) const override;
   Expected<nets::HostTensor> get(std::string_view name) const override;
   Expected<std::vector<uint64_t>> shape(std::string_view name) const override;
+  // The pipelines keep it (and the file) alive until their graph is built.
+  bool persistent() const override { return true; }
 
  private:
   const model::ModelFile& file_;

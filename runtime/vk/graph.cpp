@@ -60,6 +60,12 @@ TensorId GraphBuilder::tensor(std::string_view name, uint64_t bytes, MemoryCateg
   return static_cast<TensorId>(tensors_.size() - 1);
 }
 
+TensorId GraphBuilder::tensor(std::string_view name, uint64_t bytes, MemoryCategory category, InitProducer produce) {
+  const TensorId id = tensor(name, bytes, category, nullptr);
+  tensors_[id].produce = std::move(produce);
+  return id;
+}
+
 uint32_t GraphBuilder::begin_segment(std::string_view name) {
   segments_.push_back(std::string(name));
   current_segment_ = static_cast<uint32_t>(segments_.size() - 1);
@@ -352,7 +358,7 @@ Expected<MemoryPlan> GraphBuilder::plan() {
   // weights without their data; they are uploaded at build, so they count as initialised.
   uint64_t init_bytes = 0;
   for (const TensorInfo& t : tensors_) {
-    if (t.init || t.category == MemoryCategory::kWeights) init_bytes = std::max(init_bytes, t.bytes);
+    if (t.init || t.produce || t.category == MemoryCategory::kWeights) init_bytes = std::max(init_bytes, t.bytes);
   }
   tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16), MemoryCategory::kStaging);
   EP_RETURN_IF_ERROR(place(&mp.blocks, &mp.footprint.activations_unplanned_bytes));
@@ -388,7 +394,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   // Every graph carries a small host-visible window for upload()/download() and initial data.
   uint64_t init_bytes = 0;
   for (const TensorInfo& t : tensors_) {
-    if (t.init) init_bytes = std::max(init_bytes, t.bytes);
+    if (t.init || t.produce) init_bytes = std::max(init_bytes, t.bytes);
   }
   const TensorId window = tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16),
                                  MemoryCategory::kStaging);
@@ -563,6 +569,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   fp.texel_views = static_cast<uint32_t>(graph->buffer_views_.size());
 
   graph->tensors_ = tensors_;
+  for (TensorInfo& ti : graph->tensors_) ti.produce = nullptr;  // the builder's copies produce, once
   graph->upload_window_ = window;
 
   // 5. Every block starts zeroed (Vulkan does not clear new memory; state such as running sums
@@ -570,8 +577,16 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   // upload window.
   EP_RETURN_IF_ERROR(graph->zero_blocks());
   for (TensorId t = 0; t < tensors_.size(); ++t) {
-    if (!tensors_[t].init) continue;
-    EP_RETURN_IF_ERROR(graph->upload(t, tensors_[t].init, tensors_[t].bytes).with_context("uploading '%s'", tensors_[t].name.c_str()));
+    TensorInfo& ti = tensors_[t];
+    if (ti.produce) {
+      std::vector<uint8_t> bytes(ti.bytes);  // start-up only; freed before the next tensor
+      EP_RETURN_IF_ERROR(ti.produce(bytes).with_context("producing '%s'", ti.name.c_str()));
+      ti.produce = nullptr;  // what it captured (packed weights shared by chunks) goes now
+      EP_RETURN_IF_ERROR(graph->upload(t, bytes.data(), ti.bytes).with_context("uploading '%s'", ti.name.c_str()));
+      continue;
+    }
+    if (!ti.init) continue;
+    EP_RETURN_IF_ERROR(graph->upload(t, ti.init, ti.bytes).with_context("uploading '%s'", ti.name.c_str()));
   }
 
   // 6. Recording, with barriers only on real hazards.

@@ -24,6 +24,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -116,6 +117,11 @@ class GraphBuilder {
 
   // `init` (optional) must stay valid until build(); without it, tensors start zeroed.
   TensorId tensor(std::string_view name, uint64_t bytes, MemoryCategory category, const void* init = nullptr);
+  // Initial data made when build() uploads it: `produce` fills the tensor's bytes into a host
+  // buffer that lives for that upload only, so that a model's packed weights are never all on
+  // the host at once. Tensors are produced and uploaded one at a time, in declaration order.
+  using InitProducer = std::function<Status(std::span<uint8_t> bytes)>;
+  TensorId tensor(std::string_view name, uint64_t bytes, MemoryCategory category, InitProducer produce);
   uint64_t tensor_bytes(TensorId t) const { return tensors_[t].bytes; }
   const std::string& tensor_name(TensorId t) const { return tensors_[t].name; }
   MemoryCategory tensor_category(TensorId t) const { return tensors_[t].category; }
@@ -150,6 +156,7 @@ class GraphBuilder {
     uint64_t bytes = 0;
     MemoryCategory category = MemoryCategory::kActivations;
     const void* init = nullptr;
+    InitProducer produce;
     int first_use = -1, last_use = -1;
     uint32_t block = 0;
     uint64_t offset = 0;

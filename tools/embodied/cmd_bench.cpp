@@ -490,6 +490,7 @@ int cmd_bench(int argc, char** argv) {
   if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
   if (o.voxels) cap.voxels = o.voxels;
   else if (multiview) cap.voxels = cap.scene_points;
+  cap.max_boxes = 100000;  // embodied run's default --max-boxes: the detector keeps the best this many
   perception::DetectorOptions dopt;
   dopt.explicit_points = info.max_points > 0;
   dopt.prune_budget = o.prune_budget;
@@ -499,6 +500,7 @@ int cmd_bench(int argc, char** argv) {
                                           cap, dopt);
   if (!det) return fail("detector", det.status());
   const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
+  release_freed_heap();  // as embodied run does: the start-up's freed heap leaves the resident set
   auto queue = drivers::FrameQueue::create(4, info.capacities(), drivers::QueuePolicy::kWait);
   if (!queue) return fail("queue", queue.status());
   drivers::CaptureOptions copt;
@@ -564,6 +566,7 @@ int cmd_bench(int argc, char** argv) {
     }
     if (frames == 0) {
       first_frame_ms = ms;
+      release_freed_heap();  // what compiling the pipelines left (as embodied run does)
     } else if (!multiview) {
       totals.push_back(ms);
     }

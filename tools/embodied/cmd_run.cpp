@@ -303,6 +303,7 @@ int cmd_run(int argc, char** argv) {
   if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
   if (o.voxels) cap.voxels = o.voxels;
   else if (multiview) cap.voxels = cap.scene_points;
+  cap.max_boxes = o.max_boxes;  // the detector keeps the best this many, as the answer does
   std::unique_ptr<Task> task;
   const perception::DetectionMode dmode = multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
   if (o.task == "occupancy") {
@@ -336,6 +337,8 @@ int cmd_run(int argc, char** argv) {
     task = std::move(t);
   }
 
+  // The start-up's freed heap (packed weights, parsing) leaves the resident set.
+  release_freed_heap();
   auto queue = drivers::FrameQueue::create(4, info.capacities(),
                                            info.live ? drivers::QueuePolicy::kDropOldest : drivers::QueuePolicy::kWait);
   if (!queue) return fail("queue", queue.status());
@@ -386,7 +389,8 @@ int cmd_run(int argc, char** argv) {
         exit_code = fail("output", w);
         break;
       }
-      ++answers;
+      // Pipelines compile at their first dispatch; what that left on the heap goes once.
+      if (++answers == 1) release_freed_heap();
       if (!o.dump.empty()) {
         if (Status d = task->dump(frame_dir(o.dump, index)); !d.is_ok()) {
           exit_code = fail("dump", d);

@@ -14,6 +14,8 @@ packages=(
   zlib1g-dev
   # scene manifests and answer lines (JSON)
   nlohmann-json3-dev
+  # the embodied tool's command lines and config files
+  libcli11-dev
   # cameras
   libv4l-dev v4l-utils libopenni2-dev libcamera-dev
   # tests, benchmarks, fuzzing

@@ -1,9 +1,10 @@
 // embodied devices: the Vulkan devices the runtime can use and the cameras the drivers find
 // (V4L2 capture nodes, OpenNI2 devices, libcamera cameras), saying plainly when there are none.
 #include <cstdio>
-#include <cstring>
+#include <optional>
 
 #include "tools/embodied/command.h"
+#include "tools/embodied/command_line.h"
 #include "embodied/vk/context.h"
 #if EP_HAVE_V4L2
 #include "embodied/drivers/v4l2/v4l2_source.h"
@@ -18,14 +19,8 @@
 namespace ep::cli {
 
 int cmd_devices(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      std::printf("usage: embodied devices\n\nLists Vulkan devices and cameras, with the --source URI of each camera.\n");
-      return 0;
-    }
-    std::fprintf(stderr, "embodied devices: unknown option '%s'\n", argv[i]);
-    return 2;
-  }
+  CommandLine cl("devices", "Lists Vulkan devices and cameras, with the --source URI of each camera.");
+  if (std::optional<int> done = cl.parse(argc, argv)) return *done;
   int cameras = 0;
   std::printf("Vulkan devices:\n");
   auto vk = ep::vk::list_devices();

@@ -3,46 +3,24 @@
 // reason on stderr (2 for usage errors).
 #include <cinttypes>
 #include <cstdio>
-#include <cstring>
+#include <optional>
 #include <string>
 
 #include "embodied/model/model_file.h"
 #include "tools/embodied/command.h"
+#include "tools/embodied/command_line.h"
 
 namespace ep::cli {
-namespace {
-
-void usage() {
-  std::fprintf(stderr,
-               "usage: embodied inspect MODEL [--tensors]\n"
-               "  Validates MODEL (header, layout, checksum, every tensor against its network) and prints\n"
-               "  kind, variant, hyper-parameters, class count, blobs, tensor count, bytes per dtype and\n"
-               "  checksum status as `key: value` lines. --tensors also lists every tensor.\n");
-}
-
-}  // namespace
 
 int cmd_inspect(int argc, char** argv) {
-  const char* path = nullptr;
+  CommandLine cl("inspect",
+                 "Validates MODEL (header, layout, checksum, every tensor against its network) and prints kind, variant,\n"
+                 "hyper-parameters, class count, blobs, tensor count, bytes per dtype and checksum status as `key: value` lines.");
+  std::string path;
   bool list_tensors = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      usage();
-      return 0;
-    } else if (!std::strcmp(argv[i], "--tensors")) {
-      list_tensors = true;
-    } else if (argv[i][0] == '-' || path) {
-      std::fprintf(stderr, "embodied inspect: unexpected argument '%s'\n", argv[i]);
-      usage();
-      return 2;
-    } else {
-      path = argv[i];
-    }
-  }
-  if (!path) {
-    usage();
-    return 2;
-  }
+  cl.app().add_option("MODEL", path, "the model file")->required()->type_name("FILE");
+  cl.app().add_flag("--tensors", list_tensors, "also list every tensor");
+  if (std::optional<int> done = cl.parse(argc, argv)) return *done;
   auto m = model::ModelFile::open(path);
   if (!m) {
     std::fprintf(stderr, "embodied inspect: invalid model file: %s\n", m.status().message());

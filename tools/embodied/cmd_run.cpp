@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,12 +22,12 @@
 #include "embodied/perception/detector.h"
 #include "embodied/perception/grounder.h"
 #include "embodied/perception/grounding_json.h"
-#include "embodied/drivers/source_factory.h"
 #include "tools/embodied/box_outputs.h"
 #include "tools/embodied/command.h"
 #include "embodied/session/frame_input.h"
 #include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"
+#include "tools/embodied/session.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
 
@@ -253,101 +254,72 @@ int fail(const char* what, const Status& s) { return cli::fail("run", what, s); 
 }  // namespace
 
 int cmd_run(int argc, char** argv) {
+  CommandLine cl("run", "The perception loop on a source: one JSON answer per frame (continuous) or per source (multiview).");
   RunOptions o;
-  bool help = false;
-  if (Status s = parse_run_options(argc, argv, &o, &help); !s.is_ok()) {
-    std::fprintf(stderr, "embodied run: %s\n", s.message());
-    print_run_usage("run");
-    return 2;
-  }
-  if (help) {
-    print_run_usage("run");
-    return 0;
-  }
-  if (o.task == "occupancy" && o.plan) return print_occupancy_plan(o);
+  add_options(cl, o);
+  if (std::optional<int> done = cl.parse(argc, argv)) return *done;
+  if (Status s = check_run_options(o); !s.is_ok()) return cl.refuse(s);
+  if (o.task.task == "occupancy" && o.task.plan) return print_occupancy_plan(o);
   auto model = model::ModelFile::open(o.model);
   if (!model) return fail("model", model.status());
 
-  drivers::SourceOptions so;
+  SessionRequest request;
+  request.command = "run";
+  request.source = o.source;
+  request.pipeline = o.pipeline;
   // A recording plays no more than the loop takes; the synthetic room is made that long.
-  if (o.max_frames > 0) so.max_frames = o.max_frames * int64_t(o.every);
-  if (!o.axis_align.empty()) {
-    auto a = drivers::parse_axis_align_option(o.axis_align);
-    if (!a) return fail("--axis-align", a.status());
-    so.axis_align = *a;
-  } else if (!o.up.empty()) {
-    auto a = drivers::parse_up_option(o.up);
-    if (!a) return fail("--up", a.status());
-    so.axis_align = *a;
-  }
-  auto source = drivers::make_frame_source(o.source, so);
-  if (!source) return fail("source", source.status());
-  if (Status s = (*source)->open(drivers::FrameCapacities{1920, 1080, 1920, 1080, 200000}); !s.is_ok()) {
-    return fail("opening the source", s);
-  }
-  const drivers::SourceInfo& info = (*source)->info();
-  auto poses = open_pose_source(o.poses, info, "run");
-  if (!poses) return fail("--poses", poses.status());
-
-  auto ctx = vk::Context::create(vk::options_from_environment());
-  if (!ctx) return fail("Vulkan", ctx.status());
-  auto kernels = vk::KernelCache::create(**ctx);
-  if (!kernels) return fail("Vulkan", kernels.status());
-  const bool multiview = o.mode == "multiview";
-  perception::DetectorCapacities cap;
-  cap.window_views = o.window;
-  cap.image_width = std::max(info.colour_width, 1u);
-  cap.image_height = std::max(info.colour_height, 1u);
-  cap.depth_width = std::max(info.depth_width, 1u);
-  cap.depth_height = std::max(info.depth_height, 1u);
-  if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
-  if (o.voxels) cap.voxels = o.voxels;
-  else if (multiview) cap.voxels = cap.scene_points;
+  if (o.loop.max_frames > 0) request.source_frames = o.loop.max_frames * int64_t(o.loop.every);
+  auto session = open_session(request);
+  if (!session) return fail(nullptr, session.status());
+  vk::Context& ctx = *session->ctx;
+  vk::KernelCache& kernels = *session->kernels;
+  drivers::FrameQueue& queue = *session->queue;
+  const drivers::SourceInfo& info = session->info();
+  const perception::DetectorCapacities& cap = session->capacities;
+  const bool multiview = o.pipeline.multiview();
+  const TaskArgs& t = o.task;
   std::unique_ptr<Task> task;
   const perception::DetectionMode dmode = multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
-  if (o.task == "occupancy") {
-    auto t = make_occupancy_task(o, **ctx, **kernels, *model, info);
-    if (!t) return fail("occupancy", t.status());
-    task = std::move(t).value();
-  } else if (o.task == "ground") {
+  if (t.task == "occupancy") {
+    auto made = make_occupancy_task(o, ctx, kernels, *model, info);
+    if (!made) return fail("occupancy", made.status());
+    task = std::move(made).value();
+  } else if (t.task == "ground") {
     perception::GrounderCapacities gcap;
     gcap.scene = cap;
-    gcap.top_k = o.top_k;
+    gcap.top_k = t.top_k;
     perception::GrounderOptions gopt;
     gopt.explicit_points = info.max_points > 0;
-    gopt.fp16_weights = o.fp16_weights;
-    gopt.dump = !o.dump.empty();
-    auto gr = perception::Grounder::create(**ctx, **kernels, *model, dmode, gcap, gopt);
+    gopt.fp16_weights = t.fp16_weights;
+    gopt.dump = !o.output.dump.empty();
+    auto gr = perception::Grounder::create(ctx, kernels, *model, dmode, gcap, gopt);
     if (!gr) return fail("grounder", gr.status());
-    auto t = std::make_unique<GroundTask>(std::move(gr).value(), o.prompts, o.top_k);
-    if (Status s = t->open(o.out); !s.is_ok()) return fail("output", s);
-    task = std::move(t);
+    auto g = std::make_unique<GroundTask>(std::move(gr).value(), t.prompts, t.top_k);
+    if (Status s = g->open(o.output.out); !s.is_ok()) return fail("output", s);
+    task = std::move(g);
   } else {
     perception::DetectorOptions dopt;
     dopt.explicit_points = info.max_points > 0;
-    dopt.keep_pitch_roll = o.keep_pitch_roll;
-    dopt.max_output_boxes = o.max_boxes;
-    dopt.dump = !o.dump.empty();
-    auto det = perception::Detector::create(**ctx, **kernels, *model, dmode, cap, dopt);
+    dopt.keep_pitch_roll = t.keep_pitch_roll;
+    dopt.max_output_boxes = t.max_boxes;
+    dopt.dump = !o.output.dump.empty();
+    auto det = perception::Detector::create(ctx, kernels, *model, dmode, cap, dopt);
     if (!det) return fail("detector", det.status());
-    auto t = std::make_unique<DetectTask>(std::move(det).value());
-    if (Status s = t->open(o.out, o.max_boxes); !s.is_ok()) return fail("output", s);
-    if (Status s = t->open_box_outputs(o.overlay, o.ply, cap); !s.is_ok()) return fail("outputs", s);
-    task = std::move(t);
+    auto d = std::make_unique<DetectTask>(std::move(det).value());
+    if (Status s = d->open(o.output.out, t.max_boxes); !s.is_ok()) return fail("output", s);
+    if (Status s = d->open_box_outputs(o.output.overlay, o.output.ply, cap); !s.is_ok()) return fail("outputs", s);
+    task = std::move(d);
   }
 
-  auto queue = drivers::FrameQueue::create(4, info.capacities(),
-                                           info.live ? drivers::QueuePolicy::kDropOldest : drivers::QueuePolicy::kWait);
-  if (!queue) return fail("queue", queue.status());
   drivers::CaptureOptions copt;
-  copt.max_frames = o.max_frames;
-  copt.every = o.every;
-  drivers::CaptureThread capture(**source, **queue, poses->get(), copt);
+  copt.max_frames = o.loop.max_frames;
+  copt.every = o.loop.every;
+  drivers::CaptureThread capture(*session->source, queue, session->poses.get(), copt);
   drivers::install_shutdown_handlers();
   if (Status s = capture.start(); !s.is_ok()) return fail("capture", s);
-  if (!o.quiet) {
-    std::fprintf(stderr, "embodied run: %s on %s, %s mode, device %s\n", o.source.c_str(), info.kind.c_str(),
-                 o.mode.c_str(), (*ctx)->device_name().c_str());
+  if (!o.output.quiet) {
+    std::fprintf(stderr, "embodied run: %s on %s, %s mode, device %s\n", o.source.uri.c_str(), info.kind.c_str(),
+                 o.pipeline.mode.c_str(), ctx.device_name().c_str());
   }
 
   int exit_code = 0;
@@ -355,9 +327,9 @@ int cmd_run(int argc, char** argv) {
   const auto t_start = std::chrono::steady_clock::now();
   for (;;) {
     if (drivers::shutdown_requested()) break;
-    Frame* f = (*queue)->begin_read(std::chrono::milliseconds(200));
+    Frame* f = queue.begin_read(std::chrono::milliseconds(200));
     if (!f) {
-      if ((*queue)->closed()) break;
+      if (queue.closed()) break;
       continue;
     }
     ++frames;
@@ -367,12 +339,12 @@ int cmd_run(int argc, char** argv) {
     const int64_t index = static_cast<int64_t>(f->index);
     if (s.is_ok() && !multiview) {
       if (Status b = task->write_outputs(&input); !b.is_ok()) {
-        (*queue)->end_read();
+        queue.end_read();
         exit_code = fail("overlay/ply", b);
         break;
       }
     }
-    (*queue)->end_read();
+    queue.end_read();
     if (!s.is_ok()) {
       if (s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kCapacityExceeded) {
         std::fprintf(stderr, "embodied run: %s\n", s.message());  // refused, counted; the loop goes on
@@ -382,23 +354,23 @@ int cmd_run(int argc, char** argv) {
       break;
     }
     if (!multiview) {
-      if (Status w = task->write((*queue)->stats().dropped); !w.is_ok()) {
+      if (Status w = task->write(queue.stats().dropped); !w.is_ok()) {
         exit_code = fail("output", w);
         break;
       }
       ++answers;
-      if (!o.dump.empty()) {
-        if (Status d = task->dump(frame_dir(o.dump, index)); !d.is_ok()) {
+      if (!o.output.dump.empty()) {
+        if (Status d = task->dump(frame_dir(o.output.dump, index)); !d.is_ok()) {
           exit_code = fail("dump", d);
           break;
         }
       }
-      if (!o.quiet) {
+      if (!o.output.quiet) {
         StatusLine line;
         line.frame = index;
         line.latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_frame).count();
         line.frames = frames;
-        line.dropped = (*queue)->stats().dropped;
+        line.dropped = queue.stats().dropped;
         line.refused = task->refused_frames();
         line.device_bytes = task->device_bytes();
         if (auto m = read_process_memory(); m) line.rss_bytes = m->rss_bytes;
@@ -407,19 +379,19 @@ int cmd_run(int argc, char** argv) {
     }
   }
   capture.request_stop();
-  (*queue)->close();
+  queue.close();
   capture.join();
   // Multi-view answers once, at the end of the views; a SIGINT / SIGTERM ends the views early
   // and the answer is on those taken so far.
   if (exit_code == 0 && multiview && frames > task->refused_frames()) {
     if (Status s = task->finish(); !s.is_ok()) {
       exit_code = fail("multi-view answer", s);
-    } else if (Status w = task->write((*queue)->stats().dropped); !w.is_ok()) {
+    } else if (Status w = task->write(queue.stats().dropped); !w.is_ok()) {
       exit_code = fail("output", w);
     } else {
       ++answers;
-      if (!o.dump.empty()) {
-        if (Status d = task->dump(o.dump); !d.is_ok()) exit_code = fail("dump", d);
+      if (!o.output.dump.empty()) {
+        if (Status d = task->dump(o.output.dump); !d.is_ok()) exit_code = fail("dump", d);
       }
       if (Status b = task->write_outputs(nullptr); !b.is_ok()) exit_code = fail("ply", b);
     }
@@ -429,11 +401,11 @@ int cmd_run(int argc, char** argv) {
     exit_code = fail("source", capture.end_status());
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  if (!o.quiet) {
+  if (!o.output.quiet) {
     std::fprintf(stderr,
                  "embodied run: %" PRIu64 " frames, %" PRIu64 " answers, %" PRIu64 " refused, %" PRIu64
                  " dropped, %.1f s; device memory %.1f MiB, host arena %.1f MiB\n",
-                 frames, answers, task->refused_frames(), (*queue)->stats().dropped, secs,
+                 frames, answers, task->refused_frames(), queue.stats().dropped, secs,
                  double(task->device_bytes()) / (1 << 20), double(task->host_bytes()) / (1 << 20));
   }
   return exit_code;

@@ -21,6 +21,7 @@
 #include "embodied/perception/occupancy_json.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/run_common.h"
+#include "tools/embodied/session.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
 
@@ -139,21 +140,21 @@ int print_plan(const RunOptions& o, const perception::OccupancyCapacities& cap, 
 // The options' capacities and predictor options (the occupancy window defaults to 20 views).
 void occupancy_settings(const RunOptions& o, perception::OccupancyMode* mode, perception::OccupancyCapacities* cap,
                         perception::OccupancyOptions* opt) {
-  const bool multiview = o.mode == "multiview";
+  const bool multiview = o.pipeline.multiview();
   *mode = multiview ? perception::OccupancyMode::kMultiview : perception::OccupancyMode::kContinuous;
-  cap->window_views = o.window_given ? o.window : 20;
-  if (o.voxels) cap->voxels = o.voxels;
+  cap->window_views = o.pipeline.window_given ? o.pipeline.window : 20;
+  if (o.pipeline.voxels) cap->voxels = o.pipeline.voxels;
   else if (multiview) cap->voxels = cap->scene_points;
-  opt->fp16_weights = o.fp16_weights;
-  opt->recompute_image_volume = o.recompute_volume;
-  opt->dump = !o.dump.empty();
+  opt->fp16_weights = o.task.fp16_weights;
+  opt->recompute_image_volume = o.task.recompute_volume;
+  opt->dump = !o.output.dump.empty();
 }
 
 // The predictor with its writers: one JSON line buffer sized once, the PNG and PLY per answer.
 class OccupancyTask : public Task {
  public:
   OccupancyTask(std::unique_ptr<perception::OccupancyPredictor> occ, const RunOptions& o)
-      : occ_(std::move(occ)), png_(o.png), ply_(o.ply) {
+      : occ_(std::move(occ)), png_(o.output.png), ply_(o.output.ply) {
     names_.assign(occ_->class_names().begin(), occ_->class_names().end());
     line_.resize(perception::occupancy_json_bytes(occ_->grid().cells(), names_));
   }
@@ -248,15 +249,11 @@ Expected<std::unique_ptr<Task>> make_occupancy_task(const RunOptions& o, vk::Con
   perception::OccupancyCapacities cap;
   perception::OccupancyOptions opt;
   occupancy_settings(o, &mode, &cap, &opt);
-  cap.image_width = std::max(info.colour_width, 1u);
-  cap.image_height = std::max(info.colour_height, 1u);
-  cap.depth_width = std::max(info.depth_width, 1u);
-  cap.depth_height = std::max(info.depth_height, 1u);
-  if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
+  fit_to_source(cap, info);
   opt.explicit_points = info.max_points > 0;
   EP_ASSIGN_OR_RETURN(auto occ, perception::OccupancyPredictor::create(ctx, kernels, model, mode, cap, opt));
   auto task = std::make_unique<OccupancyTask>(std::move(occ), o);
-  EP_RETURN_IF_ERROR(task->open(o.out));
+  EP_RETURN_IF_ERROR(task->open(o.output.out));
   return std::unique_ptr<Task>(std::move(task));
 }
 

@@ -5,7 +5,8 @@
 namespace ep::cli {
 
 int fail(const char* command, const char* what, const Status& s) {
-  std::fprintf(stderr, "embodied %s: %s: %s\n", command, what, s.message());
+  if (what) std::fprintf(stderr, "embodied %s: %s: %s\n", command, what, s.message());
+  else std::fprintf(stderr, "embodied %s: %s\n", command, s.message());
   return 1;
 }
 

@@ -11,7 +11,8 @@ int cmd_inspect(int argc, char** argv);
 int cmd_devices(int argc, char** argv);
 int cmd_bench(int argc, char** argv);
 
-// "embodied COMMAND: WHAT: reason" on stderr; returns the exit code 1.
+// "embodied COMMAND: WHAT: reason" on stderr ("embodied COMMAND: reason" when WHAT is null: the
+// reason says what failed); returns the exit code 1.
 int fail(const char* command, const char* what, const Status& s);
 
 }  // namespace ep::cli

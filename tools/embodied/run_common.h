@@ -11,7 +11,6 @@
 #include "embodied/model/model_file.h"
 #include "embodied/perception/detector.h"
 #include "embodied/drivers/frame_source.h"
-#include "embodied/drivers/pose_source.h"
 #include "tools/embodied/run_options.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
@@ -47,12 +46,6 @@ struct StatusLine {
   uint64_t device_bytes = 0, rss_bytes = 0;
 };
 void print_status_line(const Task& task, const StatusLine& line);
-
-// The pose source of a run: `--poses` when given (opened); for a source with no poses of its
-// own (a camera) and no --poses, a fixed identity pose, said once on stderr by `command`: the
-// camera is taken as fixed at the world origin. Otherwise none (the source's own poses).
-Expected<std::unique_ptr<drivers::PoseSource>> open_pose_source(const std::string& poses, const drivers::SourceInfo& info,
-                                                                const char* command);
 
 // DUMP/frame_XXXXXX: where a continuous answer's dump goes.
 std::string frame_dir(const std::string& dump, int64_t frame);

@@ -1,4 +1,6 @@
-// Options of `embodied run` and `embodied bench`, parsed from the command line.
+// Options of `embodied run`, by concern (command_line.h says how options are added). The
+// session's options (source, poses, alignment, mode, capacities) are shared with `embodied
+// bench` (session_options.h); the rest are run's own.
 #pragma once
 
 #include <cstdint>
@@ -6,43 +8,57 @@
 #include <vector>
 
 #include "embodied/core/status.h"
+#include "tools/embodied/command_line.h"
+#include "tools/embodied/session_options.h"
 
 namespace ep::cli {
 
-struct RunOptions {
-  std::string model;
-  std::string source = "synthetic:";
-  std::string task = "detect";
-  std::string mode = "continuous";  // continuous | multiview
-  std::string out = "-";            // JSON lines ('-' = stdout, '' = none)
-  std::string dump;                 // directory for intermediate tensors
-  std::string overlay;              // directory for overlay PNGs (boxes projected into the image)
-  std::string ply;                  // directory for PLY files (detect: voxel points and box wireframes;
-                                    // occupancy: occupied cells)
-  std::string poses;                // a pose source URI (tum:FILE, tum:-, matrices:FILE, fixed:...)
-  std::string axis_align;           // source | identity | FILE | 16 numbers
-  std::string up;                   // +z | -y | x,y,z (builds an axis alignment from an up vector)
-  int64_t max_frames = -1;
-  uint32_t every = 1;
-  uint32_t window = 50;
-  uint32_t voxels = 0;              // 0 = the mode's default
-  uint32_t max_boxes = 100000;      // boxes written per answer (the best; the rest are counted)
-  bool window_given = false;        // --window was on the command line (tasks differ in the default)
-  bool keep_pitch_roll = false;
-  bool quiet = false;
+// How many frames the loop takes.
+struct LoopArgs {
+  int64_t max_frames = -1;  // -1: the whole source
+  uint32_t every = 1;       // every K-th frame of the source
+};
+void add_options(CommandLine& cl, LoopArgs& a);
+
+// What runs on the frames, with each task's own settings.
+struct TaskArgs {
+  std::string task = "detect";      // detect | ground | occupancy
   bool fp16_weights = false;        // weights stored as halves (occupancy: 3D neck and head; ground: text path)
+  // --task detect
+  bool keep_pitch_roll = false;
+  uint32_t max_boxes = 100000;      // boxes written per answer (the best; the rest are counted)
   // --task ground
   std::vector<std::string> prompts;  // --prompt, repeatable
   uint32_t top_k = 10;               // boxes per prompt: the answer and the next top_k - 1
   // --task occupancy
   bool recompute_volume = false;    // rebuild the image volume from every window view each frame
   bool plan = false;                // print the memory plan and exit, allocating nothing
-  std::string png;                  // directory for a top-down PNG per answer
 };
+void add_options(CommandLine& cl, TaskArgs& a);
 
-// argv[0] is the subcommand's name. kInvalidArgument with a message on a bad option; `help` set
-// when --help was given.
-Status parse_run_options(int argc, char** argv, RunOptions* out, bool* help);
-void print_run_usage(const char* command);
+// Where answers, dumps and pictures go.
+struct OutputArgs {
+  std::string out = "-";  // JSON lines ('-' = stdout, '' = none)
+  std::string dump;       // directory for intermediate tensors
+  std::string overlay;    // directory for overlay PNGs (boxes projected into the image)
+  std::string ply;        // directory for PLY files (detect: voxel points and box wireframes;
+                          // occupancy: occupied cells)
+  std::string png;        // directory for a top-down PNG per answer (occupancy)
+  bool quiet = false;     // no start, status and summary lines
+};
+void add_options(CommandLine& cl, OutputArgs& a);
+
+struct RunOptions {
+  std::string model;
+  SourceArgs source;
+  PipelineArgs pipeline;
+  LoopArgs loop;
+  TaskArgs task;
+  OutputArgs output;
+};
+// Every option of `embodied run`, with the help's sections and footer.
+void add_options(CommandLine& cl, RunOptions& o);
+// The combinations the options refuse (a task's options given to another task, ...).
+Status check_run_options(const RunOptions& o);
 
 }  // namespace ep::cli

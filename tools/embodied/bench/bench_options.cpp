@@ -1,0 +1,94 @@
+#include "tools/embodied/bench/bench_options.h"
+
+#include "embodied/perception/detector.h"
+
+namespace ep::cli {
+namespace {
+
+// --recompute-at K1,K2,...: frame counts of 1 .. 100 000.
+const CLI::Validator& frame_list_check() {
+  static const CLI::Validator v(
+      [](std::string& s) -> std::string {
+        bool digits = !s.empty() && s.size() <= 6;
+        for (char c : s) digits = digits && c >= '0' && c <= '9';
+        const unsigned long k = digits ? std::stoul(s) : 0;
+        if (k == 0 || k > 100000) return "'" + s + "' is not a frame count (1 .. 100000)";
+        return {};
+      },
+      "", "FRAMES");
+  return v;
+}
+
+}  // namespace
+
+void add_options(CommandLine& cl, BenchOptions& o) {
+  CLI::App& app = cl.app();
+  app.add_option("--model", o.model,
+                 "the model file (default: a seeded random tiny detection model generated into the cache directory)")
+      ->type_name("FILE")
+      ->group("Input");
+  add_options(cl, o.source);
+  app.add_option("--frames", o.frames, "frames through the loop")->check(positive_count_check())->type_name("N")->group("Input");
+  add_options(cl, o.pipeline);
+  app.add_option("--points", o.points, "the per-view point budget (default: the detector's)")
+      ->check(positive_count_check())
+      ->type_name("N")
+      ->default_str("")
+      ->group("Pipeline");
+  app.add_option("--prune-budget", o.prune_budget, "the head's pruning budget instead of the model's (soak runs at tiny widths)")
+      ->check(positive_count_check())
+      ->type_name("N")
+      ->default_str("")
+      ->group("Pipeline");
+  app.add_option("--cache-dir", o.cache_dir,
+                 "where the default model is generated (else $EP_CACHE_DIR, $XDG_CACHE_HOME/embodied-perceptron, "
+                 "~/.cache/embodied-perceptron)")
+      ->type_name("DIR")
+      ->group("Input");
+  app.add_flag("--reference", o.reference,
+               "also run tools/reference/detect.py on the same frames and print both side by side")
+      ->group("Reference");
+  app.add_option("--checkpoint", o.checkpoint, "the reference's checkpoint (default: FILE.pth beside --model FILE)")
+      ->type_name("X.pth")
+      ->group("Reference");
+  app.add_option("--reference-threads", o.reference_threads, "the reference's threads (default: one per core)")
+      ->check(positive_count_check())
+      ->type_name("N")
+      ->default_str("")
+      ->group("Reference");
+  app.add_option("--recompute-at", o.recompute_at,
+                 "after the loop, emulate the official recompute-everything continuous mode at these frame counts "
+                 "(a multi-view answer over frames 0..k-1: every image re-encoded, all points, the continuous "
+                 "pruning budget) and report its cost beside ours at frame k")
+      ->delimiter(',')
+      ->allow_extra_args(false)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->check(frame_list_check())
+      ->default_str("")
+      ->type_name("K1,K2,...")
+      ->group("Report");
+  app.add_option("--per-frame", o.per_frame, "one JSON line per frame (latency by stage, points, voxels)")
+      ->type_name("FILE.jsonl")
+      ->group("Report");
+  app.add_flag("--json", o.json, "one JSON object on stdout")->group("Report");
+  app.footer(sources_help() +
+             "\nRuns the loop without output writers: latency per stage (median, p95), host RSS (peak, steady),\n"
+      "device bytes per category, binary size, allocations after start-up, driver allocations per frame.");
+}
+
+Status check_bench_options(const BenchOptions& o) {
+  // The reference samples the official 10 000 points per view: another budget here would compare
+  // answers on different inputs.
+  const uint32_t official = perception::DetectorCapacities{}.points_per_frame;
+  if (o.reference && o.points && o.points != official) {
+    return Status::error(StatusCode::kInvalidArgument,
+                         "--reference: the reference samples %u points per view; --points %u would compare different inputs",
+                         official, o.points);
+  }
+  if (o.reference && !o.source.poses.empty()) {
+    return Status(StatusCode::kInvalidArgument, "--reference reads the source's own poses: --poses would compare different inputs");
+  }
+  return Status::ok();
+}
+
+}  // namespace ep::cli

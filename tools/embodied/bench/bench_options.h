@@ -1,0 +1,34 @@
+// Options of `embodied bench` (command_line.h says how options are added). The session's
+// options (source, poses, alignment, mode, capacities) are shared with `embodied run`.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "embodied/core/status.h"
+#include "tools/embodied/command_line.h"
+#include "tools/embodied/session_options.h"
+
+namespace ep::cli {
+
+struct BenchOptions {
+  std::string model;       // "" = the generated tiny model
+  std::string checkpoint;  // the reference's checkpoint; "" = the model's .pth sibling
+  std::string cache_dir;   // where the generated model goes; "" = the environment's cache (default_model.h)
+  SourceArgs source;
+  PipelineArgs pipeline;
+  uint32_t frames = 20;
+  uint32_t points = 0;             // 0 = the detector's default budget
+  uint32_t prune_budget = 0;       // 0 = the model's budget for the mode
+  uint32_t reference_threads = 0;  // 0 = one per core
+  std::string per_frame;           // JSON lines, one per frame: latency by stage, points, voxels
+  std::vector<uint32_t> recompute_at;  // frame counts at which to emulate recompute-everything
+  bool json = false;
+  bool reference = false;
+};
+void add_options(CommandLine& cl, BenchOptions& o);
+// The combinations the options refuse.
+Status check_bench_options(const BenchOptions& o);
+
+}  // namespace ep::cli

@@ -1,0 +1,49 @@
+// The figures `embodied bench` reports, and their two forms: one JSON object (--json; the keys
+// are documented and checked by tests/tools/check_bench_json.py) or a table for people; and the
+// --per-frame JSON lines.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "embodied/core/status.h"
+#include "embodied/vk/graph.h"
+#include "tools/embodied/bench/recompute.h"
+#include "tools/embodied/bench/reference_run.h"
+#include "tools/embodied/bench/stage_samples.h"
+
+namespace ep::cli {
+
+struct BenchReport {
+  std::string source, model, mode, device;
+  uint64_t frames = 0, refused = 0;
+  double startup_ms = 0, first_frame_ms = 0;
+  std::vector<std::pair<std::string, Summary>> latency;  // per stage, then "total"
+  uint64_t peak_rss = 0, steady_rss = 0, rss_after_first = 0;
+  uint64_t host_arena = 0;
+  vk::Footprint device_bytes;
+  uint64_t binary_bytes = 0;
+  uint64_t heap_after_startup = 0, vulkan_after_startup = 0;
+  bool heap_hooks_installed = false;
+  double driver_allocations_per_frame = 0;
+  size_t last_boxes = 0;
+  uint32_t voxels = 0;
+  uint64_t voxel_overflow = 0;
+  double wall_s = 0;
+  std::vector<RecomputeRow> recompute;
+  std::optional<ReferenceRun> reference;
+};
+
+// The JSON object as one line on stdout.
+Status write_json_report(const BenchReport& r);
+// The table on stdout.
+void print_report(const BenchReport& r);
+
+// One JSON line per row; `names` are the stage names the rows' stage_ms index.
+Status write_per_frame(const std::string& path, const std::vector<FrameRow>& rows, size_t count,
+                       const std::vector<std::string>& names);
+
+}  // namespace ep::cli

@@ -1,0 +1,61 @@
+// The session `embodied run` and `embodied bench` open before their loop, set up in one place:
+// the frame source (with the alignment and the frame budget asked for), the pose source, the
+// Vulkan context and kernels, the detector's capacities fitted to the source, and the queue
+// between the capture thread and the loop.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <memory>
+
+#include "embodied/core/status.h"
+#include "embodied/drivers/capture/frame_queue.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/pose_source.h"
+#include "embodied/drivers/source_factory.h"
+#include "embodied/perception/detector.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/kernel_cache.h"
+#include "tools/embodied/session_options.h"
+
+namespace ep::cli {
+
+struct SessionRequest {
+  const char* command = "run";  // names the command in the notes said once on stderr
+  SourceArgs source;
+  PipelineArgs pipeline;
+  int64_t source_frames = -1;      // recordings play at most this many; the synthetic room is this long
+  uint32_t points_per_frame = 0;   // the detector's per-view point budget; 0 = its default
+  bool drop_when_live = true;      // a live camera's oldest frame is dropped when the loop is slower
+};
+
+struct Session {
+  std::unique_ptr<drivers::FrameSource> source;
+  std::unique_ptr<drivers::PoseSource> poses;  // null: the source's own poses
+  std::unique_ptr<vk::Context> ctx;
+  std::unique_ptr<vk::KernelCache> kernels;
+  perception::DetectorCapacities capacities;  // for the detector and the grounder
+  std::unique_ptr<drivers::FrameQueue> queue;
+
+  const drivers::SourceInfo& info() const { return source->info(); }
+};
+
+// Everything opened; an error says which part failed ("opening the source: ...").
+Expected<Session> open_session(const SessionRequest& request);
+
+// The driver options of SourceArgs (the alignment) with a frame budget (-1: none); for other
+// readers of the same frames (the bench's reference and its recompute emulation).
+Expected<drivers::SourceOptions> source_options(const SourceArgs& args, int64_t frames);
+
+// A pipeline's image, depth and point capacities from what the source delivers (detector,
+// grounder and occupancy capacities share these fields).
+template <class Capacities>
+void fit_to_source(Capacities& cap, const drivers::SourceInfo& info) {
+  cap.image_width = std::max(info.colour_width, 1u);
+  cap.image_height = std::max(info.colour_height, 1u);
+  cap.depth_width = std::max(info.depth_width, 1u);
+  cap.depth_height = std::max(info.depth_height, 1u);
+  if (info.max_points) cap.points_per_frame = std::max(cap.points_per_frame, info.max_points);
+}
+
+}  // namespace ep::cli

@@ -1,0 +1,49 @@
+#include "tools/embodied/session_options.h"
+
+namespace ep::cli {
+
+void add_options(CommandLine& cl, SourceArgs& a) {
+  CLI::App& app = cl.app();
+  app.add_option("--source", a.uri, "where frames come from (SOURCE below)")->type_name("SOURCE")->group("Input");
+  app.add_option("--poses", a.poses,
+                 "a separate pose source: tum:FILE, tum:- (stdin), matrices:FILE, fixed:[16 or 7 numbers] "
+                 "(default: the source's own poses; a camera without them is fixed at the origin)")
+      ->type_name("POSES")
+      ->group("Input");
+  CLI::Option* align = app.add_option("--axis-align", a.axis_align,
+                                      "the scene's axis alignment: source (the recording's), identity, a 4x4 text "
+                                      "FILE or 16 numbers (default: source)")
+                           ->type_name("ALIGN")
+                           ->group("Input");
+  CLI::Option* up = app.add_option("--up", a.up, "build the axis alignment from the world's up vector: +z, -y, x,y,z")
+                        ->type_name("UP")
+                        ->group("Input");
+  cl.exclusive(align, up, "both say how the scene is aligned: give one");
+}
+
+std::string sources_help() {
+  return "SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
+         "        openni2:[URI], libcamera:ID, synthetic:[?frames=N]";
+}
+
+void add_options(CommandLine& cl, PipelineArgs& a) {
+  CLI::App& app = cl.app();
+  const std::vector<std::string> modes = {"continuous", "multiview"};
+  app.add_option("--mode", a.mode, "continuous: an answer per frame; multiview: one answer for the source's views")
+      ->check(choice_check(modes))
+      ->type_name(choices_text(modes))
+      ->group("Pipeline");
+  app.add_option("--window", a.window,
+                 "views kept for fusion (continuous) or per answer (multiview); --task occupancy: 20 unless given")
+      ->check(positive_count_check())
+      ->type_name("N")
+      ->each([&a](const std::string&) { a.window_given = true; })
+      ->group("Pipeline");
+  app.add_option("--voxels", a.voxels, "rows of the voxel set (default: the mode's)")
+      ->check(positive_count_check())
+      ->type_name("N")
+      ->default_str("")
+      ->group("Pipeline");
+}
+
+}  // namespace ep::cli

@@ -1,0 +1,33 @@
+// Options of the session that `embodied run` and `embodied bench` both open (session.h), by
+// concern: where frames and poses come from and how the scene is aligned (SourceArgs), and the
+// pipeline's mode and capacities (PipelineArgs). An option both commands take goes here; one
+// command's own options live in its options header (run_options.h, bench/bench_options.h).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "tools/embodied/command_line.h"
+
+namespace ep::cli {
+
+struct SourceArgs {
+  std::string uri = "synthetic:";  // --source
+  std::string poses;               // a pose source URI (tum:FILE, tum:-, matrices:FILE, fixed:...)
+  std::string axis_align;          // source | identity | FILE | 16 numbers
+  std::string up;                  // +z | -y | x,y,z (builds an axis alignment from an up vector)
+};
+void add_options(CommandLine& cl, SourceArgs& a);
+// The SOURCE schemes, for the commands' help footers.
+std::string sources_help();
+
+struct PipelineArgs {
+  std::string mode = "continuous";  // continuous | multiview
+  uint32_t window = 50;
+  uint32_t voxels = 0;              // 0 = the mode's default
+  bool window_given = false;        // --window was given (tasks differ in the default)
+  bool multiview() const { return mode == "multiview"; }
+};
+void add_options(CommandLine& cl, PipelineArgs& a);
+
+}  // namespace ep::cli

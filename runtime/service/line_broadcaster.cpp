@@ -139,10 +139,11 @@ Expected<BroadcastEndpoint> parse_broadcast_endpoint(const std::string& uri, con
     if (k == "ring" && parse_count(v, 1ull << 32, &n) && n >= 4096) e.options.ring_bytes = size_t(n);
     else if (k == "clients" && parse_count(v, 1024, &n)) e.options.max_clients = uint32_t(n);
     else if (k == "max_dropped" && parse_count(v, 1u << 30, &n)) e.options.max_dropped_lines = uint32_t(n);
+    else if (k == "sndbuf" && parse_count(v, 1u << 30, &n)) e.options.socket_send_bytes = uint32_t(n);
     else
       return Status::error(StatusCode::kInvalidArgument,
-                           "'%s': '%s' is not ring=BYTES (>= 4096), clients=N (1..1024) or max_dropped=N", uri.c_str(),
-                           kv.c_str());
+                           "'%s': '%s' is not ring=BYTES (>= 4096), clients=N (1..1024), max_dropped=N or sndbuf=BYTES",
+                           uri.c_str(), kv.c_str());
   }
   return e;
 }
@@ -225,6 +226,9 @@ struct LineBroadcaster::Impl {
       if (endpoint.kind == BroadcastEndpoint::Kind::kTcp) {
         const int one = 1;
         ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+      }
+      if (const int bytes = int(endpoint.options.socket_send_bytes); bytes > 0) {
+        ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes);
       }
       *free_slot = Client{};
       free_slot->fd = fd;
@@ -331,6 +335,9 @@ Status LineBroadcaster::publish(std::string_view line) {
   {
     std::lock_guard<std::mutex> lock(m.mutex);
     if (m.closed) return Status(StatusCode::kFailedPrecondition, "stream: publish() after close()");
+    // A client whose connection completed before this line receives it, whether or not the
+    // sender thread has come round to accepting it yet.
+    m.accept_clients(Clock::now());
     ++m.stats.lines_published;
     if (bytes > m.ring.size() / 2) {
       ++m.stats.lines_too_long;
@@ -345,13 +352,13 @@ Status LineBroadcaster::publish(std::string_view line) {
     }
     for (Impl::Client& c : m.clients) {
       if (c.fd < 0 || c.evict || c.next_line >= m.first_line) continue;
-      if (c.offset > 0) {
-        c.evict = true, c.reason = "its half-sent line was overwritten";
-        continue;
-      }
       const uint64_t lost = m.first_line - c.next_line;
       c.dropped += lost;
       m.stats.lines_dropped += lost;
+      if (c.offset > 0) {  // a line is never cut: the client goes, it would get no whole line
+        c.evict = true, c.reason = "its half-sent line left the ring";
+        continue;
+      }
       c.next_line = m.first_line;
       if (c.dropped > m.endpoint.options.max_dropped_lines) c.evict = true, c.reason = "fell behind";
     }

@@ -9,8 +9,8 @@
 // behind that the ring overwrites lines it has not received loses whole lines (counted per
 // client; a line is never cut); a client that loses more than `max_dropped_lines`, or makes no
 // progress for `stall_timeout` while lines wait, or whose half-sent line would be overwritten,
-// is disconnected. Clients connect and leave at any time; a new client receives the lines
-// published after it connected. Thread-safety: publish() from one thread; stats() from any.
+// is disconnected. Clients connect and leave at any time; a client whose connection completed
+// before a publish() receives that line and every later one. Thread-safety: publish() from one thread; stats() from any.
 #pragma once
 
 #include <atomic>
@@ -33,10 +33,11 @@ struct BroadcastOptions {
   uint32_t max_clients = 8;         // more are accepted and closed at once (counted)
   uint32_t max_dropped_lines = 64;  // a client that lost more lines than this is disconnected
   std::chrono::milliseconds stall_timeout{10000};  // no progress while lines wait: disconnected
+  uint32_t socket_send_bytes = 0;   // the kernel's send buffer per client (SO_SNDBUF); 0: the system's
 };
 
 // "unix:PATH" or "tcp:HOST:PORT" (HOST a name or address, [v6] in brackets; PORT 0 = any), with
-// optional "?ring=BYTES&clients=N&max_dropped=N" overriding the options.
+// optional "?ring=BYTES&clients=N&max_dropped=N&sndbuf=BYTES" overriding the options.
 struct BroadcastEndpoint {
   enum class Kind : uint8_t { kUnix, kTcp } kind = Kind::kUnix;
   std::string path;         // unix

@@ -56,3 +56,10 @@ add_test(NAME cli_run_pose_sources
                  ${EP_DATA}/7scenes-redkitchen ${EP_LAYOUTS}/tum)
 set_tests_properties(cli_run_pose_sources PROPERTIES FIXTURES_REQUIRED "tiny_model;layouts" TIMEOUT 600
                      SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# --out unix:PATH / tcp:HOST:PORT: two clients, one reading (every line, in order, as a file run
+# writes them) and one stalled (cut off with a count); the loop never waits for either.
+add_test(NAME cli_run_streams_to_clients
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_stream.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL})
+set_tests_properties(cli_run_streams_to_clients PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600
+                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

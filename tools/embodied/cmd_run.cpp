@@ -27,6 +27,7 @@
 #include "embodied/session/frame_input.h"
 #include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"
+#include "tools/embodied/answer_sink.h"
 #include "tools/embodied/session.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
@@ -39,10 +40,8 @@ using drivers::Frame;
 class AnswerWriter {
  public:
   Status open(const std::string& path, const perception::Detector& det, uint32_t max_boxes) {
-    if (path.empty()) return Status::ok();
-    file_ = path == "-" ? stdout : std::fopen(path.c_str(), "w");
-    if (!file_) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
-    own_ = path != "-";
+    EP_RETURN_IF_ERROR(sink_.open(path));
+    if (!sink_.enabled()) return Status::ok();
     for (const std::string& n : det.class_names()) names_.push_back(n);
     size_t longest = 8;
     for (const std::string& n : det.class_names()) longest = std::max(longest, n.size());
@@ -53,7 +52,7 @@ class AnswerWriter {
     return Status::ok();
   }
   Status write(const perception::Detector& det, uint64_t dropped_frames) {
-    if (!file_) return Status::ok();
+    if (!sink_.enabled()) return Status::ok();
     const perception::DetectionResult& a = det.answer();
     boxes_.clear();
     labels_.clear();
@@ -88,18 +87,11 @@ class AnswerWriter {
     j.dropped_boxes = a.dropped_boxes;
     j.extra_counters = extra;
     EP_ASSIGN_OR_RETURN(size_t n, perception::write_detection_json_line(j, buffer_));
-    if (std::fwrite(buffer_.data(), 1, n, file_) != n || std::fflush(file_) != 0) {
-      return Status(StatusCode::kIoError, "writing the answer failed");
-    }
-    return Status::ok();
-  }
-  ~AnswerWriter() {
-    if (own_ && file_) std::fclose(file_);
+    return sink_.write(std::string_view(buffer_.data(), n));
   }
 
  private:
-  std::FILE* file_ = nullptr;
-  bool own_ = false;
+  AnswerSink sink_;
   std::vector<std::string_view> names_;
   std::vector<char> buffer_;
   std::vector<float> boxes_, scores_;
@@ -159,16 +151,7 @@ class GroundTask : public Task {
     for (auto& n : next_) n.reserve(top_k);
     (void)total;
   }
-  Status open(const std::string& path) {
-    if (path.empty()) return Status::ok();
-    file_ = path == "-" ? stdout : std::fopen(path.c_str(), "w");
-    if (!file_) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
-    own_ = path != "-";
-    return Status::ok();
-  }
-  ~GroundTask() override {
-    if (own_ && file_) std::fclose(file_);
-  }
+  Status open(const std::string& path) { return sink_.open(path); }
   Status push(const perception::FrameInput& f) override { return gr_->push_frame(f); }
   Status finish() override { return gr_->finish(); }
   Status write(uint64_t dropped) override {
@@ -186,7 +169,7 @@ class GroundTask : public Task {
         answers_[i].error = errors_[i];
       }
     }
-    if (!file_) return Status::ok();
+    if (!sink_.enabled()) return Status::ok();
     EP_ASSIGN_OR_RETURN(size_t n, perception::write_grounding_json(answers_, scratch_, member_));
     const perception::JsonMember members[] = {{"grounding", std::string_view(member_.data(), n)}};
     perception::StageLatency lat[24];
@@ -211,10 +194,7 @@ class GroundTask : public Task {
     j.extra_counters = extra;
     j.extra_members = members;
     EP_ASSIGN_OR_RETURN(size_t len, perception::write_detection_json_line(j, line_));
-    if (std::fwrite(line_.data(), 1, len, file_) != len || std::fflush(file_) != 0) {
-      return Status(StatusCode::kIoError, "writing the answer failed");
-    }
-    return Status::ok();
+    return sink_.write(std::string_view(line_.data(), len));
   }
   Status dump(const std::string& dir) override { return gr_->write_dump(dir); }
   void describe_answer(std::span<char> out) const override {
@@ -245,8 +225,7 @@ class GroundTask : public Task {
   std::vector<std::array<int32_t, 256>> tokens_;
   std::vector<std::vector<perception::GroundingBox>> next_;
   std::vector<char> scratch_, member_, line_;
-  std::FILE* file_ = nullptr;
-  bool own_ = false;
+  AnswerSink sink_;
 };
 
 int fail(const char* what, const Status& s) { return cli::fail("run", what, s); }

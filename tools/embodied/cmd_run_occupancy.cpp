@@ -19,6 +19,7 @@
 #include "embodied/model/model_file.h"
 #include "embodied/perception/occupancy.h"
 #include "embodied/perception/occupancy_json.h"
+#include "tools/embodied/answer_sink.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/run_common.h"
 #include "tools/embodied/session.h"
@@ -158,27 +159,20 @@ class OccupancyTask : public Task {
     names_.assign(occ_->class_names().begin(), occ_->class_names().end());
     line_.resize(perception::occupancy_json_bytes(occ_->grid().cells(), names_));
   }
-  ~OccupancyTask() override {
-    if (own_ && out_) std::fclose(out_);
-  }
   Status open(const std::string& path) {
     for (const std::string* dir : {&png_, &ply_}) {
       std::error_code ec;
       if (!dir->empty()) std::filesystem::create_directories(*dir, ec);
       if (ec) return Status::error(StatusCode::kIoError, "cannot create '%s'", dir->c_str());
     }
-    if (path.empty()) return Status::ok();
-    out_ = path == "-" ? stdout : std::fopen(path.c_str(), "w");
-    if (!out_) return Status::error(StatusCode::kIoError, "cannot write '%s'", path.c_str());
-    own_ = path != "-";
-    return Status::ok();
+    return sink_.open(path);
   }
   Status push(const perception::FrameInput& f) override { return occ_->push_frame(f); }
   Status finish() override { return occ_->finish(); }
   Status write(uint64_t dropped) override {
     const perception::OccupancyResult& a = occ_->answer();
     const perception::OccupancyGrid& g = occ_->grid();
-    if (out_) {
+    if (sink_.enabled()) {
       perception::StageLatency lat[20];
       size_t nl = 0;
       for (const perception::StageTime& t : a.latency) {
@@ -207,9 +201,7 @@ class OccupancyTask : public Task {
       j.voxel_overflow = c.voxel_overflow;
       j.extra_counters = extra;
       EP_ASSIGN_OR_RETURN(size_t n, perception::write_occupancy_json_line(j, line_));
-      if (std::fwrite(line_.data(), 1, n, out_) != n || std::fflush(out_) != 0) {
-        return Status(StatusCode::kIoError, "writing the answer failed");
-      }
+      EP_RETURN_IF_ERROR(sink_.write(std::string_view(line_.data(), n)));
     }
     if (!png_.empty()) EP_RETURN_IF_ERROR(write_png(answer_file(png_, a.frame, "png"), g, a.labels));
     if (!ply_.empty()) EP_RETURN_IF_ERROR(write_ply(answer_file(ply_, a.frame, "ply"), g, a.labels));
@@ -229,8 +221,7 @@ class OccupancyTask : public Task {
   std::string png_, ply_;
   std::vector<std::string_view> names_;
   std::vector<char> line_;
-  std::FILE* out_ = nullptr;
-  bool own_ = false;
+  AnswerSink sink_;
 };
 
 }  // namespace

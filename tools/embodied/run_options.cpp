@@ -52,7 +52,11 @@ void add_options(CommandLine& cl, TaskArgs& a) {
 
 void add_options(CommandLine& cl, OutputArgs& a) {
   CLI::App& app = cl.app();
-  app.add_option("--out", a.out, "JSON lines, one per answer ('-': stdout, '': none)")->type_name("FILE")->group("Output");
+  app.add_option("--out", a.out,
+                 "JSON lines, one per answer: FILE, '-' (stdout), '' (none), or a stream to any number of clients, "
+                 "unix:PATH or tcp:HOST:PORT [?ring=BYTES&clients=N&max_dropped=N&sndbuf=BYTES] (docs/streaming.md)")
+      ->type_name("FILE|STREAM")
+      ->group("Output");
   app.add_option("--dump", a.dump, "the intermediate tensors (docs/dump-names.md)")->type_name("DIR")->group("Output");
   app.add_option("--overlay", a.overlay, "detect: a PNG per answer with the boxes over the image")
       ->type_name("DIR")

@@ -4,20 +4,10 @@
 #include <cstring>
 
 #include "core/log.h"
-#include "ops/preprocess.h"
 #include "perception/detector_impl.h"
 #include "perception/model_source.h"
 
 namespace ep::perception {
-namespace {
-
-Expected<float> hyper_float(const model::ModelFile& m, const char* key, float fallback) {
-  if (!m.hyper().find(key)) return fallback;
-  EP_ASSIGN_OR_RETURN(double v, m.get_float(key));
-  return static_cast<float>(v);
-}
-
-}  // namespace
 
 Detector::Detector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Detector::~Detector() = default;
@@ -44,14 +34,14 @@ Expected<std::unique_ptr<Detector>> Detector::create(vk::Context& ctx, vk::Kerne
   d.cap = cap;
   d.opt = opt;
   d.names = model.class_names();
-  EP_ASSIGN_OR_RETURN(d.voxel_size, hyper_float(model, "voxel_size", 0.01f));
+  EP_ASSIGN_OR_RETURN(d.voxel_size, hyper_float_or(model, "voxel_size", 0.01f));
   EP_ASSIGN_OR_RETURN(int64_t classes, model.get_int("num_classes"));
   d.classes = static_cast<uint32_t>(classes);
   EP_ASSIGN_OR_RETURN(int64_t nms_pre, model.get_int("test.nms_pre"));
   d.nms_pre = static_cast<uint32_t>(nms_pre);
   EP_ASSIGN_OR_RETURN(double iou, model.get_float("test.iou_thr"));
   d.iou_thr = iou;
-  EP_ASSIGN_OR_RETURN(d.score_thr, hyper_float(model, "test.score_thr", 0.01f));
+  EP_ASSIGN_OR_RETURN(d.score_thr, hyper_float_or(model, "test.score_thr", 0.01f));
   const char* budget_key = mode == DetectionMode::kMultiview ? "mode.multiview.pts_prune_threshold"
                                                              : "mode.continuous.pts_prune_threshold";
   EP_ASSIGN_OR_RETURN(int64_t budget, model.get_int(budget_key));

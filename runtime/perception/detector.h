@@ -27,22 +27,19 @@
 
 #include "core/status.h"
 #include "model/model_file.h"
+#include "perception/frame_capacities.h"
+#include "perception/frame_counters.h"
+#include "perception/frame_input.h"
+#include "perception/latency_log.h"
+#include "perception/pipeline_mode.h"
 #include "vk/context.h"
 #include "vk/graph.h"
 #include "vk/kernel_cache.h"
 
 namespace ep::perception {
 
-enum class DetectionMode : uint8_t { kMultiview, kContinuous };
-
-struct DetectorCapacities {
-  uint32_t window_views = 50;        // continuous: views kept for fusion; multiview: views per answer
-  uint32_t image_width = 640, image_height = 480;  // largest colour image
-  uint32_t depth_width = 640, depth_height = 480;  // largest depth image
-  uint32_t points_per_frame = 10000;  // per-view point budget (the official sample size)
-  uint32_t scene_points = 100000;     // multiview: the scene sample over all views
-  uint32_t voxels = 500000;           // rows of the 1 cm voxel set (continuous: accumulated)
-  float surface_m2 = 100.f;           // sizes the coarser sparse levels (nets::level_capacities)
+// The scene front end's capacities (perception/frame_capacities.h) and the head's.
+struct DetectorCapacities : FrameCapacities {
   uint32_t head_rows = 200000;        // cap on the head's generated and united rows per level
   // Boxes one answer can hold; 0 = the worst case, every class of every nms_pre candidate
   // (4 levels x nms_pre x classes). Beyond it the best are kept and the rest counted.
@@ -59,38 +56,10 @@ struct DetectorOptions {
   uint32_t prune_budget = 0;
 };
 
-// One RGB-D frame. Matrices are 4x4 row-major (a 3x3 intrinsic padded with identity).
-struct FrameInput {
-  const uint8_t* bgr = nullptr;  // 8-bit BGR, `width` x `height`, `stride` bytes per row
-  uint32_t width = 0, height = 0;
-  size_t stride = 0;
-  const uint16_t* depth = nullptr;  // depth units, 0 = none; may be null with explicit points
-  uint32_t depth_width = 0, depth_height = 0;
-  double depth_shift = 1000;        // units per metre
-  uint32_t invalid_depth = 0;       // a raw value meaning "no measurement" (7-Scenes: 65535)
-  const float* points = nullptr;    // explicit points, xyz rows in the axis-aligned frame
-  uint32_t point_count = 0;
-  std::array<double, 16> cam2img{};        // colour intrinsics at the colour image's size
-  std::array<double, 16> depth_cam2img{};  // depth intrinsics
-  std::array<double, 16> cam2global{};     // camera -> world (OpenCV camera axes)
-  // False when the frame's pose was missing or failed validation upstream (a pose source):
-  // the frame is refused rather than placed at a made-up pose.
-  bool pose_valid = true;
-  std::array<double, 16> axis_align{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-  double timestamp = 0;
-  bool has_timestamp = false;
-  int64_t index = 0;  // the frame's position in its source
-};
-
 struct DetectionBox {
   std::array<float, 9> box;  // centre, size, ZXY Euler (alpha, beta, gamma)
   uint32_t label = 0;
   float score = 0;
-};
-
-struct StageTime {
-  const char* name;
-  double ms;
 };
 
 struct DetectionResult {
@@ -103,13 +72,6 @@ struct DetectionResult {
   uint32_t points = 0;              // points fed to the network this answer
   uint32_t voxels = 0;              // rows of the 1 cm voxel set
   std::array<uint32_t, 4> head_rows{};  // rows of each head level (strides 8..64) before nms_pre
-};
-
-struct DetectorCounters {
-  uint64_t frames = 0;
-  uint64_t refused_frames = 0;
-  uint64_t frames_without_depth = 0;
-  uint64_t voxel_overflow = 0;      // points or voxels dropped because a capacity was full
 };
 
 class Detector {

@@ -6,20 +6,11 @@
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
 #include "perception/detector_impl.h"
+#include "perception/dump_files.h"
+#include "perception/top_down_dump.h"
 
 namespace ep::perception {
-namespace {
-
-Status write_f32(const std::string& path, std::vector<uint64_t> shape, const std::vector<float>& v) {
-  return io::write_npy(path, io::NpyType::kFloat32, shape, v.data());
-}
-Status write_i32(const std::string& path, std::vector<uint64_t> shape, const std::vector<int32_t>& v) {
-  return io::write_npy(path, io::NpyType::kInt32, shape, v.data());
-}
-
-}  // namespace
 
 Status Detector::write_dump(const std::string& dir) const {
   const Impl& d = *impl_;

@@ -1,21 +1,17 @@
 // Detector: the per-frame host work after the scene front end (read-back, decode, NMS).
 // Nothing here allocates: every buffer comes from the arena planned at create().
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 
 #include "core/log.h"
-#include "ops/image_resize.h"
 #include "perception/box_decode.h"
 #include "perception/detector_impl.h"
-#include "perception/view_geometry.h"
 
 namespace ep::perception {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+using Clock = LatencyClock;
 
 float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
 

@@ -43,3 +43,21 @@ Status check_frame_input(const FrameInput& f, const FrameLimits& cap) {
 }
 
 }  // namespace ep::perception
+
+namespace ep::perception {
+
+Status FrameGate::check(const FrameInput& f) const {
+  EP_RETURN_IF_ERROR(check_frame_input(f, limits_));
+  if (f.has_timestamp && have_timestamp_ && f.timestamp < last_timestamp_) {
+    return Status::error(StatusCode::kInvalidArgument, "timestamp %.6f goes back (last %.6f)", f.timestamp, last_timestamp_);
+  }
+  return Status::ok();
+}
+
+void FrameGate::accept(const FrameInput& f) {
+  if (!f.has_timestamp) return;
+  have_timestamp_ = true;
+  last_timestamp_ = f.timestamp;
+}
+
+}  // namespace ep::perception

@@ -18,28 +18,19 @@
 #include "ops/embedding.h"
 #include "ops/ground_boxes.h"
 #include "perception/model_source.h"
+#include "perception/dump_files.h"
 #include "perception/scene_encoder.h"
+#include "perception/top_down_dump.h"
 #include "text/bpe_tokenizer.h"
 
 namespace ep::perception {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+using Clock = LatencyClock;
 constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 constexpr uint32_t kMaxText = text::TokenIds::kCapacity;  // 256 ids
 constexpr uint32_t kBuckets[] = {8, 16, 32, 64, 128, 256};
 constexpr int kBucketCount = 6;
-
-Expected<int64_t> hyper_int(const model::ModelFile& m, const char* key, int64_t fallback) {
-  if (!m.hyper().find(key)) return fallback;
-  return m.get_int(key);
-}
-Expected<float> hyper_float(const model::ModelFile& m, const char* key, float fallback) {
-  if (!m.hyper().find(key)) return fallback;
-  EP_ASSIGN_OR_RETURN(double v, m.get_float(key));
-  return static_cast<float>(v);
-}
 
 }  // namespace
 
@@ -231,13 +222,13 @@ Expected<std::unique_ptr<Grounder>> Grounder::create(vk::Context& ctx, vk::Kerne
   d.scene_options.explicit_points = opt.explicit_points;
   d.scene_options.dump = opt.dump;
   EP_RETURN_IF_ERROR(scene_options_from_model(model, &d.scene_options));
-  EP_ASSIGN_OR_RETURN(int64_t pad, hyper_int(model, "text.pad_token_id", 1));
-  EP_ASSIGN_OR_RETURN(int64_t budget, hyper_int(model, "neck.pts_prune_threshold", 1000));
-  EP_ASSIGN_OR_RETURN(int64_t dh, hyper_int(model, "decoder.num_heads", 8));
-  EP_ASSIGN_OR_RETURN(int64_t th, hyper_int(model, "text.num_heads", 12));
-  EP_ASSIGN_OR_RETURN(int64_t nq, hyper_int(model, "decoder.num_queries", 256));
-  EP_ASSIGN_OR_RETURN(d.text_eps, hyper_float(model, "text.layer_norm_eps", 1e-5f));
-  EP_ASSIGN_OR_RETURN(d.min_size, hyper_float(model, "head.min_size", 0.02f));
+  EP_ASSIGN_OR_RETURN(int64_t pad, hyper_int_or(model, "text.pad_token_id", 1));
+  EP_ASSIGN_OR_RETURN(int64_t budget, hyper_int_or(model, "neck.pts_prune_threshold", 1000));
+  EP_ASSIGN_OR_RETURN(int64_t dh, hyper_int_or(model, "decoder.num_heads", 8));
+  EP_ASSIGN_OR_RETURN(int64_t th, hyper_int_or(model, "text.num_heads", 12));
+  EP_ASSIGN_OR_RETURN(int64_t nq, hyper_int_or(model, "decoder.num_queries", 256));
+  EP_ASSIGN_OR_RETURN(d.text_eps, hyper_float_or(model, "text.layer_norm_eps", 1e-5f));
+  EP_ASSIGN_OR_RETURN(d.min_size, hyper_float_or(model, "head.min_size", 0.02f));
   if (model.hyper().find("head.box_coder")) {
     EP_ASSIGN_OR_RETURN(std::string coder, model.get_string("head.box_coder"));
     if (coder != "baseline") return Status::error(StatusCode::kUnsupported, "box coder '%s' (only 'baseline')", coder.c_str());

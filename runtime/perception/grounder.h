@@ -30,7 +30,11 @@
 
 #include "core/status.h"
 #include "model/model_file.h"
-#include "perception/detector.h"
+#include "perception/frame_capacities.h"
+#include "perception/frame_counters.h"
+#include "perception/frame_input.h"
+#include "perception/latency_log.h"
+#include "perception/pipeline_mode.h"
 #include "vk/context.h"
 #include "vk/graph.h"
 #include "vk/kernel_cache.h"
@@ -38,7 +42,7 @@
 namespace ep::perception {
 
 struct GrounderCapacities {
-  DetectorCapacities scene;   // views, images, points and voxels of the scene front end
+  FrameCapacities scene;      // views, images, points and voxels of the scene front end
   uint32_t neck_rows = 200000;  // cap on the neck's generated and united rows per level
   uint32_t top_k = 10;          // boxes kept per prompt: the answer and the next top_k - 1
 };

@@ -18,4 +18,15 @@ Expected<std::vector<uint64_t>> ModelTensorSource::shape(std::string_view name) 
   return std::vector<uint64_t>(t.dims().begin(), t.dims().end());
 }
 
+Expected<float> hyper_float_or(const model::ModelFile& m, const char* key, float fallback) {
+  if (!m.hyper().find(key)) return fallback;
+  EP_ASSIGN_OR_RETURN(double v, m.get_float(key));
+  return static_cast<float>(v);
+}
+
+Expected<int64_t> hyper_int_or(const model::ModelFile& m, const char* key, int64_t fallback) {
+  if (!m.hyper().find(key)) return fallback;
+  return m.get_int(key);
+}
+
 }  // namespace ep::perception

@@ -18,4 +18,8 @@ class ModelTensorSource : public nets::TensorSource {
   const model::ModelFile& file_;
 };
 
+// A hyper-parameter of the model file, or `fallback` when the file does not have it.
+Expected<float> hyper_float_or(const model::ModelFile& m, const char* key, float fallback);
+Expected<int64_t> hyper_int_or(const model::ModelFile& m, const char* key, int64_t fallback);
+
 }  // namespace ep::perception

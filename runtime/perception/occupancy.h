@@ -31,23 +31,24 @@
 #include "core/status.h"
 #include "model/hyper_table.h"
 #include "model/model_file.h"
-#include "perception/detector.h"  // FrameInput, StageTime
+#include "perception/frame_capacities.h"
+#include "perception/frame_counters.h"
+#include "perception/frame_input.h"
+#include "perception/latency_log.h"
+#include "perception/pipeline_mode.h"
 #include "vk/context.h"
 #include "vk/graph.h"
 #include "vk/kernel_cache.h"
 
 namespace ep::perception {
 
-enum class OccupancyMode : uint8_t { kMultiview, kContinuous };
-
-struct OccupancyCapacities {
-  uint32_t window_views = 20;        // continuous: views in the image volume; multiview: views per answer
-  uint32_t image_width = 640, image_height = 480;
-  uint32_t depth_width = 640, depth_height = 480;
-  uint32_t points_per_frame = 10000;  // per-view point budget (the official sample size)
-  uint32_t scene_points = 100000;     // multiview: the sample over all views (mv-occ)
-  uint32_t voxels = 400000;           // rows of the 2.5 mm voxel set (continuous: accumulated)
-  float surface_m2 = 100.f;           // sizes the coarser sparse levels (nets::level_capacities)
+// The front end's capacities (perception/frame_capacities.h) with the occupancy defaults: 20
+// views in the image volume, 400 000 rows of the 2.5 mm voxel set.
+struct OccupancyCapacities : FrameCapacities {
+  OccupancyCapacities() {
+    window_views = 20;
+    voxels = 400000;
+  }
 };
 
 struct OccupancyOptions {
@@ -77,11 +78,7 @@ struct OccupancyResult {
   bool range_fallback = false;      // fewer than 100 points in range: all points were used
 };
 
-struct OccupancyCounters {
-  uint64_t frames = 0;
-  uint64_t refused_frames = 0;
-  uint64_t frames_without_depth = 0;
-  uint64_t voxel_overflow = 0;      // points or voxels dropped because a capacity was full
+struct OccupancyCounters : FrameCounters {
   uint64_t dropped_points = 0;      // multiview: points beyond the host buffer of the pushed views
 };
 

@@ -5,7 +5,6 @@
 
 #include "nets/sparse_layers.h"
 #include "ops/dense_grid.h"
-#include "ops/preprocess.h"
 #include "ops/voxel_hash.h"
 #include "perception/occupancy_impl.h"
 
@@ -141,24 +140,13 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   }
 
   // --- point set (2.5 mm voxels, offset by the grid's min corner, clamped) -----------------
-  c_points = slots.take();
-  c_new = slots.take();
-  c_base = slots.take();
-  c_overflow = slots.take();
+  const uint32_t insert_capacity = continuous ? cap.points_per_frame + rules.min_points
+                                              : std::max(cap.scene_points, cap.points_per_frame);
+  voxels.plan(g, slots, l0_capacity, insert_capacity);
   c_depth_chunks = slots.take();
   c_depth_valid = slots.take();
   c_zero = slots.take();
   c_cells = slots.take();
-  l0.channels = 3;
-  l0.capacity = l0_capacity;
-  l0.stride = 1;
-  l0.count_index = slots.take();
-  l0.coords = g.tensor("voxel coords", uint64_t(l0_capacity) * 16, vk::MemoryCategory::kState);
-  l0.feats = g.tensor("voxel feats", uint64_t(l0_capacity) * 16, vk::MemoryCategory::kState);
-  const uint32_t insert_capacity = continuous ? cap.points_per_frame + rules.min_points
-                                              : std::max(cap.scene_points, cap.points_per_frame);
-  l0.table = nets::make_voxel_table(g, "voxels", ops::voxel_table_slots(l0_capacity, insert_capacity),
-                                    vk::MemoryCategory::kState);
   if (slots.size() > kOccCountWords) return Status(StatusCode::kInternal, "occupancy: too many device counters");
 
   // --- the image volume's state --------------------------------------------------------------
@@ -179,20 +167,14 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   for (uint32_t s = 0; s < N; ++s) window_slots.push_back(g.tensor("window slot", fusion.map_bytes(), vk::MemoryCategory::kState));
 
   // --- staging ------------------------------------------------------------------------------
-  image_words = g.tensor("image staging", uint64_t(kOccInputSize) * kOccInputSize * 3, vk::MemoryCategory::kStaging);
+  image.plan(g, kOccInputSize);
   view_params = g.tensor("view params", ops::view_params_bytes(N), vk::MemoryCategory::kStaging);
   frame_words = g.tensor("frame counters", 16, vk::MemoryCategory::kStaging);
   points_in = g.tensor("points staging", uint64_t(insert_capacity) * 16, vk::MemoryCategory::kStaging);
   labels_out = g.tensor("labels read-back", cells * 4, vk::MemoryCategory::kStaging);
-  depth_cfg.max_width = cap.depth_width;
-  depth_cfg.max_height = cap.depth_height;
-  depth_cfg.point_capacity = cap.points_per_frame;
-  if (!opt.explicit_points) {
-    depth_words = g.tensor("depth staging", ops::depth_points_depth_bytes(depth_cfg), vk::MemoryCategory::kStaging);
-    depth_params = g.tensor("depth params", ops::depth_points_param_bytes(), vk::MemoryCategory::kStaging);
-    points_out = g.tensor("points read-back", ops::depth_points_output_bytes(depth_cfg), vk::MemoryCategory::kStaging);
-  }
-  nets::SetScratch set_scratch = nets::make_set_scratch(g, std::max(insert_capacity, l0_capacity));
+  if (!opt.explicit_points) depth.plan(g, cap.depth_width, cap.depth_height, cap.points_per_frame, true);
+  gate = FrameGate({cap.image_width, cap.image_height, cap.depth_width, cap.depth_height, cap.points_per_frame,
+                    opt.explicit_points});
   if (opt.dump) {
     dumps.p2 = g.tensor("dump p2", p2.bytes(), vk::MemoryCategory::kState);
     dumps.image = g.tensor("dump image volume", ops::conv3d_volume_bytes(p2.channels, grid.shape[0], grid.shape[1], grid.shape[2]),
@@ -227,18 +209,14 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
 
   // Segment 0, start-up: the empty voxel set, the cell count, zero.
   seg_init = 0;
-  ops::record_voxel_table_clear(g, l0.table);
+  voxels.record_clear_table(g);
   g.fill(counts, uint64_t(c_cells) * 4, 4, static_cast<uint32_t>(cells));
   g.fill(counts, uint64_t(c_zero) * 4, 4, 0);
 
   // Segment "view": P2 of the new view, its window slot (continuous: the volume update), points.
   seg_view = g.begin_segment("view");
   g.begin_stage("image");
-  ops::PreprocessParams pp;
-  pp.height = pp.width = kOccInputSize;
-  for (int i = 0; i < 3; ++i) pp.mean[i] = rules.mean[i], pp.std[i] = rules.std[i];
-  vk::View input = g.tensor("image input", pp.out_floats() * 4, vk::MemoryCategory::kActivations);
-  EP_RETURN_IF_ERROR(ops::record_preprocess(g, pp, image_words, input));
+  EP_ASSIGN_OR_RETURN(vk::View input, image.record(g, rules.mean, rules.std));
   EP_ASSIGN_OR_RETURN(auto levels, resnet->record(g, input));
   g.begin_stage("fpn");
   EP_ASSIGN_OR_RETURN(nets::FeatureMap latest, fpn->record(g, levels));
@@ -261,19 +239,12 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   }
   if (!opt.explicit_points) {
     g.begin_stage("points");
-    ops::DepthPointsScratch ds{
-        g.tensor("depth chunk counts", ops::DepthPointsScratch::chunk_bytes(depth_cfg), vk::MemoryCategory::kActivations),
-        g.tensor("depth chunk prefix", ops::DepthPointsScratch::chunk_bytes(depth_cfg), vk::MemoryCategory::kActivations),
-        g.tensor("depth scan blocks", ops::DepthPointsScratch::scan_block_bytes(depth_cfg), vk::MemoryCategory::kActivations)};
-    EP_RETURN_IF_ERROR(ops::record_depth_points(g, depth_cfg, depth_words, depth_params, ds, points_out, counts,
-                                                {c_depth_chunks, c_depth_valid, c_points}));
+    EP_RETURN_IF_ERROR(depth.record(g, depth.points_read_back(), counts, {c_depth_chunks, c_depth_valid, voxels.points_index()}));
   }
 
   // Segment "reset": an empty voxel set (multi-view answers; the end of the range fallback).
   seg_reset = g.begin_segment("reset");
-  ops::record_voxel_table_clear(g, l0.table);
-  g.fill(counts, uint64_t(l0.count_index) * 4, 4, 0);
-  g.fill(counts, uint64_t(c_base) * 4, 4, 0);
+  voxels.record_reset(g, counts);
   if (!continuous) {
     g.fill(sums, 0, g.tensor_bytes(sums), 0);
     g.fill(views, 0, g.tensor_bytes(views), 0);
@@ -284,7 +255,7 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   g.begin_stage("voxelize");
   vk::View points = g.tensor("points", uint64_t(insert_capacity) * 16, vk::MemoryCategory::kActivations);
   g.copy(points_in, 0, points.tensor, points.offset, uint64_t(insert_capacity) * 16);
-  g.copy(frame_words, 0, counts, uint64_t(c_points) * 4, 4);
+  g.copy(frame_words, 0, counts, uint64_t(voxels.points_index()) * 4, 4);
   ops::VoxelizeParams vp;
   vp.voxel_size = rules.voxel;
   vp.origin = {rules.range[0], rules.range[1], rules.range[2]};
@@ -292,12 +263,9 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   vp.clamp_lo = {0, 0, 0};
   vp.clamp_hi = {int32_t(grid.shape[0]) * rules.stride - 1, int32_t(grid.shape[1]) * rules.stride - 1,
                  int32_t(grid.shape[2]) * rules.stride - 1};
-  vp.point_capacity = insert_capacity;
-  vp.row_capacity = l0.capacity;
-  EP_RETURN_IF_ERROR(ops::record_voxelize(g, vp, points, l0.table, set_scratch.voxel, l0.coords, l0.feats, counts,
-                                          {c_points, l0.count_index, c_new, c_base, c_overflow}));
+  EP_RETURN_IF_ERROR(voxels.record_insert(g, vp, points, counts));
   g.begin_stage("backbone3d");
-  EP_RETURN_IF_ERROR(mink->record(g, l0, counts));
+  EP_RETURN_IF_ERROR(mink->record(g, voxels.rows(), counts));
   if (opt.dump) {
     for (int l = 0; l < 4; ++l) {
       const nets::SparseTensor& o = mink->outputs()[l];
@@ -367,8 +335,7 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   if (!continuous) {
     EP_ASSIGN_OR_RETURN(host_points, take<float>(arena, size_t(cap.window_views) * cap.points_per_frame * 3, "view points"));
   }
-  slot_params.assign(N + 1, ops::ViewSlotParams{});  // + the evicted view's entry
-  slot_frame.assign(N, -1);
+  window.init(N);
 
   // Start-up work; pipelines compile on first use.
   EP_RETURN_IF_ERROR(graph->run(seg_init));

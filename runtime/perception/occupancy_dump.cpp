@@ -2,24 +2,16 @@
 // docs/dump-names.md (occupancy), so they compare file by file with the PyTorch reference's. A
 // debugging path (it allocates); the tensors were copied out of the activation arena when the
 // predictor was created with OccupancyOptions::dump.
-#include <filesystem>
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
 #include "ops/conv2d.h"
 #include "ops/conv3d.h"
+#include "perception/dump_files.h"
 #include "perception/occupancy_impl.h"
 
 namespace ep::perception {
 namespace {
-
-Status write_f32(const std::string& path, std::vector<uint64_t> shape, const std::vector<float>& v) {
-  return io::write_npy(path, io::NpyType::kFloat32, shape, v.data());
-}
-Status write_i32(const std::string& path, std::vector<uint64_t> shape, const std::vector<int32_t>& v) {
-  return io::write_npy(path, io::NpyType::kInt32, shape, v.data());
-}
 
 // A C4 volume of `channels` channels -> [C][X][Y][Z].
 Status write_volume(vk::Graph& g, vk::TensorId t, uint64_t offset, uint32_t channels, std::array<uint32_t, 3> size,
@@ -31,31 +23,12 @@ Status write_volume(vk::Graph& g, vk::TensorId t, uint64_t offset, uint32_t chan
   return write_f32(path, {channels, size[0], size[1], size[2]}, out);
 }
 
-Expected<std::vector<int32_t>> coords(vk::Graph& g, vk::TensorId t, uint32_t rows) {
-  std::vector<int32_t> c4(size_t(rows) * 4), c3(size_t(rows) * 3);
-  if (rows) EP_RETURN_IF_ERROR(g.download(t, c4.data(), c4.size() * 4));
-  for (uint32_t r = 0; r < rows; ++r)
-    for (int a = 0; a < 3; ++a) c3[r * 3 + a] = c4[r * 4 + a];
-  return c3;
-}
-
-Expected<std::vector<float>> rows_of(vk::Graph& g, vk::TensorId t, uint32_t rows, uint32_t channels) {
-  const uint32_t c4 = (channels + 3) / 4;
-  std::vector<float> p(size_t(rows) * c4 * 4), out(size_t(rows) * channels);
-  if (rows) EP_RETURN_IF_ERROR(g.download(t, p.data(), p.size() * 4));
-  for (uint32_t r = 0; r < rows; ++r)
-    for (uint32_t c = 0; c < channels; ++c) out[size_t(r) * channels + c] = p[size_t(r) * c4 * 4 + c];
-  return out;
-}
-
 }  // namespace
 
 Status OccupancyPredictor::write_dump(const std::string& dir) const {
   const Impl& d = *impl_;
   if (!d.opt.dump) return Status(StatusCode::kFailedPrecondition, "the predictor was created without dumps");
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Status::error(StatusCode::kIoError, "cannot create '%s'", dir.c_str());
+  EP_RETURN_IF_ERROR(make_dump_dir(dir));
   vk::Graph& g = *d.graph;
   const std::string p = dir + "/";
   const OccupancyGrid& grid = d.rules.grid;
@@ -96,18 +69,19 @@ Status OccupancyPredictor::write_dump(const std::string& dir) const {
       for (int a = 0; a < 3; ++a) pts[i * 3 + a] = src[size_t(i) * 4 + a];
     EP_RETURN_IF_ERROR(write_f32(p + (d.mode == OccupancyMode::kMultiview ? "points.npy" : "frame_points.npy"), {n, 3}, pts));
   }
-  const uint32_t n0 = cnt[d.l0.count_index];
-  EP_ASSIGN_OR_RETURN(auto ic, coords(g, d.l0.coords.tensor, n0));
+  const nets::SparseTensor& l0 = d.voxels.rows();
+  const uint32_t n0 = cnt[l0.count_index];
+  EP_ASSIGN_OR_RETURN(auto ic, download_coords(g, l0.coords.tensor, n0));
   EP_RETURN_IF_ERROR(write_i32(p + "input_coords.npy", {n0, 3}, ic));
-  EP_ASSIGN_OR_RETURN(auto ifs, rows_of(g, d.l0.feats.tensor, n0, 3));
+  EP_ASSIGN_OR_RETURN(auto ifs, download_rows(g, l0.feats.tensor, n0, 3));
   EP_RETURN_IF_ERROR(write_f32(p + "input_feats.npy", {n0, 3}, ifs));
   for (int l = 0; l < 4; ++l) {
     const nets::SparseTensor& sp = d.mink->outputs()[l];
     const uint32_t n = std::min(cnt[sp.count_index], sp.capacity);
     const std::string L = std::to_string(l);
-    EP_ASSIGN_OR_RETURN(auto c, coords(g, d.dumps.sparse_coords[l], n));
+    EP_ASSIGN_OR_RETURN(auto c, download_coords(g, d.dumps.sparse_coords[l], n));
     EP_RETURN_IF_ERROR(write_i32(p + "sparse_level" + L + "_coords.npy", {n, 3}, c));
-    EP_ASSIGN_OR_RETURN(auto f, rows_of(g, d.dumps.sparse_feats[l], n, sp.channels));
+    EP_ASSIGN_OR_RETURN(auto f, download_rows(g, d.dumps.sparse_feats[l], n, sp.channels));
     EP_RETURN_IF_ERROR(write_f32(p + "sparse_level" + L + "_feats.npy", {n, sp.channels}, f));
   }
   const uint32_t P = d.mink->outputs()[3].channels;

@@ -2,21 +2,16 @@
 // filter and its fallback, read-back). Nothing here allocates: every buffer comes from the arena
 // planned at create().
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 
 #include "core/log.h"
-#include "ops/image_resize.h"
-#include "perception/frame_checks.h"
 #include "perception/occupancy_impl.h"
-#include "perception/view_geometry.h"
 
 namespace ep::perception {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+using Clock = LatencyClock;
 
 // Strictly inside the point-cloud range, in float32 comparisons (the official in_range_3d).
 bool in_range(const std::array<float, 6>& r, const float* p) {
@@ -25,44 +20,22 @@ bool in_range(const std::array<float, 6>& r, const float* p) {
 
 }  // namespace
 
-Status OccupancyPredictor::Impl::stage_frame(const FrameInput& f, uint32_t slot, uint32_t evict) {
-  auto* img = static_cast<uint8_t*>(graph->host_pointer(image_words));
-  if (!img) return Status(StatusCode::kInternal, "image staging is not host-visible");
-  EP_RETURN_IF_ERROR(
-      ops::resize_bgr8({f.bgr, f.width, f.height, f.stride}, {img, kOccInputSize, kOccInputSize, kOccInputSize * 3}));
-  if (!opt.explicit_points) {
-    ops::DepthFrame df;
-    df.width = f.depth_width;
-    df.height = f.depth_height;
-    df.fx = f.depth_cam2img[0];
-    df.fy = f.depth_cam2img[5];
-    df.cx = f.depth_cam2img[2];
-    df.cy = f.depth_cam2img[6];
-    df.world_from_camera = ops::world_from_camera(f.axis_align, f.cam2global);
-    df.depth_shift = f.depth_shift;
-    df.invalid_raw = f.invalid_depth;
-    df.budget = cap.points_per_frame;
-    ops::DepthPointsParamBlock block;
-    EP_RETURN_IF_ERROR(ops::encode_depth_frame(depth_cfg, df, &block));
-    EP_RETURN_IF_ERROR(graph->write(depth_params, &block, sizeof(block)));
-    EP_RETURN_IF_ERROR(graph->write(depth_words, f.depth, uint64_t(f.depth_width) * f.depth_height * 2));
-  }
-  // The view in the window: projection into the original colour image, then the resize. The
-  // evicted view's parameters move to the extra entry: its subtraction still needs them.
-  EP_ASSIGN_OR_RETURN(Mat4f proj, projection_matrix(f.cam2img, f.axis_align, f.cam2global));
-  const uint32_t N = cap.window_views;
-  if (evict != ops::kNoSlot) slot_params[N] = slot_params[evict];
-  ops::ViewSlotParams& sp = slot_params[slot];
-  sp.active = true;
-  sp.projection = proj;
-  sp.scale_x = float(kOccInputSize) / float(f.width);
-  sp.scale_y = float(kOccInputSize) / float(f.height);
-  slot_frame[slot] = f.index;
+Status OccupancyPredictor::Impl::prepare_frame(const FrameInput& f, PreparedFrame* p) const {
+  EP_RETURN_IF_ERROR(gate.check(f));
+  if (mode == OccupancyMode::kMultiview) EP_RETURN_IF_ERROR(window.check_room());
+  // The projection into the original colour image (the resize follows in the view's scale).
+  EP_ASSIGN_OR_RETURN(p->projection, projection_matrix(f.cam2img, f.axis_align, f.cam2global));
+  if (!opt.explicit_points) EP_RETURN_IF_ERROR(depth.encode(f, &p->depth));
+  return Status::ok();
+}
+
+Status OccupancyPredictor::Impl::stage_frame(const FrameInput& f, const PreparedFrame& p, ViewWindow::Step step) {
   auto* words = static_cast<uint32_t*>(graph->host_pointer(view_params));
   if (!words) return Status(StatusCode::kInternal, "view parameters are not host-visible");
-  std::span<uint32_t> params(words, ops::view_params_bytes(N) / 4);
-  ops::write_view_params_header(params, slot, evict, evict != ops::kNoSlot ? N : ops::kNoSlot);
-  for (uint32_t s = 0; s <= N; ++s) ops::write_view_params_slot(params, s, slot_params[s]);
+  EP_RETURN_IF_ERROR(image.write(*graph, f));
+  if (!opt.explicit_points) EP_RETURN_IF_ERROR(depth.write(*graph, f, p.depth));
+  window.stage(std::span<uint32_t>(words, ops::view_params_bytes(cap.window_views) / 4), step, p.projection,
+               image.scale_x(f), image.scale_y(f), f.index);
   return Status::ok();
 }
 
@@ -93,7 +66,7 @@ Status OccupancyPredictor::Impl::run_answer(int64_t frame, const FrameInput* f, 
   const auto t0 = Clock::now();
   if (reset) EP_RETURN_IF_ERROR(graph->run(seg_reset));
   EP_RETURN_IF_ERROR(graph->run(seg_answer));
-  latency[latency_count++] = {"device_answer", ms_since(t0)};
+  latency.add("device_answer", ms_since(t0));
   const auto t1 = Clock::now();
   EP_RETURN_IF_ERROR(graph->read(counts, counts_host.data(), kOccCountWords * 4));
   EP_RETURN_IF_ERROR(graph->read(labels_out, labels_u32.data(), labels_u32.size() * 4));
@@ -102,19 +75,17 @@ Status OccupancyPredictor::Impl::run_answer(int64_t frame, const FrameInput* f, 
     labels[i] = static_cast<uint8_t>(labels_u32[i]);
     occupied += labels[i] != 0;
   }
-  latency[latency_count++] = {"host_output", ms_since(t1)};
-  for (const vk::StageTiming& t : graph->timings()) {
-    if (latency_count < latency.size() && t.gpu_ms > 0) latency[latency_count++] = {t.name.c_str(), t.gpu_ms};
-  }
-  counters.voxel_overflow = counts_host[c_overflow];
+  latency.add("host_output", ms_since(t1));
+  latency.add_all_stage_timings(*graph);
+  counters.voxel_overflow = counts_host[voxels.counters().overflow];
   answer.frame = frame;
   answer.has_timestamp = f && f->has_timestamp;
   answer.timestamp = f ? f->timestamp : 0;
   answer.labels = labels;
   answer.occupied = occupied;
-  answer.latency = std::span<const StageTime>(latency.data(), latency_count);
+  answer.latency = latency.entries();
   answer.points = points;
-  answer.voxels = counts_host[l0.count_index];
+  answer.voxels = counts_host[voxels.rows().count_index];
   answer.range_fallback = fallback;
   return Status::ok();
 }
@@ -122,34 +93,22 @@ Status OccupancyPredictor::Impl::run_answer(int64_t frame, const FrameInput* f, 
 Status OccupancyPredictor::push_frame(const FrameInput& f) {
   Impl& d = *impl_;
   const auto t0 = Clock::now();
-  Status ok = check_frame_input(f, {d.cap.image_width, d.cap.image_height, d.cap.depth_width, d.cap.depth_height,
-                                    d.cap.points_per_frame, d.opt.explicit_points});
-  if (ok.is_ok() && f.has_timestamp && d.have_timestamp && f.timestamp < d.last_timestamp) {
-    ok = Status::error(StatusCode::kInvalidArgument, "timestamp %.6f goes back (last %.6f)", f.timestamp, d.last_timestamp);
-  }
-  if (ok.is_ok() && d.mode == OccupancyMode::kMultiview && d.views_pushed >= d.cap.window_views) {
-    ok = Status::error(StatusCode::kCapacityExceeded, "more than %u views for one multi-view answer", d.cap.window_views);
-  }
-  if (!ok.is_ok()) {
+  // Every check comes before any write: a refused frame leaves the predictor exactly as it was.
+  Impl::PreparedFrame prepared;
+  if (Status ok = d.prepare_frame(f, &prepared); !ok.is_ok()) {
     ++d.counters.refused_frames;
     return ok.with_context("frame %lld refused", static_cast<long long>(f.index));
   }
-  const uint32_t N = d.cap.window_views;
-  const uint32_t slot = d.views_pushed % N;
-  const bool evicting = d.mode == OccupancyMode::kContinuous && d.views_pushed >= N && !d.opt.recompute_image_volume;
-  const uint32_t evict = evicting ? slot : ops::kNoSlot;
-  EP_RETURN_IF_ERROR(d.stage_frame(f, slot, evict));
-  d.latency_count = 0;
-  d.latency[d.latency_count++] = {"host_input", ms_since(t0)};
-  if (f.has_timestamp) {
-    d.have_timestamp = true;
-    d.last_timestamp = f.timestamp;
-  }
-  ++d.views_pushed;
+  const bool evicting = d.mode == OccupancyMode::kContinuous && !d.opt.recompute_image_volume;
+  EP_RETURN_IF_ERROR(d.stage_frame(f, prepared, d.window.next(evicting)));
+  d.latency.clear();
+  d.latency.add("host_input", ms_since(t0));
+  d.gate.accept(f);
+  d.window.advance();
   ++d.counters.frames;
   const auto t1 = Clock::now();
   EP_RETURN_IF_ERROR(d.graph->run(d.seg_view));
-  d.latency[d.latency_count++] = {"device_view", ms_since(t1)};
+  d.latency.add("device_view", ms_since(t1));
 
   // This view's points: explicit, or read back from the device.
   const auto t2 = Clock::now();
@@ -158,8 +117,8 @@ Status OccupancyPredictor::push_frame(const FrameInput& f) {
   bool vec4 = false;
   if (!d.opt.explicit_points) {
     EP_RETURN_IF_ERROR(d.graph->read(d.counts, d.counts_host.data(), kOccCountWords * 4));
-    n = std::min(d.counts_host[d.c_points], d.cap.points_per_frame);
-    pts = static_cast<const float*>(d.graph->host_pointer(d.points_out));
+    n = std::min(d.counts_host[d.voxels.points_index()], d.cap.points_per_frame);
+    pts = static_cast<const float*>(d.graph->host_pointer(d.depth.points_read_back()));
     vec4 = true;
     if (!n) {
       ++d.counters.frames_without_depth;
@@ -175,7 +134,7 @@ Status OccupancyPredictor::push_frame(const FrameInput& f) {
       }
       std::memcpy(&d.host_points[size_t(d.host_point_count++) * 3], pts + size_t(i) * step, 12);
     }
-    d.latency[d.latency_count++] = {"host_points", ms_since(t2)};
+    d.latency.add("host_points", ms_since(t2));
     return Status::ok();
   }
   // Continuous: the points of frames 0..k, range-filtered as a whole (NOTES.md 9.4). While
@@ -206,14 +165,14 @@ Status OccupancyPredictor::push_frame(const FrameInput& f) {
   } else {
     staged = d.stage_points(pts, n, vec4, true, 0);
   }
-  d.latency[d.latency_count++] = {"host_points", ms_since(t2)};
+  d.latency.add("host_points", ms_since(t2));
   return d.run_answer(f.index, &f, staged, reset, fallback);
 }
 
 Status OccupancyPredictor::finish() {
   Impl& d = *impl_;
   if (d.mode != OccupancyMode::kMultiview) return Status(StatusCode::kFailedPrecondition, "finish() is for multi-view mode");
-  if (d.views_pushed == 0) return Status(StatusCode::kFailedPrecondition, "no views pushed");
+  if (d.window.views_pushed() == 0) return Status(StatusCode::kFailedPrecondition, "no views pushed");
   const auto t0 = Clock::now();
   // Range filter over all the views' points (all of them when fewer than min_points are in
   // range), then the deterministic sample stride_sample(n, scene_points) (NOTES.md 9.3).
@@ -236,14 +195,12 @@ Status OccupancyPredictor::finish() {
     std::memcpy(dst + size_t(i) * 4, &d.host_points[src * 3], 12);
     dst[size_t(i) * 4 + 3] = 0.f;
   }
-  d.latency_count = 0;
-  d.latency[d.latency_count++] = {"host_input", ms_since(t0)};
-  const int64_t last = d.slot_frame[(d.views_pushed - 1) % d.cap.window_views];
-  Status s = d.run_answer(last, nullptr, kept, true, fallback);
+  d.latency.clear();
+  d.latency.add("host_input", ms_since(t0));
+  Status s = d.run_answer(d.window.last_frame(), nullptr, kept, true, fallback);
   // The next answer starts from an empty window.
-  d.views_pushed = 0;
+  d.window.reset();
   d.host_point_count = 0;
-  for (auto& sp : d.slot_params) sp.active = false;
   return s;
 }
 

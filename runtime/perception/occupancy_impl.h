@@ -10,9 +10,15 @@
 #include "nets/imvoxel_neck.h"
 #include "nets/mink_resnet.h"
 #include "nets/resnet.h"
-#include "ops/depth_points.h"
 #include "ops/view_fusion.h"
+#include "perception/depth_staging.h"
+#include "perception/frame_checks.h"
+#include "perception/image_staging.h"
+#include "perception/latency_log.h"
 #include "perception/occupancy.h"
+#include "perception/view_geometry.h"
+#include "perception/view_window.h"
+#include "perception/voxel_set.h"
 
 namespace ep::perception {
 
@@ -51,16 +57,15 @@ struct OccupancyPredictor::Impl {
   std::unique_ptr<nets::MinkResNet> mink;
   std::unique_ptr<nets::ImVoxelNeck> neck;
   std::unique_ptr<nets::OccupancyHead> head;
-  ops::DepthPointsConfig depth_cfg;
   double macs[4] = {};
   uint64_t weight_bytes[4] = {};
 
   // Graph.
   std::unique_ptr<vk::Graph> graph;
   uint32_t seg_init = 0, seg_view = 0, seg_reset = 0, seg_answer = 0;
-  vk::TensorId image_words = vk::kNoTensor, depth_words = vk::kNoTensor, depth_params = vk::kNoTensor;
+  ImageStaging image;                        // staging: the resized colour image
+  DepthStaging depth;                        // staging: depth and its block; the device's points (read back)
   vk::TensorId points_in = vk::kNoTensor;    // staging: the points to insert (vec4)
-  vk::TensorId points_out = vk::kNoTensor;   // staging: the device's depth points (read back)
   vk::TensorId frame_words = vk::kNoTensor;  // staging: the point count
   vk::TensorId view_params = vk::kNoTensor;  // staging: ops/view_fusion parameter block
   vk::TensorId labels_out = vk::kNoTensor;   // staging: uint32 labels per cell
@@ -69,9 +74,8 @@ struct OccupancyPredictor::Impl {
   vk::TensorId sums = vk::kNoTensor, views = vk::kNoTensor;  // state: the image volume's sums and counts
   std::vector<vk::TensorId> window_slots;    // state: P2 of each window view
   ops::ViewFusionLevel fusion;
-  nets::SparseTensor l0;                     // the 2.5 mm voxel set (persistent)
-  uint32_t c_points = 0, c_new = 0, c_base = 0, c_overflow = 0, c_depth_chunks = 0, c_depth_valid = 0, c_cells = 0,
-           c_zero = 0;
+  VoxelSet voxels;                           // the 2.5 mm voxel set (persistent)
+  uint32_t c_depth_chunks = 0, c_depth_valid = 0, c_cells = 0, c_zero = 0;
   // Dump copies (options.dump).
   struct Dumps {
     vk::TensorId p2 = vk::kNoTensor, image = vk::kNoTensor, points = vk::kNoTensor, input = vk::kNoTensor;
@@ -92,23 +96,24 @@ struct OccupancyPredictor::Impl {
   std::span<uint32_t> counts_host;
   std::span<uint32_t> labels_u32;
   std::span<uint8_t> labels;
-  std::array<StageTime, 20> latency{};
-  uint32_t latency_count = 0;
+  LatencyLog latency;
   OccupancyResult answer;
   OccupancyCounters counters;
   uint32_t last_points = 0;          // points inserted by the last answer
 
-  // Window bookkeeping.
-  std::vector<ops::ViewSlotParams> slot_params;
-  std::vector<int64_t> slot_frame;
-  uint32_t views_pushed = 0;
-  bool have_timestamp = false;
-  double last_timestamp = 0;
+  FrameGate gate;
+  ViewWindow window;
   uint64_t in_range_total = 0;       // continuous: in-range points of all frames so far
   bool set_has_fallback_points = false;  // the voxel set was built under the range fallback
 
   Status build(const nets::TensorSource& src, bool plan_only, vk::MemoryPlan* plan);
-  Status stage_frame(const FrameInput& f, uint32_t slot, uint32_t evict);
+  // A frame's derived values, computed (and checked) before anything is written.
+  struct PreparedFrame {
+    Mat4f projection{};
+    ops::DepthPointsParamBlock depth{};
+  };
+  Status prepare_frame(const FrameInput& f, PreparedFrame* p) const;
+  Status stage_frame(const FrameInput& f, const PreparedFrame& p, ViewWindow::Step step);
   // Writes `n` xyz points (float stride 3, or 4 when `vec4`) to the staging input.
   uint32_t stage_points(const float* xyz, uint32_t n, bool vec4, bool in_range_only, uint32_t at);
   Status run_answer(int64_t frame, const FrameInput* f, uint32_t points, bool reset, bool fallback);

@@ -24,14 +24,22 @@
 #include <vector>
 
 #include "core/host_arena.h"
+#include "model/model_file.h"
 #include "nets/mink_resnet.h"
 #include "nets/resnet.h"
-#include "nets/top_down.h"
 #include "nets/tensor_source.h"
 #include "nets/weight_store.h"
-#include "ops/depth_points.h"
 #include "ops/view_fusion.h"
-#include "perception/detector.h"
+#include "perception/depth_staging.h"
+#include "perception/frame_capacities.h"
+#include "perception/frame_checks.h"
+#include "perception/frame_counters.h"
+#include "perception/frame_input.h"
+#include "perception/image_staging.h"
+#include "perception/latency_log.h"
+#include "perception/pipeline_mode.h"
+#include "perception/view_window.h"
+#include "perception/voxel_set.h"
 #include "vk/graph.h"
 
 namespace ep::perception {
@@ -41,7 +49,7 @@ constexpr uint32_t kCountWords = 512;
 
 struct SceneOptions {
   DetectionMode mode = DetectionMode::kContinuous;
-  DetectorCapacities cap;
+  FrameCapacities cap;
   bool explicit_points = false;  // frames bring their points; depth is not unprojected
   bool dump = false;             // keep the intermediate tensors for write_dump()
   float voxel_size = 0.01f;
@@ -76,7 +84,7 @@ class SceneEncoder {
   // Multiview: the levels (and the owner's network) for the views pushed since the last finish().
   Status finish();
   bool continuous() const { return opt_.mode == DetectionMode::kContinuous; }
-  uint32_t views_pushed() const { return views_pushed_; }
+  uint32_t views_pushed() const { return window_.views_pushed(); }
 
   // After push_frame (continuous) or finish(): the device counters, the answer's frame.
   std::span<const uint32_t> counts_host() const { return counts_host_; }
@@ -84,24 +92,21 @@ class SceneEncoder {
   int64_t answer_frame() const { return answer_frame_; }
   bool answer_has_timestamp() const { return answer_has_timestamp_; }
   double answer_timestamp() const { return answer_timestamp_; }
-  uint32_t points() const { return counts_host_[c_points_]; }
-  uint32_t voxels() const { return counts_host_[l0_.count_index]; }
-  uint32_t overflow() const { return counts_host_[c_overflow_]; }
+  uint32_t points() const { return counts_host_[voxels_.points_index()]; }
+  uint32_t voxels() const { return counts_host_[voxels_.rows().count_index]; }
+  uint32_t overflow() const { return counts_host_[voxels_.counters().overflow]; }
 
   // Per-answer latency entries (host input, device, then what the owner adds).
-  void clear_latency() { latency_count_ = 0; }
-  void add_latency(const char* name, double ms) {
-    if (latency_count_ < latency_.size()) latency_[latency_count_++] = {name, ms};
-  }
+  void add_latency(const char* name, double ms) { latency_.add(name, ms); }
   void add_stage_timings();  // the timed stages of the segment that made the answer
-  std::span<const StageTime> latency() const { return {latency_.data(), latency_count_}; }
+  std::span<const StageTime> latency() const { return latency_.entries(); }
 
-  DetectorCounters& counters() { return counters_; }
-  const DetectorCounters& counters() const { return counters_; }
+  FrameCounters& counters() { return counters_; }
+  const FrameCounters& counters() const { return counters_; }
   const SceneOptions& options() const { return opt_; }
   const nets::ResNet& resnet() const { return *resnet_; }
   const nets::MinkResNet& mink() const { return *mink_; }
-  const nets::SparseTensor& voxel_set() const { return l0_; }  // the 1 cm voxels (rows xyz + feats)
+  const nets::SparseTensor& voxel_set() const { return voxels_.rows(); }  // the 1 cm voxels (rows xyz + feats)
 
   // The input voxels, sparse levels and fusion of the last answer (docs/dump-names.md).
   Status write_dump(const std::string& dir) const;
@@ -122,52 +127,36 @@ class SceneEncoder {
   };
   // Checks a frame and derives its parameters; writes nothing (a refusal changes no state).
   Status prepare_frame(const FrameInput& f, PreparedFrame* p) const;
-  // Writes the prepared frame into the staging buffers and the window bookkeeping.
-  Status stage_frame(const FrameInput& f, const PreparedFrame& p, uint32_t slot, uint32_t evict);
+  // Writes the prepared frame into the staging buffers and the window.
+  Status stage_frame(const FrameInput& f, const PreparedFrame& p, ViewWindow::Step step);
 
   SceneOptions opt_;
   nets::ResNetSpec resnet_spec_;
   std::unique_ptr<nets::ResNet> resnet_;
   std::unique_ptr<nets::MinkResNet> mink_;
-  ops::DepthPointsConfig depth_cfg_;
   std::array<FusionLevel, 4> fusion_;
   std::array<nets::SparseTensor, 4> fused_levels_;
-  nets::SparseTensor l0_;  // the 1 cm voxel set
-  nets::SetScratch set_scratch_;
+  VoxelSet voxels_;  // the 1 cm voxel set
+  ImageStaging image_;
+  DepthStaging depth_;
+  FrameGate gate_;
+  ViewWindow window_;  // views pushed: since the last answer (multiview) or ever (continuous)
 
   vk::Graph* graph_ = nullptr;
   uint32_t seg_init_ = 0, seg_frame_ = 0, seg_view_ = 0, seg_answer_ = 0;
-  vk::TensorId image_words_ = vk::kNoTensor, depth_words_ = vk::kNoTensor, depth_params_ = vk::kNoTensor;
-  vk::TensorId points_in_ = vk::kNoTensor, points_out_ = vk::kNoTensor, frame_words_ = vk::kNoTensor;
+  vk::TensorId points_in_ = vk::kNoTensor, frame_words_ = vk::kNoTensor;
   vk::TensorId view_params_ = vk::kNoTensor, counts_ = vk::kNoTensor;
-  uint32_t c_points_ = 0, c_new_ = 0, c_base_ = 0, c_overflow_ = 0, c_depth_chunks_ = 0, c_depth_valid_ = 0, c_zero_ = 0;
+  uint32_t c_depth_chunks_ = 0, c_depth_valid_ = 0, c_zero_ = 0;
   std::array<uint32_t, 4> c_old_rows_{};
 
   std::span<float> host_points_;  // multiview: the points of the pushed views
   uint32_t host_point_count_ = 0;
   std::span<uint32_t> counts_host_;
-  std::array<StageTime, 24> latency_{};
-  size_t latency_count_ = 0;
-  DetectorCounters counters_;
+  LatencyLog latency_;
+  FrameCounters counters_;
   int64_t answer_frame_ = -1;
   bool answer_has_timestamp_ = false;
   double answer_timestamp_ = 0;
-
-  // Window bookkeeping.
-  std::vector<ops::ViewSlotParams> slot_params_;
-  std::vector<int64_t> slot_frame_;
-  uint32_t views_pushed_ = 0;  // since the last answer (multiview) or ever (continuous)
-  bool have_timestamp_ = false;
-  double last_timestamp_ = 0;
 };
-
-// Dump helpers (a debugging path: they allocate). Rows as [rows][3] int32 coordinates or
-// [rows][channels] floats from row `first_row` of a tensor of ivec4 / vec4-padded rows.
-Expected<std::vector<int32_t>> download_coords(vk::Graph& g, vk::TensorId t, uint32_t rows, uint64_t first_row = 0);
-Expected<std::vector<float>> download_rows(vk::Graph& g, vk::TensorId t, uint32_t rows, uint32_t channels,
-                                           uint64_t first_row = 0);
-// `<name>_level{l}_{up,union}_{coords,feats}`, `_prune_score`, `_keep`, `_coords`, `_out_feats`.
-Status write_top_down_dump(vk::Graph& g, std::span<const uint32_t> counts, const nets::TopDown& td, const std::string& name,
-                           const std::string& dir);
 
 }  // namespace ep::perception

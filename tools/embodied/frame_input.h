@@ -1,8 +1,8 @@
-// The detector's view of a captured frame (no copy: the input points into the frame's buffers).
+// A pipeline's view of a captured frame (no copy: the input points into the frame's buffers).
 #pragma once
 
 #include "frame.h"
-#include "perception/detector.h"
+#include "perception/frame_input.h"
 
 namespace ep::cli {
 

@@ -9,7 +9,7 @@
 
 #include "core/status.h"
 #include "model/model_file.h"
-#include "perception/detector.h"
+#include "perception/frame_input.h"
 #include "frame_source.h"
 #include "pose_source.h"
 #include "tools/embodied/run_options.h"

@@ -2,7 +2,7 @@
 #pragma once
 
 #include "embodied/drivers/frame.h"
-#include "embodied/perception/detector.h"
+#include "embodied/perception/frame_input.h"
 
 namespace ep::session {
 

@@ -9,7 +9,7 @@
 
 #include "embodied/core/status.h"
 #include "embodied/model/model_file.h"
-#include "embodied/perception/detector.h"
+#include "embodied/perception/frame_input.h"
 #include "embodied/drivers/frame_source.h"
 #include "tools/embodied/run_options.h"
 #include "embodied/vk/context.h"

@@ -31,17 +31,41 @@ foreach(layout tum scannet demo)
   set_property(TEST cli_run_${layout} APPEND PROPERTY FIXTURES_REQUIRED layouts)
 endforeach()
 
-# Bad input: a one-line reason on stderr and a non-zero exit.
-add_test(NAME cli_run_refuses_missing_model COMMAND embodied run --model /nonexistent.epm --source synthetic:)
-set_tests_properties(cli_run_refuses_missing_model PROPERTIES WILL_FAIL TRUE)
-add_test(NAME cli_run_refuses_bad_source COMMAND embodied run --model ${EP_TINY_MODEL} --source nonsense:xyz)
-set_tests_properties(cli_run_refuses_bad_source PROPERTIES WILL_FAIL TRUE FIXTURES_REQUIRED tiny_model)
-add_test(NAME cli_run_refuses_bad_mode COMMAND embodied run --model ${EP_TINY_MODEL} --mode sideways)
-set_tests_properties(cli_run_refuses_bad_mode PROPERTIES WILL_FAIL TRUE FIXTURES_REQUIRED tiny_model)
-add_test(NAME cli_run_refuses_up_with_axis_align
-         COMMAND embodied run --model ${EP_TINY_MODEL} --source synthetic: --up z --axis-align identity)
-set_tests_properties(cli_run_refuses_up_with_axis_align PROPERTIES FIXTURES_REQUIRED tiny_model
-                     PASS_REGULAR_EXPRESSION "both say how the scene is aligned")
+# Bad input: refused with the one-line reason on stderr and its exit status (2: the command line,
+# 1: what it names could not be used).
+function(ep_cli_refusal name status reason)
+  add_test(NAME cli_${name}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_refusal.py ${status} ${reason}
+                   $<TARGET_FILE:embodied> ${ARGN})
+  set_tests_properties(cli_${name} PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 300
+                       ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+endfunction()
+ep_cli_refusal(run_refuses_missing_model 1 "^embodied run: model: model '/nonexistent.epm': cannot open"
+               run --model /nonexistent.epm --source synthetic:)
+ep_cli_refusal(run_refuses_bad_source 1 "^embodied run: source: source 'nonsense:xyz': unknown scheme 'nonsense'"
+               run --model ${EP_TINY_MODEL} --source nonsense:xyz)
+ep_cli_refusal(run_refuses_bad_mode 2 "^embodied run: --mode: 'sideways' is not continuous or multiview$"
+               run --model ${EP_TINY_MODEL} --mode sideways)
+ep_cli_refusal(run_refuses_up_with_axis_align 2 "^embodied run: --axis-align and --up both say how the scene is aligned: give one$"
+               run --model ${EP_TINY_MODEL} --source synthetic: --up z --axis-align identity)
+ep_cli_refusal(run_refuses_zero_count 2 "^embodied run: --every: '0' is not a positive count$"
+               run --model ${EP_TINY_MODEL} --every 0)
+ep_cli_refusal(run_refuses_unknown_option 2 "^embodied run: The following argument was not expected: --bogus"
+               run --model ${EP_TINY_MODEL} --bogus)
+ep_cli_refusal(run_refuses_ground_without_prompt 2 "^embodied run: --task ground needs --prompt TEXT$"
+               run --model ${EP_TINY_MODEL} --task ground)
+ep_cli_refusal(run_refuses_no_model 2 "^embodied run: --model is required$" run --source synthetic:)
+ep_cli_refusal(bench_refuses_frame_list 2 "^embodied bench: --recompute-at: 'x' is not a frame count"
+               bench --recompute-at 3,x)
+ep_cli_refusal(inspect_refuses_no_model 2 "^embodied inspect: MODEL is required$" inspect)
+ep_cli_refusal(inspect_refuses_bad_model 1 "^embodied inspect: invalid model file: " inspect /nonexistent.epm)
+
+# --config FILE: the same answers as the equivalent flags, the command line wins, an unknown key
+# (and other bad files) refused in one line.
+add_test(NAME cli_run_config
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_config.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL})
+set_tests_properties(cli_run_config PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600
+                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
 
 # SIGINT and SIGTERM: a clean stop with the JSON lines, overlays and PLY files all complete.
 add_test(NAME cli_run_stops_cleanly_on_signals

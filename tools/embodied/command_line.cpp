@@ -52,6 +52,10 @@ class HelpFormatter : public CLI::Formatter {
     for (const CLI::Option* o : opts) out += make_option(o, is_positional);
     return is_positional ? out + "\n" : out;
   }
+  std::string make_footer(const CLI::App* app) const override {
+    const std::string f = CLI::Formatter::make_footer(app);
+    return f.empty() || f.back() == '\n' ? f : f + "\n";
+  }
   std::string make_usage(const CLI::App* app, std::string name) const override {
     return CLI::Formatter::make_usage(app, std::move(name)) + "\n";
   }
@@ -105,8 +109,30 @@ void CommandLine::exclusive(CLI::Option* a, CLI::Option* b, std::string reason) 
   exclusions_.push_back({a->get_name(), b->get_name(), std::move(reason)});
 }
 
+void CommandLine::allow_config_file() {
+  app_.set_config("--config", "", "read options from FILE (key = value lines: docs/config-file.md); the command line wins")
+      ->type_name("FILE")
+      ->default_str("");
+  app_.allow_config_extras(CLI::config_extras_mode::error);
+}
+
 std::string CommandLine::explain(const CLI::ParseError& e) const {
   const std::string what = e.what();
+  if (dynamic_cast<const CLI::FileError*>(&e)) return "--config: " + what;
+  if (dynamic_cast<const CLI::ConfigError*>(&e)) {
+    const CLI::Option* config = app_.get_config_ptr();
+    const std::string file = config && config->count() ? "--config " + config->as<std::string>() : "--config";
+    // CLI11 says "INI was not able to parse KEY" (and "SECTION.++" for a [section] line).
+    const std::string unparsed = "INI was not able to parse ";
+    if (what.rfind(unparsed, 0) == 0) {
+      const std::string key = what.substr(unparsed.size());
+      if (key.size() > 3 && key.compare(key.size() - 3, 3, ".++") == 0) {
+        return file + ": [" + key.substr(0, key.size() - 3) + "]: the file has no sections, only key = value lines";
+      }
+      return file + ": unknown key '" + key + "' ('embodied " + command_ + " --help' lists the options)";
+    }
+    return file + ": " + what;
+  }
   if (dynamic_cast<const CLI::ExcludesError*>(&e)) {
     for (const Exclusion& x : exclusions_) {
       if (what == x.a + " excludes " + x.b || what == x.b + " excludes " + x.a) return x.a + " and " + x.b + " " + x.reason;

@@ -2,7 +2,8 @@
 // "embodied <command>", whose options are registered by the option structs of each concern
 // (session_options.h, run_options.h, bench/bench_options.h: an `add_options(CommandLine&, X&)`
 // per struct). Adding an option is one local edit: a member in its struct and one line in that
-// struct's add_options; the help text and the type and range checks come with it.
+// struct's add_options; the help text, the type and range checks and the --config key come with
+// it.
 //
 // Values are checked as they are read (counts, choices); the help shows every option with its
 // default; a refusal is one line "embodied <command>: <reason>" on stderr and exit status 2.
@@ -38,6 +39,11 @@ class CommandLine {
   // Declares `a` and `b` mutually exclusive (shown in the help); giving both is refused with
   // "A and B <reason>".
   void exclusive(CLI::Option* a, CLI::Option* b, std::string reason);
+
+  // Takes `--config FILE`: the same options in a file (docs/config-file.md: TOML-style
+  // `key = value` lines, the keys being the long option names without the dashes). Options on
+  // the command line win over the file's; an unknown key is refused with its name.
+  void allow_config_file();
 
   // Parses argv (argv[0] is the subcommand's name). Returns the exit code when the command is
   // done (0 after --help, printed on stdout; 2 after a refusal, said on stderr), or nothing when

@@ -75,6 +75,7 @@ void add_options(CommandLine& cl, RunOptions& o) {
   add_options(cl, o.pipeline);
   add_options(cl, o.task);
   add_options(cl, o.output);
+  cl.allow_config_file();
   app.footer(sources_help() + "\nWrites one JSON object per answer (continuous: per frame; multiview: one for the source).");
 }
 

@@ -1,20 +1,13 @@
-// embodied devices: the Vulkan devices the runtime can use and the cameras the drivers find
-// (V4L2 capture nodes, OpenNI2 devices, libcamera cameras), saying plainly when there are none.
+// embodied devices: the Vulkan devices the runtime can use and the cameras the drivers find (each
+// camera scheme of drivers/source_registry.h: V4L2 capture nodes, OpenNI2 devices, libcamera
+// cameras), saying plainly when there are none.
 #include <cstdio>
 #include <optional>
 
 #include "tools/embodied/command.h"
 #include "tools/embodied/command_line.h"
+#include "embodied/drivers/source_registry.h"
 #include "embodied/vk/context.h"
-#if EP_HAVE_V4L2
-#include "embodied/drivers/v4l2/v4l2_source.h"
-#endif
-#if EP_HAVE_OPENNI2
-#include "embodied/drivers/openni2/openni2_source.h"
-#endif
-#if EP_HAVE_LIBCAMERA
-#include "embodied/drivers/libcamera/libcamera_source.h"
-#endif
 
 namespace ep::cli {
 
@@ -34,49 +27,31 @@ int cmd_devices(int argc, char** argv) {
                   d.api_version >> 22, (d.api_version >> 12) & 0x3ff, d.device_local_bytes / double(1ull << 30));
   }
 
-  std::printf("\nV4L2 capture nodes:\n");
-#if EP_HAVE_V4L2
-  const auto nodes = ep::drivers::v4l2::list_v4l2_nodes();
-  for (const auto& n : nodes)
-    std::printf("  v4l2:%-20s %s (%s) formats %s\n", n.path.c_str(), n.card.c_str(), n.driver.c_str(), n.formats.c_str());
-  if (nodes.empty()) std::printf("  none (no /dev/video* capture node)\n");
-  cameras += int(nodes.size());
-#else
-  std::printf("  not built (libv4l-dev was missing)\n");
-#endif
-
-  std::printf("\nOpenNI2 devices:\n");
-#if EP_HAVE_OPENNI2
-  auto oni = ep::drivers::list_openni2_devices();
-  if (!oni.has_value()) {
-    std::printf("  unavailable: %s\n", oni.status().message());
-  } else {
-    for (const auto& d : *oni)
-      std::printf("  openni2:%-17s %s %s\n", d.uri.c_str(), d.vendor.c_str(), d.name.c_str());
-    if (oni->empty()) std::printf("  none\n");
-    cameras += int(oni->size());
+  for (const drivers::SourceScheme& scheme : drivers::source_schemes()) {
+    if (scheme.kind != drivers::SourceKind::kCamera) continue;
+    std::printf("\n%s:\n", scheme.title);
+    if (!scheme.list) {
+      std::printf("  not built (%s was missing)\n", scheme.package);
+      continue;
+    }
+    auto list = scheme.list();
+    if (!list) {
+      std::printf("  unavailable: %s\n", list.status().message());
+      continue;
+    }
+    for (const drivers::CameraListing& c : list->cameras) {
+      if (c.description.empty()) std::printf("  %s\n", c.uri.c_str());
+      else std::printf("  %-25s %s\n", c.uri.c_str(), c.description.c_str());
+    }
+    if (list->cameras.empty()) std::printf("  %s\n", list->when_none.c_str());
+    cameras += int(list->cameras.size());
   }
-#else
-  std::printf("  not built (libopenni2-dev was missing)\n");
-#endif
 
-  std::printf("\nlibcamera cameras:\n");
-#if EP_HAVE_LIBCAMERA
-  auto lc = ep::drivers::list_libcamera_cameras();
-  if (!lc.has_value()) {
-    std::printf("  unavailable: %s\n", lc.status().message());
-  } else {
-    for (const auto& id : *lc) std::printf("  libcamera:%s\n", id.c_str());
-    if (lc->empty()) std::printf("  none (libcamera %s found no /dev/media* camera)\n", ep::drivers::libcamera_build_version());
-    cameras += int(lc->size());
+  if (cameras == 0) {
+    std::printf("\nNo camera found. Recorded and generated inputs still work: --source %s,\n%s.\n",
+                drivers::source_usages(drivers::SourceKind::kGenerated).c_str(),
+                drivers::source_usages(drivers::SourceKind::kRecording).c_str());
   }
-#else
-  std::printf("  not built (libcamera-dev was missing)\n");
-#endif
-
-  if (cameras == 0)
-    std::printf("\nNo camera found. Recorded and generated inputs still work: --source synthetic: (a rendered room),\n"
-                "frames:DIR, scannet:DIR, tum:DIR, demo:DIR or manifest:FILE.\n");
   return 0;
 }
 

@@ -1,5 +1,7 @@
 #include "tools/embodied/session_options.h"
 
+#include "embodied/drivers/source_registry.h"
+
 namespace ep::cli {
 
 void add_options(CommandLine& cl, SourceArgs& a) {
@@ -22,8 +24,9 @@ void add_options(CommandLine& cl, SourceArgs& a) {
 }
 
 std::string sources_help() {
-  return "SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
-         "        openni2:[URI], libcamera:ID, synthetic:[?frames=N]";
+  using drivers::SourceKind;
+  return "SOURCE: " + drivers::source_usages(SourceKind::kRecording) + ",\n        " +
+         drivers::source_usages(SourceKind::kCamera) + ", " + drivers::source_usages(SourceKind::kGenerated);
 }
 
 void add_options(CommandLine& cl, PipelineArgs& a) {

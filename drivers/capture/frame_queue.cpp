@@ -24,11 +24,12 @@ Expected<std::unique_ptr<FrameQueue>> FrameQueue::create(size_t capacity, const 
 Frame* FrameQueue::begin_write() {
   std::unique_lock<std::mutex> lock(mutex_);
   if (writing_ != SIZE_MAX) return nullptr;  // one write at a time
-  for (;;) {
+  for (bool waited = false;; waited = true) {
     if (closed_) return nullptr;
     // kWait holds the producer while the ready slots are full; kDropOldest always has a free
     // slot (capacity + 2 slots, one writer, one reader) and drops at commit instead.
     if (!free_.empty() && (policy_ == QueuePolicy::kDropOldest || ready_count_ < capacity_)) break;
+    if (!waited) ++stats_.producer_waits;
     space_.wait(lock);
   }
   writing_ = free_.back();

@@ -29,6 +29,7 @@ struct QueueStats {
   uint64_t popped = 0;     // frames handed to the consumer
   uint64_t dropped = 0;    // ready frames discarded unread (kDropOldest only)
   size_t max_ready = 0;    // high-water mark of ready frames
+  uint64_t producer_waits = 0;  // writes that found the ready slots full and waited (kWait only)
 };
 
 class FrameQueue {

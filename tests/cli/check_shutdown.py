@@ -5,7 +5,8 @@
 
 Continuous: the loop is signalled once two answers are out; it must exit 0 within the timeout,
 print its summary, and leave only complete JSON lines, one overlay PNG and one PLY per answer.
-Multi-view: signalled mid-sequence, it must still write its one answer on the views taken.
+Multi-view: signalled once three views are taken (each says so on stderr), it must still write
+its one answer, on the views taken. Every wait is for what the run reports, not a fixed time.
 """
 import json
 import os
@@ -17,6 +18,7 @@ import threading
 import time
 
 SOURCE = "synthetic:?frames=100000&width=160&height=120"
+VIEWS = 3  # multi-view: views taken before the signal
 
 
 def wait_for_lines(path, n, proc, timeout):
@@ -85,14 +87,14 @@ def run_multiview(embodied, model, tmp, env):
     out = os.path.join(tmp, "multiview.jsonl")
     proc = subprocess.Popen([embodied, "run", "--model", model, "--source", SOURCE, "--out", out, "--mode", "multiview",
                              "--window", "4"], env=env, stderr=subprocess.PIPE, text=True)
-    # The start line comes after the signal handlers are installed; then let a few views in.
+    # The start line comes after the signal handlers are installed; each view taken says so.
+    # Signal once three views are in.
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
     reader.start()
     end = time.monotonic() + 300
-    while not any(" mode, device " in l for l in lines) and proc.poll() is None and time.monotonic() < end:
+    while sum(": view taken;" in l for l in list(lines)) < VIEWS and proc.poll() is None and time.monotonic() < end:
         time.sleep(0.1)
-    time.sleep(3)
     if proc.poll() is not None:
         return f"multiview: ended before the signal (exit {proc.returncode})\n{''.join(lines)}"
     proc.send_signal(signal.SIGINT)
@@ -109,6 +111,9 @@ def run_multiview(embodied, model, tmp, env):
     answers = [json.loads(l) for l in open(out).read().splitlines()]
     if len(answers) != 1 or "boxes" not in answers[0]:
         return f"multiview: {len(answers)} answers after SIGINT, one expected\n{err}"
+    taken = sum(": view taken;" in l for l in err.splitlines())
+    if taken < VIEWS or answers[0]["frame"] != taken - 1:
+        return f"multiview: the answer (frame {answers[0]['frame']}) is not on the {taken} views taken\n{err}"
     print(f"multiview: SIGINT after some views, one answer of frame {answers[0]['frame']}")
     return None
 

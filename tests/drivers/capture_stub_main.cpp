@@ -1,6 +1,7 @@
 // A small stand-in for the capture loop's binary: a source -> FrameQueue -> a stub consumer
 // that writes one line per frame to a file, stopping cleanly on SIGINT / SIGTERM and writing a
-// closing summary line. The shutdown test signals it and checks the file.
+// closing summary line. It says "running" on stderr after the 10th frame (its signal handlers
+// are installed by then); the shutdown test signals it after that and checks the file.
 //   ep_capture_stub OUTPUT_FILE SOURCE_URI [consumer_ms]
 #include <chrono>
 #include <cstdio>
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
     std::fprintf(out, "frame %llu t=%.3f\n", (unsigned long long)f->index, f->timestamp);
     (*queue)->end_read();
     ++consumed;
+    if (consumed == 10) std::fputs("running\n", stderr);  // the shutdown test signals after this
     if (consumer_ms) std::this_thread::sleep_for(std::chrono::milliseconds(consumer_ms));
   }
   capture.request_stop();

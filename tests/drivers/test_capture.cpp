@@ -1,17 +1,23 @@
 // The capture side of the loop: the bounded queue's drop-oldest and wait policies and their
 // counts, the capture thread with a slow consumer, a live pose stream, and clean shutdown on
-// SIGINT with outputs flushed (through the ep_capture_stub binary).
+// SIGINT with outputs flushed (through the ep_capture_stub binary). No test sleeps and then
+// checks: each waits for what the code under test reports (queue counters, a gated source, the
+// stub's "running" line).
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -70,8 +76,9 @@ TEST(FrameQueue, WaitPolicyNeverDropsAndBlocksTheProducer) {
     push(**q, 2);
     third_pushed = true;
   });
-  std::this_thread::sleep_for(50ms);
-  EXPECT_FALSE(third_pushed.load());  // full: the producer waits
+  // The producer is inside begin_write, waiting for a slot: nothing can free one but this thread.
+  EXPECT_TRUE(test::eventually([&] { return (*q)->stats().producer_waits == 1; }));
+  EXPECT_FALSE(third_pushed.load());
   Frame* f = (*q)->begin_read(0ms);
   ASSERT_NE(f, nullptr);
   EXPECT_EQ(f->index, 0u);
@@ -85,13 +92,14 @@ TEST(FrameQueue, WaitPolicyNeverDropsAndBlocksTheProducer) {
     (*q)->end_read();
   }
   EXPECT_EQ((*q)->stats().dropped, 0u);
+  EXPECT_EQ((*q)->stats().producer_waits, 1u);
 }
 
 TEST(FrameQueue, CloseWakesAWaitingProducerAndDrainsTheReader) {
   auto q = FrameQueue::create(1, kTiny, QueuePolicy::kWait);
   push(**q, 0);
   std::thread producer([&] { EXPECT_EQ((*q)->begin_write(), nullptr); });
-  std::this_thread::sleep_for(20ms);
+  ASSERT_TRUE(test::eventually([&] { return (*q)->stats().producer_waits == 1; }));  // it waits for a slot
   (*q)->close();
   producer.join();
   Frame* f = (*q)->begin_read(0ms);
@@ -101,44 +109,86 @@ TEST(FrameQueue, CloseWakesAWaitingProducerAndDrainsTheReader) {
   EXPECT_FALSE(FrameQueue::create(0, kTiny, QueuePolicy::kWait).has_value());
 }
 
-// Consumes until the queue closes, sleeping `delay` per frame; returns the indices seen.
-std::vector<uint64_t> slow_consumer(FrameQueue& q, std::chrono::milliseconds delay) {
+// A live camera whose frames come only when the test lets them: next() delivers one frame per
+// release() and says when the capture thread is back asking for the next one, i.e. when every
+// frame delivered so far has been committed to the queue. The frame clock is the test's.
+class GatedLiveSource final : public FrameSource {
+ public:
+  explicit GatedLiveSource(uint64_t frames) {
+    info_.uri = info_.kind = "gated";
+    info_.live = true;
+    info_.frame_count = int64_t(frames);  // a finite live sequence: its end is kUnavailable
+    info_.colour_width = info_.colour_height = 16;
+  }
+  Status open(const FrameCapacities&) override { return Status::ok(); }
+  Status next(Frame& frame, std::chrono::milliseconds timeout) override {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (delivered_ == uint64_t(info_.frame_count)) return Status(StatusCode::kUnavailable, "the sequence ended");
+    asking_ = true;
+    changed_.notify_all();
+    const bool released = changed_.wait_for(lock, timeout, [&] { return permits_ > 0; });
+    asking_ = false;
+    if (!released) return Status(StatusCode::kTimeout, "no frame released");
+    --permits_;
+    frame.index = delivered_++;
+    return Status::ok();
+  }
+  const SourceInfo& info() const override { return info_; }
+  void close() override {}
+
+  // Lets `n` more frames through and waits until the capture thread has committed them all.
+  bool release_and_wait(uint64_t n) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const uint64_t want = delivered_ + n;
+    permits_ += n;
+    changed_.notify_all();
+    const bool last = want == uint64_t(info_.frame_count);  // after the last, next() is not waited in
+    return changed_.wait_for(lock, 10s, [&] { return delivered_ == want && (asking_ || last); });
+  }
+
+ private:
+  SourceInfo info_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  uint64_t permits_ = 0, delivered_ = 0;
+  bool asking_ = false;
+};
+
+// Every frame that is ready now, oldest first.
+std::vector<uint64_t> drain(FrameQueue& q) {
   std::vector<uint64_t> seen;
-  seen.reserve(1000);
-  for (;;) {
-    Frame* f = q.begin_read(200ms);
-    if (!f) {
-      if (q.closed()) break;
-      continue;
-    }
+  while (Frame* f = q.begin_read(0ms)) {
     seen.push_back(f->index);
     q.end_read();
-    std::this_thread::sleep_for(delay);
   }
   return seen;
 }
 
 TEST(CaptureThread, LiveSourceWithSlowConsumerDropsOldestAndCountsAddUp) {
-  auto src = make_frame_source("synthetic:?frames=60&width=32&height=24&live=1&fps=200");
-  ASSERT_TRUE(src.has_value());
-  ASSERT_TRUE((*src)->open(FrameCapacities{}).is_ok());
-  auto q = FrameQueue::create(2, (*src)->info().capacities(), QueuePolicy::kDropOldest);
-  CaptureThread capture(**src, **q, nullptr, CaptureOptions{});
+  GatedLiveSource src(60);
+  auto q = FrameQueue::create(2, kTiny, QueuePolicy::kDropOldest);
+  CaptureThread capture(src, **q, nullptr, CaptureOptions{});
   ASSERT_TRUE(capture.start().is_ok());
-  const std::vector<uint64_t> seen = slow_consumer(**q, 20ms);  // 50 fps against 200 fps
-  capture.join();
+  // The consumer is slower than the camera: 10 frames arrive before it reads, then 5, then the
+  // rest. Two ready slots keep the two newest each time.
+  ASSERT_TRUE(src.release_and_wait(10));
+  std::vector<uint64_t> seen = drain(**q);
+  EXPECT_EQ(seen, (std::vector<uint64_t>{8, 9}));
+  ASSERT_TRUE(src.release_and_wait(5));
+  Frame* f = (*q)->begin_read(0ms);
+  ASSERT_NE(f, nullptr);
+  EXPECT_EQ(f->index, 13u);
+  (*q)->end_read();
+  ASSERT_TRUE(src.release_and_wait(45));
+  capture.join();  // the sequence ended: the queue is closed
+  seen = drain(**q);
+  EXPECT_EQ(seen, (std::vector<uint64_t>{58, 59}));  // the freshest frames reach the consumer
   const QueueStats s = (*q)->stats();
   EXPECT_EQ(capture.stats().frames, 60u);
   EXPECT_EQ(s.pushed, 60u);
-  EXPECT_GT(s.dropped, 20u);
-  EXPECT_EQ(s.popped + s.dropped, s.pushed);
-  EXPECT_EQ(seen.size(), s.popped);
-  for (size_t i = 1; i < seen.size(); ++i) EXPECT_LT(seen[i - 1], seen[i]);  // in order, gaps = drops
-  ASSERT_FALSE(seen.empty());
-  EXPECT_EQ(seen.back(), 59u);  // the freshest frame always reaches the consumer
+  EXPECT_EQ(s.popped, 5u);
+  EXPECT_EQ(s.dropped, 55u);  // 8, then 3, then 14 and 15..57
   EXPECT_EQ(capture.end_status().code(), StatusCode::kUnavailable);  // the sequence ended
-  std::printf("live 200 fps, consumer 50 fps: %llu pushed, %llu consumed, %llu dropped\n",
-              (unsigned long long)s.pushed, (unsigned long long)s.popped, (unsigned long long)s.dropped);
 }
 
 TEST(CaptureThread, RecordedSourceNeverDropsAndHonoursEveryAndMaxFrames) {
@@ -150,7 +200,18 @@ TEST(CaptureThread, RecordedSourceNeverDropsAndHonoursEveryAndMaxFrames) {
   o.max_frames = 8;
   CaptureThread capture(**src, **q, nullptr, o);
   ASSERT_TRUE(capture.start().is_ok());
-  const std::vector<uint64_t> seen = slow_consumer(**q, 5ms);
+  // A consumer slower than the source: the producer fills both slots and waits.
+  ASSERT_TRUE(test::eventually([&] { return (*q)->stats().producer_waits >= 1; }));
+  std::vector<uint64_t> seen;
+  for (;;) {
+    Frame* f = (*q)->begin_read(200ms);
+    if (!f) {
+      if ((*q)->closed()) break;
+      continue;
+    }
+    seen.push_back(f->index);
+    (*q)->end_read();
+  }
   capture.join();
   EXPECT_EQ((*q)->stats().dropped, 0u);
   ASSERT_EQ(seen.size(), 8u);
@@ -211,22 +272,40 @@ TEST(Shutdown, SigintStopsTheLoopAndFlushesOutputs) {
   const std::string out = t / "lines.txt";
   std::string uri = "synthetic:?frames=100000&width=32&height=24&live=1&fps=100";
   char* argv[] = {const_cast<char*>(EP_CAPTURE_STUB), const_cast<char*>(out.c_str()), uri.data(), nullptr};
+  // The stub says "running" on stderr once its handlers are installed and 10 frames are through.
+  int pipe_fds[2];
+  ASSERT_EQ(::pipe(pipe_fds), 0);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDERR_FILENO);
+  posix_spawn_file_actions_addclose(&actions, pipe_fds[0]);
   pid_t pid = 0;
-  ASSERT_EQ(posix_spawn(&pid, EP_CAPTURE_STUB, nullptr, nullptr, argv, environ), 0);
-  // Fully buffered output: wait until the child has run a while (the file exists), then signal.
-  const auto t0 = std::chrono::steady_clock::now();
-  while (!std::filesystem::exists(out) && std::chrono::steady_clock::now() - t0 < 10s) std::this_thread::sleep_for(10ms);
-  std::this_thread::sleep_for(300ms);
+  const int spawned = posix_spawn(&pid, EP_CAPTURE_STUB, &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  ::close(pipe_fds[1]);
+  ASSERT_EQ(spawned, 0);
+  std::string said;
+  pollfd p{pipe_fds[0], POLLIN, 0};
+  while (said.find("running\n") == std::string::npos && ::poll(&p, 1, 30000) == 1) {
+    char buf[256];
+    const ssize_t n = ::read(pipe_fds[0], buf, sizeof buf);
+    if (n <= 0) break;
+    said.append(buf, size_t(n));
+  }
+  ::close(pipe_fds[0]);
+  if (said.find("running\n") == std::string::npos) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    FAIL() << "the stub never said it was running: " << said;
+  }
   ASSERT_EQ(::kill(pid, SIGINT), 0);
   int status = 0;
   pid_t done = 0;
-  const auto t1 = std::chrono::steady_clock::now();
-  while ((done = ::waitpid(pid, &status, WNOHANG)) == 0 && std::chrono::steady_clock::now() - t1 < 5s)
-    std::this_thread::sleep_for(10ms);
+  test::eventually([&] { return (done = ::waitpid(pid, &status, WNOHANG)) != 0; }, 30s);
   if (done == 0) {
     ::kill(pid, SIGKILL);
     ::waitpid(pid, &status, 0);
-    FAIL() << "the loop did not stop within 5 s of SIGINT";
+    FAIL() << "the loop did not stop within 30 s of SIGINT";
   }
   ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
   EXPECT_EQ(WEXITSTATUS(status), 0);
@@ -237,7 +316,7 @@ TEST(Shutdown, SigintStopsTheLoopAndFlushesOutputs) {
     if (line.rfind("frame ", 0) == 0) ++frames;
     last = line;
   }
-  EXPECT_GT(frames, 5u);
+  EXPECT_GE(frames, 10u);
   std::ostringstream want;
   want << "end frames=" << frames << " ";
   EXPECT_EQ(last.rfind(want.str(), 0), 0u) << last;

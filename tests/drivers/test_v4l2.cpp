@@ -168,23 +168,22 @@ TEST_F(V4l2, UnplugGivesUnavailableAndTheSourceReconnectsWithBackoff) {
   ep_v4l2_emu_set("/dev/video10", "unplug", 1);
   const Status gone = next_frame(*src, *f);
   EXPECT_EQ(gone.code(), StatusCode::kUnavailable) << gone.message();
-  // While unplugged every call says so quickly (reconnection attempts fail or wait for back-off).
-  for (int i = 0; i < 5; ++i) {
+  // While unplugged every call says so (reconnection attempts fail or wait for back-off), until
+  // the source has tried to reconnect.
+  const auto* v = dynamic_cast<V4l2Source*>(src.get());
+  ASSERT_NE(v, nullptr);
+  int calls = 0;
+  EXPECT_TRUE(test::eventually([&] {
     const Status s = src->next(*f, 20ms);
     EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s.message();
-    std::this_thread::sleep_for(60ms);
-  }
-  const auto* v = dynamic_cast<V4l2Source*>(src.get());
+    ++calls;
+    return v->colour_node().reconnect_attempts() >= 1;
+  }));
+  EXPECT_GE(calls, 2);
   EXPECT_EQ(v->colour_node().unplugs(), 1u);
-  EXPECT_GE(v->colour_node().reconnect_attempts(), 1u);
   ep_v4l2_emu_set("/dev/video10", "unplug", 0);
   Status back;
-  const auto t0 = std::chrono::steady_clock::now();
-  do {
-    back = src->next(*f, 100ms);
-    if (back.code() == StatusCode::kUnavailable) std::this_thread::sleep_for(50ms);
-  } while (!back.is_ok() && std::chrono::steady_clock::now() - t0 < 5s);
-  EXPECT_TRUE(back.is_ok()) << back.message();
+  EXPECT_TRUE(test::eventually([&] { return (back = src->next(*f, 100ms)).is_ok(); })) << back.message();
   EXPECT_EQ(ep_v4l2_emu_get("/dev/video10", "opens"), 2);
 }
 
@@ -225,13 +224,25 @@ TEST_F(V4l2, ColourAndDepthNodesArePairedByTimestamp) {
     EXPECT_EQ(f->depth()[0], 1000);            // row 0 of the device's ramp, raw Z16
     EXPECT_EQ(f->depth()[47 * 64 + 3], 1047);  // row 47
   }
-  // Depth 200 ms behind colour: no pair within 15 ms.
-  ep_v4l2_emu_set("/dev/video11", "timestamp_offset_us", -200000);
-  std::this_thread::sleep_for(50ms);
-  int ok = 0;
-  for (int i = 0; i < 5; ++i) ok += src->next(*f, 40ms).is_ok();
-  EXPECT_LE(ok, 1);  // at most one pair already dequeued before the skew
-  EXPECT_GT(dynamic_cast<V4l2Source*>(src.get())->unmatched_dropped(), 0u);
+  // Depth 5 s behind colour: no pair within 15 ms. The devices pause while the skew is set and
+  // what they made before is drained, so every frame after holds the skew (and is seconds away
+  // from any frame held from before).
+  ep_v4l2_emu_set("/dev/video10", "pause", 1);
+  ep_v4l2_emu_set("/dev/video11", "pause", 1);
+  ep_v4l2_emu_set("/dev/video11", "timestamp_offset_us", -5000000);
+  int before_skew = 0;
+  while (before_skew < 20 && src->next(*f, 40ms).is_ok()) ++before_skew;
+  EXPECT_LT(before_skew, 20);
+  const auto* v = dynamic_cast<V4l2Source*>(src.get());
+  const uint64_t unmatched = v->unmatched_dropped();
+  ep_v4l2_emu_set("/dev/video10", "pause", 0);
+  ep_v4l2_emu_set("/dev/video11", "pause", 0);
+  int paired = 0;
+  EXPECT_TRUE(test::eventually([&] {
+    paired += src->next(*f, 40ms).is_ok();
+    return v->unmatched_dropped() >= unmatched + 3;
+  }));
+  EXPECT_EQ(paired, 0);
   ep_v4l2_emu_set("/dev/video11", "timestamp_offset_us", 0);
   EXPECT_TRUE(next_frame(*src, *f).is_ok());
 }

@@ -83,3 +83,12 @@ add_test(NAME occupancy_plan
                  ${EP_OCC_MICRO_DIR}/micro_occ.epm)
 set_tests_properties(occupancy_plan PROPERTIES FIXTURES_REQUIRED occupancy_micro TIMEOUT 300
   ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# Every test here is labelled `parity`. A gtest that skips (its fixture or data is missing) is
+# reported as skipped, not as passed; CI fails when any parity test did not run
+# (.ci/check_parity_ran.py after the suite, on CTest's JUnit report).
+get_property(EP_PARITY_TESTS DIRECTORY PROPERTY TESTS)
+set_tests_properties(${EP_PARITY_TESTS} PROPERTIES LABELS parity)
+set_tests_properties(parity_detection parity_grounding parity_occupancy OccupancyFrames.ContinuousFramesAfterStartUpAllocateNothing
+                     OccupancyFrames.IncrementalVolumeAnswersAsRecomputedOverWrapArounds
+                     PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

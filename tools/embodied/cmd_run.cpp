@@ -365,17 +365,18 @@ int cmd_run(int argc, char** argv) {
           break;
         }
       }
-      if (!o.output.quiet) {
-        StatusLine line;
-        line.frame = index;
-        line.latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_frame).count();
-        line.frames = frames;
-        line.dropped = queue.stats().dropped;
-        line.refused = task->refused_frames();
-        line.device_bytes = task->device_bytes();
-        if (auto m = read_process_memory(); m) line.rss_bytes = m->rss_bytes;
-        print_status_line(*task, line);
-      }
+    }
+    if (!o.output.quiet) {
+      StatusLine line;
+      line.frame = index;
+      line.view_only = multiview;
+      line.latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_frame).count();
+      line.frames = frames;
+      line.dropped = queue.stats().dropped;
+      line.refused = task->refused_frames();
+      line.device_bytes = task->device_bytes();
+      if (auto m = read_process_memory(); m) line.rss_bytes = m->rss_bytes;
+      print_status_line(*task, line);
     }
   }
   capture.request_stop();

@@ -6,8 +6,8 @@
 namespace ep::cli {
 
 void print_status_line(const Task& task, const StatusLine& l) {
-  char answer[160];
-  task.describe_answer(answer);
+  char answer[160] = "view taken";
+  if (!l.view_only) task.describe_answer(answer);
   std::fprintf(stderr,
                "frame %" PRId64 ": %s; %.0f ms; %" PRIu64 " frames, %" PRIu64 " dropped, %" PRIu64
                " refused; device %.1f MiB, RSS %.1f MiB\n",

@@ -37,10 +37,12 @@ class Task {
   virtual uint64_t host_bytes() const = 0;
 };
 
-// The status line after each answer: frame, the answer, the loop's latency for the frame,
-// frames / drops / refusals so far, and memory.
+// The status line after each frame: frame, the answer (multiview: "view taken", the answer
+// comes at the end), the loop's latency for the frame, frames / drops / refusals so far, and
+// memory.
 struct StatusLine {
   int64_t frame = 0;
+  bool view_only = false;
   double latency_ms = 0;
   uint64_t frames = 0, dropped = 0, refused = 0;
   uint64_t device_bytes = 0, rss_bytes = 0;

@@ -9,11 +9,8 @@
 #if EP_HAVE_V4L2
 #include "embodied/drivers/v4l2/v4l2_source.h"
 #endif
-#if EP_HAVE_OPENNI2
-#include "embodied/drivers/openni2/openni2_source.h"
-#endif
-#if EP_HAVE_LIBCAMERA
-#include "embodied/drivers/libcamera/libcamera_source.h"
+#if EP_HAVE_OPENNI2 || EP_HAVE_LIBCAMERA
+#include "embodied/drivers/plugin/plugin_loader.h"
 #endif
 
 namespace ep::drivers {
@@ -117,15 +114,24 @@ constexpr SourcePtr (*kV4l2Make)(const SourceUri&, const SourceOptions&) = nullp
 constexpr Expected<CameraList> (*kV4l2List)() = nullptr;
 #endif
 
-#if EP_HAVE_OPENNI2
-Expected<CameraList> list_openni2() {
-  EP_ASSIGN_OR_RETURN(auto devices, list_openni2_devices());
-  CameraList l;
-  for (const auto& d : devices) l.cameras.push_back({"openni2:" + d.uri, d.vendor + " " + d.name});
-  l.when_none = "none";
-  return l;
+#if EP_HAVE_OPENNI2 || EP_HAVE_LIBCAMERA
+// OpenNI2 and libcamera are modules loaded when their scheme is first used (plugin/): the
+// binary starts on a robot without their libraries.
+SourcePtr make_from_plugin(const char* scheme, const SourceUri& u, const SourceOptions& options) {
+  EP_ASSIGN_OR_RETURN(const CameraPlugin* p, load_camera_plugin(scheme));
+  return p->make(u, options);
 }
-constexpr auto kOpenNi2Make = camera<make_openni2_source>;
+Expected<CameraList> list_from_plugin(const char* scheme) {
+  EP_ASSIGN_OR_RETURN(const CameraPlugin* p, load_camera_plugin(scheme));
+  if (!p->list) return Status::error(StatusCode::kUnsupported, "%s: the driver cannot list its cameras", scheme);
+  return p->list();
+}
+#endif
+
+#if EP_HAVE_OPENNI2
+SourcePtr make_openni2(const SourceUri& u, const SourceOptions& o) { return make_from_plugin("openni2", u, o); }
+Expected<CameraList> list_openni2() { return list_from_plugin("openni2"); }
+constexpr auto kOpenNi2Make = camera<make_openni2>;
 constexpr auto kOpenNi2List = list_openni2;
 #else
 constexpr SourcePtr (*kOpenNi2Make)(const SourceUri&, const SourceOptions&) = nullptr;
@@ -133,14 +139,9 @@ constexpr Expected<CameraList> (*kOpenNi2List)() = nullptr;
 #endif
 
 #if EP_HAVE_LIBCAMERA
-Expected<CameraList> list_libcamera() {
-  EP_ASSIGN_OR_RETURN(auto ids, list_libcamera_cameras());
-  CameraList l;
-  for (const std::string& id : ids) l.cameras.push_back({"libcamera:" + id, ""});
-  l.when_none = std::string("none (libcamera ") + libcamera_build_version() + " found no /dev/media* camera)";
-  return l;
-}
-constexpr auto kLibcameraMake = camera<make_libcamera_source>;
+SourcePtr make_libcamera(const SourceUri& u, const SourceOptions& o) { return make_from_plugin("libcamera", u, o); }
+Expected<CameraList> list_libcamera() { return list_from_plugin("libcamera"); }
+constexpr auto kLibcameraMake = camera<make_libcamera>;
 constexpr auto kLibcameraList = list_libcamera;
 #else
 constexpr SourcePtr (*kLibcameraMake)(const SourceUri&, const SourceOptions&) = nullptr;

@@ -10,3 +10,4 @@ target_link_libraries(embodied PRIVATE ep_runtime ep_session ep_service ep_drive
 # `embodied bench` generates its default model with the scripts of this source tree
 # (EP_SOURCE_DIR in the environment overrides).
 target_compile_definitions(embodied PRIVATE EP_PROJECT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+ep_loads_camera_plugins(embodied)

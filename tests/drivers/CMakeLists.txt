@@ -7,6 +7,7 @@ set(EP_DRIVER_TEST_ENV EP_SOURCE_DIR=${CMAKE_SOURCE_DIR} LTTNG_UST_REGISTER_TIME
 function(ep_driver_test name)
   ep_test(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE ep_drivers)
+  ep_loads_camera_plugins(${name})
   ep_test_environment(${name} ${EP_DRIVER_TEST_ENV})
 endfunction()
 # the capture queue and shutdown, and each camera driver against a user-space stand-in device.
@@ -38,8 +39,9 @@ endif()
 if(EP_HAVE_OPENNI2)
   add_subdirectory(openni2_synth)
   add_executable(test_drivers_openni2 test_openni2.cpp)
-  target_link_libraries(test_drivers_openni2 PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main ep_drivers
-                        ${CMAKE_DL_LIBS})
+  target_link_libraries(test_drivers_openni2 PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main
+                        ep_driver_openni2 ${CMAKE_DL_LIBS})
+  ep_loads_camera_plugins(test_drivers_openni2)
   target_compile_definitions(test_drivers_openni2 PRIVATE
     EP_OPENNI2_SYNTH_DRIVER="${EP_OPENNI2_PRIVATE_DIR}/OpenNI2/Drivers/libEpSynthDevice.so.0")
   add_dependencies(test_drivers_openni2 ep_openni2_synth)
@@ -50,6 +52,7 @@ endif()
 # libcamera: builds, links, and the no-camera path.
 if(EP_HAVE_LIBCAMERA)
   ep_driver_test(test_drivers_libcamera test_libcamera.cpp)
+  target_link_libraries(test_drivers_libcamera PRIVATE ep_driver_libcamera)
   pkg_check_modules(EP_LIBCAMERA_TESTS REQUIRED libcamera)
   target_include_directories(test_drivers_libcamera PRIVATE ${EP_LIBCAMERA_TESTS_INCLUDE_DIRS})
 endif()
@@ -61,3 +64,9 @@ if(EP_HAVE_V4L2)
                              EP_V4L2_EMULATOR="$<TARGET_FILE:ep_v4l2_emulator>")
   add_dependencies(test_devices_command embodied ep_v4l2_emulator)
 endif()
+
+# A robot without OpenNI2 or libcamera still starts the binary: neither is a dependency of it
+# (they are modules, loaded when their scheme is used), and a missing module is a clear refusal.
+add_test(NAME embodied_needs_no_camera_library
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_no_camera_libraries.py $<TARGET_FILE:embodied>)
+set_tests_properties(embodied_needs_no_camera_library PROPERTIES TIMEOUT 120 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -25,9 +25,15 @@ ivec3 unpack_key(uint64_t k) {
   return ivec3(int(uint(k >> 42) & mask), int(uint(k >> 21) & mask), int(uint(k) & mask)) - kCoordBias;
 }
 
+// The home slot: the key through a full 64-bit mix (splitmix64's finalizer), so that every key
+// bit reaches the low bits a small table uses. (A bare multiply leaves the x bits, the highest,
+// out of them: rows along x all started at one slot and long scenes ran out of probes.)
 uint hash_home(uint64_t key, uint mask) {
-  const uint64_t h = key * 0x9E3779B97F4A7C15ul;
-  return uint(h >> 32) & mask;
+  uint64_t h = key * 0x9E3779B97F4A7C15ul;
+  h ^= h >> 29;
+  h *= 0xBF58476D1CE4E5B9ul;
+  h ^= h >> 32;
+  return uint(h) & mask;
 }
 
 // floor(a / b) for b > 0, correct for negative a.

@@ -170,3 +170,52 @@ TEST_F(VoxelHashParity, FullRowsDropNewVoxelsAndCountThem) {
 
 }  // namespace
 }  // namespace ep::ops
+
+#include <map>
+
+#include "ops/kernel_map.h"
+
+namespace ep::ops {
+namespace {
+
+// A long, flat set (a corridor floor 20 m along x at a 16 cm stride, as a pruned head level
+// holds): every row gets its table slot (no probe runs out) and every neighbour is found by the
+// kernel map, in a table of the size the networks give such a set.
+TEST_F(VoxelHashParity, LongStructuredSetsHashWithoutRunningOutOfProbes) {
+  constexpr uint32_t kCount = 0, kOver = 1;
+  std::vector<Coord> coords;
+  for (int x = -400; x < 1600 && coords.size() < 2000; x += 16)
+    for (int y = -48; y <= 48 && coords.size() < 2000; y += 16) coords.push_back({x, y, 0});
+  const uint32_t n = uint32_t(coords.size()), cap = n;
+  vk::GraphBuilder g(test::device(), test::kernels());
+  std::vector<int32_t> c4(size_t(cap) * 4, 0);
+  for (uint32_t r = 0; r < n; ++r)
+    for (int a = 0; a < 3; ++a) c4[r * 4 + a] = coords[r][a];
+  auto tc = g.tensor("coords", c4.size() * 4, vk::MemoryCategory::kWeights, c4.data());
+  const uint32_t init[2] = {n, 0};
+  auto counts = g.tensor("counts", 8, vk::MemoryCategory::kState, init);
+  VoxelTable t;
+  t.slots = voxel_table_slots(cap, cap);
+  t.keys = g.tensor("keys", VoxelTable::key_bytes(t.slots), vk::MemoryCategory::kState);
+  t.vals = g.tensor("vals", VoxelTable::word_bytes(t.slots), vk::MemoryCategory::kState);
+  t.rows = g.tensor("rows", VoxelTable::word_bytes(t.slots), vk::MemoryCategory::kState);
+  const KernelMapParams kp{3, 16, cap, kCount};
+  auto nbr = g.tensor("nbr", uint64_t(cap) * 27 * 4, vk::MemoryCategory::kState);
+  ASSERT_TRUE(record_index_rows(g, tc, cap, t, counts, kCount, kOver).is_ok());
+  ASSERT_TRUE(record_kernel_map(g, kp, tc, t, nbr, counts).is_ok());
+  auto graph = g.build();
+  ASSERT_TRUE(graph.has_value()) << graph.status().message();
+  ASSERT_TRUE((*graph)->run(0).is_ok());
+  uint32_t got_counts[2];
+  ASSERT_TRUE((*graph)->download(counts, got_counts, 8).is_ok());
+  EXPECT_EQ(got_counts[kOver], 0u) << "rows lost to a table that ran out of probes";
+  std::map<Coord, uint32_t> in_map;
+  for (uint32_t r = 0; r < n; ++r) in_map[coords[r]] = r;
+  std::vector<uint32_t> want, got(size_t(n) * 27);
+  kernel_map_reference(kp, coords, in_map, &want);
+  ASSERT_TRUE((*graph)->download(nbr, got.data(), got.size() * 4).is_ok());
+  EXPECT_EQ(got, want);
+}
+
+}  // namespace
+}  // namespace ep::ops

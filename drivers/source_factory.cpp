@@ -79,7 +79,7 @@ Expected<std::unique_ptr<FrameSource>> recorded(const SourceUri& u, const Source
 }
 
 Expected<std::unique_ptr<FrameSource>> synthetic_source(const SourceUri& u, const SourceOptions& options) {
-  EP_RETURN_IF_ERROR(u.check_keys({"frames", "width", "height", "live", "fps"}));
+  EP_RETURN_IF_ERROR(u.check_keys({"frames", "width", "height", "live", "fps", "rooms"}));
   SyntheticOptions s;
   EP_ASSIGN_OR_RETURN(long long frames, u.int_param("frames", options.max_frames >= 0 ? options.max_frames : 100, 1,
                                                     1ll << 40));
@@ -87,6 +87,8 @@ Expected<std::unique_ptr<FrameSource>> synthetic_source(const SourceUri& u, cons
   EP_ASSIGN_OR_RETURN(long long h, u.int_param("height", 480, 8, 4096));
   EP_ASSIGN_OR_RETURN(s.live, u.bool_param("live", false));
   EP_ASSIGN_OR_RETURN(s.fps, u.double_param("fps", 30.0));
+  EP_ASSIGN_OR_RETURN(long long rooms, u.int_param("rooms", 0, 0, 16));
+  s.rooms = uint32_t(rooms);
   if (options.max_frames >= 0 && frames > options.max_frames) frames = options.max_frames;
   s.frames = uint64_t(frames);
   s.width = uint32_t(w);

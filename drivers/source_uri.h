@@ -2,7 +2,7 @@
 //
 //   frame sources: manifest:PATH  frames:DIR  scannet:DIR  tum:DIR  demo:DIR
 //                  v4l2:/dev/videoN[?depth=/dev/videoM]  openni2:[URI]  libcamera:[ID]
-//                  synthetic:[?frames=N&width=W&height=H&live=1&fps=F]
+//                  synthetic:[?frames=N&rooms=K&width=W&height=H&live=1&fps=F]
 //   pose sources:  tum:FILE  tum:-  (stdin)  tum:FIFO  matrices:FILE  fixed:[16 or 7 numbers]
 //                  each with ?convention=optical|body
 // Each scheme accepts its own keys; an unknown key is an error naming the keys it accepts.

@@ -10,20 +10,55 @@ namespace ep::drivers::synthetic {
 const RoomScene& default_room() {
   static const RoomScene scene = [] {
     RoomScene s;
-    s.boxes[0] = {{0.4f, 0.3f, 0.375f}, {1.2f, 0.8f, 0.75f}, 0.0f, {40, 90, 150}, "table"};
-    s.boxes[1] = {{-2.65f, 0.6f, 0.9f}, {0.6f, 1.5f, 1.8f}, 0.0f, {60, 60, 170}, "cabinet"};
-    s.boxes[2] = {{0.2f, -2.0f, 0.4f}, {2.0f, 0.9f, 0.8f}, 0.0f, {150, 80, 60}, "sofa"};
-    s.boxes[3] = {{1.9f, 1.6f, 0.25f}, {0.5f, 0.5f, 0.5f}, 0.52f, {50, 170, 200}, "box"};
-    s.boxes[4] = {{-0.6f, 1.1f, 0.45f}, {0.5f, 0.5f, 0.9f}, 0.26f, {70, 150, 70}, "chair"};
+    s.boxes = {
+        {{0.4f, 0.3f, 0.375f}, {1.2f, 0.8f, 0.75f}, 0.0f, {40, 90, 150}, "table"},
+        {{-2.65f, 0.6f, 0.9f}, {0.6f, 1.5f, 1.8f}, 0.0f, {60, 60, 170}, "cabinet"},
+        {{0.2f, -2.0f, 0.4f}, {2.0f, 0.9f, 0.8f}, 0.0f, {150, 80, 60}, "sofa"},
+        {{1.9f, 1.6f, 0.25f}, {0.5f, 0.5f, 0.5f}, 0.52f, {50, 170, 200}, "box"},
+        {{-0.6f, 1.1f, 0.45f}, {0.5f, 0.5f, 0.9f}, 0.26f, {70, 150, 70}, "chair"},
+    };
     return s;
   }();
   return scene;
 }
 
-Eigen::Matrix4d camera_path_pose(uint64_t i, uint64_t n) {
-  const double a = 2.0 * M_PI * double(i) / double(n ? n : 1);
-  const Eigen::Vector3d c(1.6 * std::cos(a), 1.2 * std::sin(a), 1.4 + 0.1 * std::sin(2 * a));
-  const Eigen::Vector3d target(0.3 * std::cos(a + 0.5), 0.2 * std::sin(a + 0.5), 0.7);
+RoomScene walk_scene(uint32_t rooms) {
+  RoomScene s;
+  const float len = float(kRoomLength);
+  s.room_max.x() = len * float(rooms) - 3.0f;
+  // The pieces of the default room, moved off the path (|y| >= 0.6 m) so the walk goes by.
+  const Box pieces[] = {
+      {{0.6f, 1.5f, 0.375f}, {1.2f, 0.8f, 0.75f}, 0.0f, {40, 90, 150}, "table"},
+      {{-2.6f, 1.4f, 0.9f}, {0.6f, 1.5f, 1.8f}, 0.0f, {60, 60, 170}, "cabinet"},
+      {{1.0f, -1.9f, 0.4f}, {2.0f, 0.9f, 0.8f}, 0.0f, {150, 80, 60}, "sofa"},
+      {{1.9f, -0.95f, 0.25f}, {0.5f, 0.5f, 0.5f}, 0.52f, {50, 170, 200}, "box"},
+      {{-1.0f, -1.5f, 0.45f}, {0.5f, 0.5f, 0.9f}, 0.26f, {70, 150, 70}, "chair"},
+  };
+  for (uint32_t k = 0; k < rooms; ++k) {
+    const float cx = len * float(k);
+    for (size_t b = 0; b < std::size(pieces); ++b) {
+      Box box = pieces[b];
+      box.centre.x() += cx;
+      const auto& col = pieces[(b + k) % std::size(pieces)].bgr;  // each room its own colours
+      box.bgr = col;
+      box.yaw += 0.2f * float(k % 3);
+      s.boxes.push_back(box);
+    }
+    if (k + 1 == rooms) continue;
+    // The wall to the next room, 0.1 m thick, around a doorway 1.2 m x 2.1 m at y = 0.
+    const float x = cx + 0.5f * len;
+    const std::array<uint8_t, 3> wall = {200, 210, 215};
+    s.boxes.push_back({{x, -1.55f, 1.35f}, {0.1f, 1.9f, 2.7f}, 0.0f, wall, "wall"});
+    s.boxes.push_back({{x, 1.55f, 1.35f}, {0.1f, 1.9f, 2.7f}, 0.0f, wall, "wall"});
+    s.boxes.push_back({{x, 0.0f, 2.4f}, {0.1f, 1.2f, 0.6f}, 0.0f, wall, "wall"});
+  }
+  return s;
+}
+
+namespace {
+
+// Camera-to-world from a centre and a point looked at (OpenCV axes, no roll).
+Eigen::Matrix4d look_at(const Eigen::Vector3d& c, const Eigen::Vector3d& target) {
   const Eigen::Vector3d f = (target - c).normalized();
   const Eigen::Vector3d right = f.cross(Eigen::Vector3d::UnitZ()).normalized();
   const Eigen::Vector3d down = f.cross(right);
@@ -33,6 +68,31 @@ Eigen::Matrix4d camera_path_pose(uint64_t i, uint64_t n) {
   t.block<3, 1>(0, 2) = f;
   t.block<3, 1>(0, 3) = c;
   return t;
+}
+
+}  // namespace
+
+Eigen::Matrix4d walk_pose(uint64_t i, uint64_t n, uint32_t rooms) {
+  const uint32_t k_rooms = rooms ? rooms : 1;
+  const double t = double(std::min(i, n ? n - 1 : 0)) / double(n ? n : 1) * k_rooms;  // rooms walked, 0..K
+  const uint32_t k = std::min<uint32_t>(uint32_t(t), k_rooms - 1);
+  const double u = t - double(k);
+  constexpr double kPause = 0.15;
+  const double w = u < kPause ? 0.0 : (u - kPause) / (1.0 - kPause);
+  const double ease = w * w * (3.0 - 2.0 * w);
+  const double leg = k + 1 < k_rooms ? kRoomLength : 2.0;
+  const double x = kRoomLength * k + leg * ease;
+  const double heading = 1.1 * std::sin(x * M_PI / 3.0);  // radians from +x, swings with the distance
+  const Eigen::Vector3d c(x, 0.2 * std::sin(x * 1.3), 1.4);
+  const Eigen::Vector3d target = c + Eigen::Vector3d(1.5 * std::cos(heading), 1.5 * std::sin(heading), -0.6);
+  return look_at(c, target);
+}
+
+Eigen::Matrix4d camera_path_pose(uint64_t i, uint64_t n) {
+  const double a = 2.0 * M_PI * double(i) / double(n ? n : 1);
+  const Eigen::Vector3d c(1.6 * std::cos(a), 1.2 * std::sin(a), 1.4 + 0.1 * std::sin(2 * a));
+  const Eigen::Vector3d target(0.3 * std::cos(a + 0.5), 0.2 * std::sin(a + 0.5), 0.7);
+  return look_at(c, target);
 }
 
 namespace {
@@ -84,8 +144,10 @@ void render_view(const RoomScene& scene, const Eigen::Matrix4d& cam2world, doubl
     Eigen::Matrix3f world_to_box;
     Eigen::Vector3f o, lo, hi;
   };
-  Local locals[RoomScene::kBoxes];
-  for (int b = 0; b < RoomScene::kBoxes; ++b) {
+  const int boxes = static_cast<int>(scene.boxes.size());
+  constexpr int kMaxBoxes = 128;
+  Local locals[kMaxBoxes];
+  for (int b = 0; b < std::min(boxes, kMaxBoxes); ++b) {
     const Box& box = scene.boxes[b];
     locals[b].world_to_box = Eigen::AngleAxisf(-box.yaw, Eigen::Vector3f::UnitZ()).toRotationMatrix();
     locals[b].o = locals[b].world_to_box * (o - box.centre);
@@ -111,7 +173,7 @@ void render_view(const RoomScene& scene, const Eigen::Matrix4d& cam2world, doubl
           hit.surface = k == 2 ? (d[k] > 0 ? 1 : 0) : 2;
         }
       }
-      for (int b = 0; b < RoomScene::kBoxes; ++b) {
+      for (int b = 0; b < std::min(boxes, kMaxBoxes); ++b) {
         const Eigen::Vector3f db = locals[b].world_to_box * d;
         float t;
         int axis;

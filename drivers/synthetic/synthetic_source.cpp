@@ -10,7 +10,8 @@ namespace ep::drivers {
 SyntheticSource::SyntheticSource(std::string uri, SyntheticOptions options) : options_(options) {
   info_.uri = std::move(uri);
   info_.kind = "synthetic";
-  info_.scene_name = "synthetic-room";
+  info_.scene_name = options_.rooms ? "synthetic-walk" : "synthetic-room";
+  if (options_.rooms) walk_ = synthetic::walk_scene(options_.rooms);
 }
 
 Eigen::Matrix4d SyntheticSource::axis_align_matrix() {
@@ -69,9 +70,11 @@ Status SyntheticSource::next(Frame& frame, std::chrono::milliseconds timeout) {
   EP_RETURN_IF_ERROR(frame.set_colour_size(options_.width, options_.height));
   EP_RETURN_IF_ERROR(frame.set_depth_size(options_.width, options_.height));
   const Eigen::Matrix4d k = intrinsics();
-  const Eigen::Matrix4d t_aligned = synthetic::camera_path_pose(i, options_.frames);
-  synthetic::render_view(synthetic::default_room(), t_aligned, k(0, 0), k(1, 1), k(0, 2), k(1, 2), options_.width,
-                         options_.height, 1000.f, frame.colour(), frame.depth());
+  const bool walk = options_.rooms > 0;
+  const Eigen::Matrix4d t_aligned = walk ? synthetic::walk_pose(i, options_.frames, options_.rooms)
+                                         : synthetic::camera_path_pose(i, options_.frames);
+  synthetic::render_view(walk ? walk_ : synthetic::default_room(), t_aligned, k(0, 0), k(1, 1), k(0, 2), k(1, 2),
+                         options_.width, options_.height, 1000.f, frame.colour(), frame.depth());
   frame.index = i;
   frame.timestamp = double(i) / options_.fps;
   frame.depth_shift = 1000.f;

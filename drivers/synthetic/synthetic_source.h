@@ -1,7 +1,8 @@
 // synthetic: the generated RGB-D room sequence (no files, no cameras).
 //
 // 640x480 by default, depth in millimetres, exact camera-to-world poses along a smooth loop,
-// 100 frames unless told otherwise. Its raw world is the aligned room moved by a fixed rigid
+// 100 frames unless told otherwise. With rooms = K (synthetic:?rooms=K) the frames are a walk
+// through K rooms in a row instead (synthetic/room_scene.h walk_scene, walk_pose). Its raw world is the aligned room moved by a fixed rigid
 // transform, and the frames carry the axis-align matrix that undoes it (floor at z = 0).
 // live = true paces frames at `fps` on the wall clock and reports the source as live (for
 // exercising drop-oldest queues); otherwise frames come as fast as they are asked for.
@@ -11,6 +12,7 @@
 #include <cstdint>
 
 #include "frame_source.h"
+#include "synthetic/room_scene.h"
 
 namespace ep::drivers {
 
@@ -20,6 +22,7 @@ struct SyntheticOptions {
   uint32_t height = 480;
   bool live = false;
   double fps = 30.0;
+  uint32_t rooms = 0;  // 0: the one room and its loop; K >= 1: the walk through K rooms
 };
 
 class SyntheticSource final : public FrameSource {
@@ -36,6 +39,7 @@ class SyntheticSource final : public FrameSource {
  private:
   SyntheticOptions options_;
   SourceInfo info_;
+  synthetic::RoomScene walk_;  // the rooms of a walk (rooms > 0)
   uint64_t cursor_ = 0;
   std::chrono::steady_clock::time_point start_;
   bool opened_ = false;

@@ -11,7 +11,8 @@ SyntheticSource::SyntheticSource(std::string uri, SyntheticOptions options) : op
   info_.uri = std::move(uri);
   info_.kind = "synthetic";
   info_.scene_name = options_.rooms ? "synthetic-walk" : "synthetic-room";
-  if (options_.rooms) walk_ = synthetic::walk_scene(options_.rooms);
+  // The scene is built here, not per frame (frames allocate nothing).
+  scene_ = options_.rooms ? synthetic::walk_scene(options_.rooms) : synthetic::default_room();
 }
 
 Eigen::Matrix4d SyntheticSource::axis_align_matrix() {
@@ -73,7 +74,7 @@ Status SyntheticSource::next(Frame& frame, std::chrono::milliseconds timeout) {
   const bool walk = options_.rooms > 0;
   const Eigen::Matrix4d t_aligned = walk ? synthetic::walk_pose(i, options_.frames, options_.rooms)
                                          : synthetic::camera_path_pose(i, options_.frames);
-  synthetic::render_view(walk ? walk_ : synthetic::default_room(), t_aligned, k(0, 0), k(1, 1), k(0, 2), k(1, 2),
+  synthetic::render_view(scene_, t_aligned, k(0, 0), k(1, 1), k(0, 2), k(1, 2),
                          options_.width, options_.height, 1000.f, frame.colour(), frame.depth());
   frame.index = i;
   frame.timestamp = double(i) / options_.fps;

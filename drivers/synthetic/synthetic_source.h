@@ -39,7 +39,7 @@ class SyntheticSource final : public FrameSource {
  private:
   SyntheticOptions options_;
   SourceInfo info_;
-  synthetic::RoomScene walk_;  // the rooms of a walk (rooms > 0)
+  synthetic::RoomScene scene_;  // the one room, or the rooms of a walk
   uint64_t cursor_ = 0;
   std::chrono::steady_clock::time_point start_;
   bool opened_ = false;

@@ -11,7 +11,9 @@
 // One dispatch per window slot (the slot's maps are one binding). Per-frame parameters come
 // from a block the host writes before each submit (params[]): the new view's slot, the evicted
 // slot, the entry holding the evicted view's projection, and per slot an active flag, its
-// projection and scale factors. Rows below counts[old_rows] existed before this frame.
+// projection and scale factors. Rows below counts[old_rows] existed before this frame; with
+// FRESH the rows new this frame are those flagged in fresh[] instead (a set whose rows were
+// carried over in another order, ops/row_carry.h).
 //   MODE 0: subtract the evicted view's samples from the old rows (before its slot is reused)
 //   MODE 1: add the new view to the old rows, and every active view to the new rows
 //   MODE 2: fused[r] = [sparse[r], count > 0 ? sum / count : 0] (channel concatenation)
@@ -23,6 +25,7 @@
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint MODE = 1;
 layout(constant_id = 1) const uint CENTRES = 0;
+layout(constant_id = 2) const uint FRESH = 0;
 
 layout(std430, binding = 0) readonly buffer Coords { ivec4 coords[]; };
 layout(std430, binding = 1) readonly buffer Map { vec4 map[]; };        // this slot: [C4][H][W]
@@ -32,6 +35,7 @@ layout(std430, binding = 4) readonly buffer Params { uint params[]; };
 layout(std430, binding = 5) readonly buffer Sparse { vec4 sparse[]; };  // MODE 2: [rows][C4s]
 layout(std430, binding = 6) writeonly buffer Fused { vec4 fused[]; };   // MODE 2: [rows][C4s + C4]
 layout(std430, binding = 7) readonly buffer Counts { uint counts[]; };
+layout(std430, binding = 8) readonly buffer Fresh { uint fresh[]; };    // FRESH: 1 for rows new this frame
 layout(push_constant) uniform Push {
   uint c4;            // image channels / 4
   uint map_h, map_w;
@@ -105,11 +109,12 @@ void main() {
     return;
   }
   const bool slot_active = params[kHeader + p.slot * kSlotWords] != 0u;
+  const bool new_row = FRESH != 0 ? fresh[r] != 0u : r >= old_rows;
   if (MODE == 0) {
-    if (params[1] != p.slot || r >= old_rows) return;
+    if (params[1] != p.slot || new_row) return;
     accumulate(r, -1.0, params[2]);
   } else {
     const bool is_new_view = params[0] == p.slot;
-    if (r < old_rows ? is_new_view : slot_active) accumulate(r, 1.0, p.slot);
+    if (new_row ? slot_active : is_new_view) accumulate(r, 1.0, p.slot);
   }
 }

@@ -1,6 +1,7 @@
 #version 450
 // The voxel hash op family (see runtime/ops/voxel_hash.h). One dispatch per MODE:
 //   0 insert points   key = floor(fl((p - origin) / voxel)) clamped; vals = min global index
+//                     (a point whose w is not 0 is skipped)
 //   1 insert coords   key = floor(c / step) * step of input rows;     vals = min input row
 //   2 flag points     1 where the point is its new voxel's first occurrence
 //   3 flag coords     1 where the input row is its output voxel's first occurrence
@@ -96,6 +97,10 @@ void main() {
   const uint n = min(counts[p.in_count], p.input_capacity);
   if (i >= n) return;
   if (MODE == 0) {
+    if (points[i].w != 0.0) {  // marked: not for this set (ops/voxel_evict.h)
+      slots[i] = kNone;
+      return;
+    }
     const ivec3 c = point_coord(points[i].xyz);
     uint s = kNone;
     if (coord_in_key_range(c)) s = insert(pack_key(c));

@@ -61,6 +61,16 @@ mutations=(
   "shaders/dense_grid.comp|s/volume\[(p.c4_offset + ch) \* cells + idx\]/volume[ch * cells + idx]/|*DenseGrid*"
   "shaders/view_fusion.comp|s/fused\[ch \* p.capacity + r\] = n > 0u ? sums\[r \* p.c4 + ch\] \/ float(n)/fused[ch * p.capacity + r] = n > 0u ? sums[r * p.c4 + ch] \/ float(n + 1u)/|*GridFusion*"
   "shaders/view_fusion.comp|s/CENTRES != 0 ? intBitsToFloat(c) :/CENTRES != 0 ? intBitsToFloat(c) + vec3(0.02) :/|*GridFusion*"
+  "shaders/view_fusion.comp|s/if (new_row ? slot_active : is_new_view)/if (new_row ? is_new_view : is_new_view)/|*SparseFusion*"
+  "shaders/voxel_evict.comp|s/d2 <= radius \* radius/d2 <= radius/|*VoxelEvict*"
+  "shaders/voxel_evict.comp|s/const uint k = kept > p.room ? kept - p.room : 0u;/const uint k = 0u;/|*VoxelEvict*"
+  "shaders/voxel_evict.comp|s/if (prefix\[i\] < k) return;/if (prefix[i] > k + 100000u) return;/|*VoxelEvict*"
+  "shaders/voxel_evict.comp|s/        rows\[s\] = i;/        rows[s] = i + 1u;/|*VoxelEvict*"
+  "shaders/row_carry.comp|s/    fresh\[j\] = 0u;/    fresh[j] = 1u;/|*RowCarry*:*SparseFusion*"
+  "shaders/row_carry.comp|s/scratch_words\[j\] = words\[i\];/scratch_words[j] = words[j];/|*RowCarry*"
+  "shaders/voxel_evict.comp|s/points\[i\].w = within_radius(points\[i\].xyz) ? 0.0 : 1.0;/points[i].w = 0.0;/|*VoxelEvict*"
+  "shaders/voxel_hash.comp|s/if (points\[i\].w != 0.0) {/if (false) {/|*VoxelEvict*"
+  "shaders/include/voxel_hash.glsl|s/  return uint(h) \& mask;/  return uint((key * 0x9E3779B97F4A7C15ul) >> 32) \& mask;/|*LongStructured*"
 )
 status=0
 for m in "${mutations[@]}"; do

@@ -82,7 +82,8 @@ Expected<MinkResNet> MinkResNet::load(vk::GraphBuilder& g, WeightStore& store, c
   uint32_t cin = spec.stem_channels;
   for (int s = 0; s < 4; ++s) {
     const uint32_t c = spec.channels[s];
-    net.levels_[s] = make_sparse_tensor(g, "sparse level", c, level_cap(2 + s), 8 << s, counts);
+    net.levels_[s] = make_sparse_tensor(g, "sparse level", c, level_cap(2 + s), 8 << s, counts, true,
+                                        spec.persistent_outputs ? vk::MemoryCategory::kState : vk::MemoryCategory::kActivations);
     const uint32_t lcap = net.levels_[s].capacity;
     for (uint32_t b = 0; b < spec.blocks[s]; ++b) {
       Block blk;

@@ -28,6 +28,9 @@ struct MinkResNetSpec {
   // Rows of the sets at strides 2, 4, 8, 16, 32, 64; 0 = the input capacity (every set is at
   // most as large as the one it comes from). See level_capacities().
   std::array<uint32_t, 6> level_capacity = {0, 0, 0, 0, 0, 0};
+  // The four outputs (coordinates, features, tables) kept from frame to frame, so that a frame
+  // whose input set did not change can reuse them without recording the pass again.
+  bool persistent_outputs = false;
 };
 
 // Capacities for the strided sets from the input capacity and the largest scene surface the
@@ -52,6 +55,11 @@ class MinkResNet {
   Status record(vk::GraphBuilder& g, const SparseTensor& input, vk::View counts) const;
 
   const MinkResNetSpec& spec() const { return spec_; }
+  // counts[] slots of the rows of every set the pass builds (strides 2, 4, 8, 16, 32, 64).
+  std::array<uint32_t, 6> set_count_indices() const {
+    return {s2_.count_index, s4_.count_index, levels_[0].count_index, levels_[1].count_index, levels_[2].count_index,
+            levels_[3].count_index};
+  }
 
   // Benchmarks: record() begins a timed stage per block ("stem", "layer1.0", ...: the names of
   // the reference's hooks; a stage's coordinate set and kernel maps join its first block).

@@ -7,18 +7,16 @@
 namespace ep::nets {
 
 SparseTensor make_sparse_tensor(vk::GraphBuilder& g, const char* name, uint32_t channels, uint32_t capacity,
-                                int32_t stride, CountSlots& counts, bool with_table) {
+                                int32_t stride, CountSlots& counts, bool with_table, vk::MemoryCategory category) {
   SparseTensor t;
   t.channels = channels;
   t.capacity = capacity;
   t.stride = stride;
   t.count_index = counts.take();
   const std::string n(name);
-  t.coords = g.tensor(n + " coords", uint64_t(capacity) * 16, vk::MemoryCategory::kActivations);
-  t.feats = g.tensor(n + " feats", ops::sparse_feature_bytes(capacity, channels), vk::MemoryCategory::kActivations);
-  if (with_table) {
-    t.table = make_voxel_table(g, name, ops::voxel_table_slots(capacity, capacity), vk::MemoryCategory::kActivations);
-  }
+  t.coords = g.tensor(n + " coords", uint64_t(capacity) * 16, category);
+  t.feats = g.tensor(n + " feats", ops::sparse_feature_bytes(capacity, channels), category);
+  if (with_table) t.table = make_voxel_table(g, name, ops::voxel_table_slots(capacity, capacity), category);
   return t;
 }
 

@@ -35,10 +35,11 @@ class CountSlots {
   uint32_t next_ = 0;
 };
 
-// A per-frame sparse tensor (activations): coordinates, features, a count slot, and a hash
-// table for later lookups when `with_table`.
+// A sparse tensor: coordinates, features, a count slot, and a hash table for later lookups when
+// `with_table`; per frame (activations) or kept from frame to frame (kState).
 SparseTensor make_sparse_tensor(vk::GraphBuilder& g, const char* name, uint32_t channels, uint32_t capacity,
-                                int32_t stride, CountSlots& counts, bool with_table = true);
+                                int32_t stride, CountSlots& counts, bool with_table = true,
+                                vk::MemoryCategory category = vk::MemoryCategory::kActivations);
 
 // Allocates a table of `slots` entries as persistent state or per-frame activations.
 ops::VoxelTable make_voxel_table(vk::GraphBuilder& g, const char* name, uint32_t slots, vk::MemoryCategory category);

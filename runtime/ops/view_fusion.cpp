@@ -26,7 +26,7 @@ uint32_t bits(float f) {
 
 Status dispatch(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t mode, uint32_t slot, uint32_t c4_sparse,
                 vk::View coords, vk::View map, vk::View sums, vk::View views, vk::View params, vk::View sparse,
-                vk::View fused, vk::View counts) {
+                vk::View fused, vk::View counts, vk::View fresh = {}) {
   const Push push{c4of(l.channels), l.map_h, l.map_w, slot, l.rows_count, l.old_rows_count, l.capacity, l.voxel_size,
                   l.input_size, c4_sparse};
   const uint64_t sums_bytes = uint64_t(l.capacity) * c4of(l.channels) * 16;
@@ -41,11 +41,13 @@ Status dispatch(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t mode, ui
       vk::in(sparse, mode == 2 ? uint64_t(l.capacity) * c4_sparse * 16 : sums_bytes),
       reads ? vk::out(fused, uint64_t(l.capacity) * (c4_sparse + c4of(l.channels)) * 16) : vk::in(sums, sums_bytes),
       vk::in(counts, uint64_t(std::max(l.rows_count, l.old_rows_count) + 1) * 4),
+      fresh.valid() ? vk::in(fresh, uint64_t(l.capacity) * 4) : vk::in(counts, uint64_t(l.rows_count + 1) * 4),
   };
   vk::View args = g.tensor("view fusion args", 12, vk::MemoryCategory::kActivations);
   EP_RETURN_IF_ERROR(record_indirect_args(g, counts, l.rows_count, 64, l.capacity, args));
   const char* shader = g.context().features().float64 ? "view_fusion" : "view_fusion_f32";
-  return g.dispatch_indirect(shader, {mode, l.centres ? 1u : 0u}, a, &push, sizeof(push), args.tensor, args.offset);
+  return g.dispatch_indirect(shader, {mode, l.centres ? 1u : 0u, fresh.valid() ? 1u : 0u}, a, &push, sizeof(push),
+                             args.tensor, args.offset);
 }
 
 }  // namespace
@@ -68,9 +70,10 @@ void write_view_params_slot(std::span<uint32_t> params, uint32_t slot, const Vie
 }
 
 Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, bool evict, uint32_t slot, vk::View coords,
-                          vk::View slot_map, vk::View sums, vk::View views, vk::View params, vk::View counts) {
+                          vk::View slot_map, vk::View sums, vk::View views, vk::View params, vk::View counts,
+                          vk::View fresh) {
   if (!l.channels || !l.map_h || !l.map_w || !l.capacity) return Status(StatusCode::kInvalidArgument, "view fusion: empty shape");
-  return dispatch(g, l, evict ? 0 : 1, slot, 0, coords, slot_map, sums, views, params, sums, sums, counts);
+  return dispatch(g, l, evict ? 0 : 1, slot, 0, coords, slot_map, sums, views, params, sums, sums, counts, fresh);
 }
 
 Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t sparse_channels,

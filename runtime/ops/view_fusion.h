@@ -52,9 +52,12 @@ struct ViewFusionLevel {
   uint64_t map_bytes() const { return uint64_t((channels + 3) / 4) * map_h * map_w * 16; }
 };
 
-// MODE 0 (subtract the evicted slot) or 1 (add) for one window slot.
+// MODE 0 (subtract the evicted slot) or 1 (add) for one window slot. The rows new this frame
+// (every window view added, nothing subtracted) are those from counts[old_rows_count] on, or
+// with `fresh` (a word per row) those flagged 1.
 Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, bool evict, uint32_t slot, vk::View coords,
-                          vk::View slot_map, vk::View sums, vk::View views, vk::View params, vk::View counts);
+                          vk::View slot_map, vk::View sums, vk::View views, vk::View params, vk::View counts,
+                          vk::View fresh = {});
 // fused [rows][C4s + C4] = [sparse, sums / views].
 Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t sparse_channels,
                                  vk::View sparse, vk::View sums, vk::View views, vk::View fused, vk::View counts);

@@ -142,6 +142,7 @@ uint32_t voxelize_reference(const VoxelizeParams& p, const float* pts, uint32_t 
   for (uint32_t r = 0; r < set->coords.size(); ++r) seen[set->coords[r]] = r;
   uint32_t dropped = 0;
   for (uint32_t i = 0; i < n; ++i) {
+    if (pts[i * 4 + 3] != 0.f) continue;  // marked: skipped
     std::array<int32_t, 3> c;
     for (int a = 0; a < 3; ++a) {
       const float d = pts[i * 4 + a] - p.origin[a];

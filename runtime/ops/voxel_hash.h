@@ -61,7 +61,8 @@ struct VoxelizeParams {
   uint32_t row_capacity = 0;                // voxels in the set
 };
 
-// points: vec4 [point_capacity] (xyz, w ignored); coords_out: ivec4 rows; feats_out: vec4 rows.
+// points: vec4 [point_capacity] (xyz; a point whose w is not 0 is skipped: the rolling map marks
+// those it would evict, ops/voxel_evict.h); coords_out: ivec4 rows; feats_out: vec4 rows.
 Status record_voxelize(vk::GraphBuilder& g, const VoxelizeParams& p, vk::View points, const VoxelTable& table,
                        const VoxelScratch& scratch, vk::View coords_out, vk::View feats_out, vk::View counts,
                        const VoxelCounters& c);

@@ -50,6 +50,8 @@ Expected<std::unique_ptr<Detector>> Detector::create(vk::Context& ctx, vk::Kerne
   d.scene_options.cap = cap;
   d.scene_options.explicit_points = opt.explicit_points;
   d.scene_options.dump = opt.dump;
+  d.scene_options.map_radius = opt.map_radius;
+  d.scene_options.full_recompute = opt.full_recompute;
   EP_RETURN_IF_ERROR(scene_options_from_model(model, &d.scene_options));
   d.kernels = &kernels;
   EP_RETURN_IF_ERROR(d.build(model).with_context("planning the detector"));

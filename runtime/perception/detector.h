@@ -54,6 +54,11 @@ struct DetectorOptions {
   // The head's pruning budget; 0 = the mode's value from the model file. Benchmarks emulating
   // the official continuous mode with a multi-view answer set the continuous budget here.
   uint32_t prune_budget = 0;
+  // Continuous: the rolling map's radius in metres around the camera (0: none; the oldest
+  // voxels still go when the set could not take another frame), see perception/voxel_set.h.
+  float map_radius = 0.f;
+  // Continuous: recompute every row each frame (the reference the incremental path equals).
+  bool full_recompute = false;
 };
 
 struct DetectionBox {
@@ -72,6 +77,10 @@ struct DetectionResult {
   uint32_t points = 0;              // points fed to the network this answer
   uint32_t voxels = 0;              // rows of the 1 cm voxel set
   std::array<uint32_t, 4> head_rows{};  // rows of each head level (strides 8..64) before nms_pre
+  // Rows of the sparse levels this answer (the backbone's sets at strides 2..64 and the head's
+  // levels) and how many of them were recomputed (the backbone's are kept while the voxel set
+  // does not change).
+  uint64_t rows_total = 0, rows_recomputed = 0;
 };
 
 class Detector {
@@ -97,6 +106,14 @@ class Detector {
   Expected<uint32_t> copy_voxel_points(std::span<float> out) const;
   // Writes the last answer's intermediate tensors (docs/dump-names.md) under `dir` (options.dump).
   Status write_dump(const std::string& dir) const;
+  // Tests (options.dump): the last answer's fused levels (coordinates [rows][3], features
+  // [rows][channels]), rows in device order.
+  struct FusedLevel {
+    std::vector<int32_t> coords;
+    std::vector<float> feats;
+    uint32_t channels = 0;
+  };
+  Expected<std::array<FusedLevel, 4>> debug_fused_levels() const;
 
   struct Impl;
 

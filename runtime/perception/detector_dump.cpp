@@ -59,4 +59,11 @@ Status Detector::write_dump(const std::string& dir) const {
   return Status::ok();
 }
 
+Expected<std::array<Detector::FusedLevel, 4>> Detector::debug_fused_levels() const {
+  EP_ASSIGN_OR_RETURN(auto levels, impl_->scene.debug_fused_levels());
+  std::array<FusedLevel, 4> out;
+  for (int l = 0; l < 4; ++l) out[l] = {std::move(levels[l].coords), std::move(levels[l].feats), levels[l].channels};
+  return out;
+}
+
 }  // namespace ep::perception

@@ -100,6 +100,7 @@ Status Detector::Impl::post_process() {
   }
   scene.add_latency("host_nms", ms_since(t0));
   scene.add_stage_timings();
+  scene.add_latency_total();
   scene.counters().voxel_overflow = scene.overflow() + counts_host[head->overflow_index()];
   answer.frame = scene.answer_frame();
   answer.has_timestamp = scene.answer_has_timestamp();
@@ -109,7 +110,11 @@ Status Detector::Impl::post_process() {
   answer.latency = scene.latency();
   answer.points = scene.points();
   answer.voxels = scene.voxels();
-  for (int l = 0; l < 4; ++l) answer.head_rows[l] = counts_host[head->outputs()[l].rows_index];
+  uint64_t head_rows = 0;
+  for (int l = 0; l < 4; ++l) head_rows += answer.head_rows[l] = counts_host[head->outputs()[l].rows_index];
+  const uint64_t backbone_rows = scene.backbone_rows();
+  answer.rows_total = backbone_rows + head_rows;
+  answer.rows_recomputed = (scene.backbone_recomputed() ? backbone_rows : 0) + head_rows;
   return Status::ok();
 }
 

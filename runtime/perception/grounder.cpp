@@ -69,6 +69,7 @@ struct Grounder::Impl {
   GrounderMemory memory;
   bool has_scene = false;
   uint32_t tokens_valid = 0;
+  uint64_t rows_total = 0, rows_recomputed = 0;
 
   Status build(const model::ModelFile& model);
   Status scene_updated();
@@ -196,8 +197,14 @@ Status Grounder::Impl::scene_updated() {
   }
   tokens_valid = index;
   has_scene = true;
+  uint64_t neck_rows = 0;
+  for (int l = 0; l < 4; ++l) neck_rows += cnt[neck->count_index(l)];
+  const uint64_t backbone_rows = scene.backbone_rows();
+  rows_total = backbone_rows + neck_rows;
+  rows_recomputed = (scene.backbone_recomputed() ? backbone_rows : 0) + neck_rows;
   scene.counters().voxel_overflow = scene.overflow() + cnt[neck->top_down().overflow_index()];
   scene.add_stage_timings();
+  scene.add_latency_total();
   return Status::ok();
 }
 
@@ -221,6 +228,8 @@ Expected<std::unique_ptr<Grounder>> Grounder::create(vk::Context& ctx, vk::Kerne
   d.scene_options.cap = cap.scene;
   d.scene_options.explicit_points = opt.explicit_points;
   d.scene_options.dump = opt.dump;
+  d.scene_options.map_radius = opt.map_radius;
+  d.scene_options.full_recompute = opt.full_recompute;
   EP_RETURN_IF_ERROR(scene_options_from_model(model, &d.scene_options));
   EP_ASSIGN_OR_RETURN(int64_t pad, hyper_int_or(model, "text.pad_token_id", 1));
   EP_ASSIGN_OR_RETURN(int64_t budget, hyper_int_or(model, "neck.pts_prune_threshold", 1000));
@@ -262,6 +271,8 @@ double Grounder::scene_timestamp() const { return impl_->scene.answer_timestamp(
 uint32_t Grounder::scene_points() const { return impl_->has_scene ? impl_->scene.points() : 0; }
 uint32_t Grounder::scene_voxels() const { return impl_->has_scene ? impl_->scene.voxels() : 0; }
 uint32_t Grounder::visual_tokens() const { return impl_->tokens_valid; }
+uint64_t Grounder::scene_rows_total() const { return impl_->rows_total; }
+uint64_t Grounder::scene_rows_recomputed() const { return impl_->rows_recomputed; }
 std::span<const StageTime> Grounder::scene_latency() const { return impl_->scene.latency(); }
 const DetectorCounters& Grounder::counters() const { return impl_->scene.counters(); }
 const vk::Footprint& Grounder::device_footprint() const { return impl_->graph->footprint(); }
@@ -367,6 +378,23 @@ Expected<Grounder::Debug> Grounder::debug_last_prompt() const {
   out.boxes.assign(d.boxes.begin(), d.boxes.end());
   out.source.assign(d.source.begin(), d.source.end());
   out.token_of_row.assign(d.token_of_row.begin(), d.token_of_row.end());
+  return out;
+}
+
+Expected<std::array<Grounder::SceneRows, 8>> Grounder::debug_scene_state() const {
+  const Impl& d = *impl_;
+  if (!d.has_scene) return Status(StatusCode::kFailedPrecondition, "no scene state yet");
+  EP_ASSIGN_OR_RETURN(auto levels, d.scene.debug_fused_levels());
+  std::array<SceneRows, 8> out;
+  for (int l = 0; l < 4; ++l) out[l] = {std::move(levels[l].coords), std::move(levels[l].feats), levels[l].channels};
+  const std::span<const uint32_t> cnt = d.scene.counts_host();
+  const uint32_t D = d.decoder->spec().dims;
+  for (int l = 0; l < 4; ++l) {
+    const uint32_t c = std::min(cnt[d.neck->count_index(l)], d.neck->capacity(l));
+    out[4 + l].channels = D;
+    EP_ASSIGN_OR_RETURN(out[4 + l].feats, download_rows(*d.graph, d.token_feats, c, D, d.neck->base(l)));
+    EP_ASSIGN_OR_RETURN(out[4 + l].coords, download_coords(*d.graph, d.token_coords, c, d.neck->base(l)));
+  }
   return out;
 }
 

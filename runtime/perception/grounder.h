@@ -52,6 +52,8 @@ struct GrounderOptions {
   bool fp16_weights = false;     // text encoder and decoder matmul weights as IEEE halves
   bool dump = false;             // keep the scene's intermediate tensors for write_dump()
   bool debug_decoder = false;    // keep every decoder layer's queries (tests)
+  float map_radius = 0.f;        // continuous: the rolling map's radius (perception/detector.h)
+  bool full_recompute = false;   // continuous: recompute every row each frame
 };
 
 struct GroundingBox {
@@ -99,6 +101,10 @@ class Grounder {
   uint32_t scene_points() const;
   uint32_t scene_voxels() const;
   uint32_t visual_tokens() const;
+  // Rows of the sparse levels of the scene state (the backbone's sets, the neck's levels) and
+  // how many of them its last update recomputed.
+  uint64_t scene_rows_total() const;
+  uint64_t scene_rows_recomputed() const;
   std::span<const StageTime> scene_latency() const;
 
   // Grounds one prompt (UTF-8) on the current scene state. kInvalidArgument for invalid
@@ -123,6 +129,14 @@ class Grounder {
     std::vector<int32_t> token_of_row;             // device row -> token index (-1: invalid row)
   };
   Expected<Debug> debug_last_prompt() const;
+  // Tests (options.dump): the scene state's fused levels and its visual tokens per neck level
+  // (coordinates [rows][3], features [rows][channels]), rows in device order.
+  struct SceneRows {
+    std::vector<int32_t> coords;
+    std::vector<float> feats;
+    uint32_t channels = 0;
+  };
+  Expected<std::array<SceneRows, 8>> debug_scene_state() const;  // fused levels 0..3, tokens 0..3
 
   struct Impl;
 

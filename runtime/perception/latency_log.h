@@ -1,5 +1,7 @@
-// Per-answer latency: named entries in milliseconds (host work timed on the host clock, then
-// the timed stages of the device segments), in a fixed array so that no frame allocates.
+// Per-answer latency: named entries in milliseconds (host work and device submissions timed on
+// the host clock, then the timed stages of the device segments inside them, then "total": the
+// sum of the host-clock entries, the answer's whole cost), in a fixed array so that no frame
+// allocates.
 #pragma once
 
 #include <array>
@@ -25,27 +27,39 @@ inline double ms_since(LatencyClock::time_point t0) {
 class LatencyLog {
  public:
   static constexpr size_t kCapacity = 32;  // entries beyond it are left out
-  void clear() { count_ = 0; }
-  void add(const char* name, double ms) {
-    if (count_ < entries_.size()) entries_[count_++] = {name, ms};
+  void clear() {
+    count_ = 0;
+    total_ = 0;
   }
+  // A part of the answer's cost on the host clock (host work, a device submission): summed
+  // into the total.
+  void add(const char* name, double ms) {
+    total_ += ms;
+    append(name, ms);
+  }
+  // "total": the sum of the add() entries so far.
+  void add_total() { append("total", total_); }
   // The device stages of `segment` that ran (other segments' timings are older runs).
   void add_stage_timings(const vk::Graph& graph, uint32_t segment) {
     for (const vk::StageTiming& t : graph.timings()) {
-      if (t.segment == segment && t.gpu_ms > 0) add(t.name.c_str(), t.gpu_ms);
+      if (t.segment == segment && t.gpu_ms > 0) append(t.name.c_str(), t.gpu_ms);
     }
   }
   // Every timed device stage of the graph that ran (an answer made of several segments).
   void add_all_stage_timings(const vk::Graph& graph) {
     for (const vk::StageTiming& t : graph.timings()) {
-      if (t.gpu_ms > 0) add(t.name.c_str(), t.gpu_ms);
+      if (t.gpu_ms > 0) append(t.name.c_str(), t.gpu_ms);
     }
   }
   std::span<const StageTime> entries() const { return {entries_.data(), count_}; }
 
  private:
+  void append(const char* name, double ms) {
+    if (count_ < entries_.size()) entries_[count_++] = {name, ms};
+  }
   std::array<StageTime, kCapacity> entries_{};
   size_t count_ = 0;
+  double total_ = 0;
 };
 
 }  // namespace ep::perception

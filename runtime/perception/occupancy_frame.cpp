@@ -77,6 +77,7 @@ Status OccupancyPredictor::Impl::run_answer(int64_t frame, const FrameInput* f, 
   }
   latency.add("host_output", ms_since(t1));
   latency.add_all_stage_timings(*graph);
+  latency.add_total();
   counters.voxel_overflow = counts_host[voxels.counters().overflow];
   answer.frame = frame;
   answer.has_timestamp = f && f->has_timestamp;

@@ -49,12 +49,15 @@ Status SceneEncoder::load(vk::GraphBuilder& g, nets::WeightStore& store, const n
   const uint32_t l0_capacity = continuous ? cap.voxels : std::min(cap.voxels, cap.scene_points);
   mspec.capacity = l0_capacity;
   mspec.level_capacity = nets::level_capacities(l0_capacity, opt_.voxel_size, cap.surface_m2);
+  mspec.persistent_outputs = continuous;
   EP_ASSIGN_OR_RETURN(nets::MinkResNet m, nets::MinkResNet::load(g, store, src, mspec, slots));
   mink_ = std::make_unique<nets::MinkResNet>(std::move(m));
 
   // --- input point set (1 cm voxels) --------------------------------------------------------
   const uint32_t per_answer_points = continuous ? cap.points_per_frame : cap.scene_points;
   voxels_.plan(g, slots, l0_capacity, per_answer_points);
+  if (continuous) voxels_.plan_eviction(g, slots);
+  const bool carry = continuous && !opt_.full_recompute;
   c_depth_chunks_ = slots.take();
   c_depth_valid_ = slots.take();
   c_zero_ = slots.take();
@@ -70,13 +73,19 @@ Status SceneEncoder::load(vk::GraphBuilder& g, nets::WeightStore& store, const n
     f.level.capacity = sp.capacity;
     f.level.rows_count = sp.count_index;
     c_old_rows_[l] = slots.take();
-    f.level.old_rows_count = continuous ? c_old_rows_[l] : c_zero_;
+    f.level.old_rows_count = carry ? c_old_rows_[l] : c_zero_;
     f.level.voxel_size = opt_.voxel_size;
     f.level.input_size = float(kInputSize);
     const uint32_t c4i = (f.level.channels + 3) / 4;
     f.sums = g.tensor("fusion sums", uint64_t(sp.capacity) * c4i * 16, vk::MemoryCategory::kState);
     f.views = g.tensor("fusion views", uint64_t(sp.capacity) * 4, vk::MemoryCategory::kState);
     for (uint32_t s = 0; s < N; ++s) f.slots.push_back(g.tensor("window slot", f.level.map_bytes(), vk::MemoryCategory::kState));
+    if (carry) {
+      f.carry.prev_coords = g.tensor("fusion previous coords", uint64_t(sp.capacity) * 16, vk::MemoryCategory::kState);
+      f.carry.scratch_state = g.tensor("fusion carried sums", uint64_t(sp.capacity) * c4i * 16, vk::MemoryCategory::kActivations);
+      f.carry.scratch_words = g.tensor("fusion carried views", uint64_t(sp.capacity) * 4, vk::MemoryCategory::kActivations);
+      f.carry.fresh = g.tensor("fusion fresh rows", uint64_t(sp.capacity) * 4, vk::MemoryCategory::kActivations);
+    }
     const uint32_t fused_channels = ((sp.channels + 3) / 4) * 4 + c4i * 4;
     f.fused = g.tensor("fused", uint64_t(sp.capacity) * fused_channels * 4, vk::MemoryCategory::kActivations);
     fused_levels_[l] = sp;
@@ -115,15 +124,27 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
     }
     return depth_.record(g, points, counts_, {c_depth_chunks_, c_depth_valid_, c_points});
   };
+  // Continuous, incremental: the sums follow the level's rows (carried by coordinate: eviction
+  // may reorder them), the view leaving the window is subtracted from the rows that had it, the
+  // new one stored and added, the fresh rows get every window view. Full recompute: the sums
+  // are rebuilt from every window view. Multi-view: every view was stored already.
   auto record_fusion = [&](const std::array<nets::FeatureMap, 4>* latest, bool evict) -> Status {
     g.begin_stage("fusion");
     for (int l = 0; l < 4; ++l) {
       FusionLevel& f = fusion_[l];
       const nets::SparseTensor& sp = mink_->outputs()[l];
-      if (evict) {
+      const bool carry = f.carry.fresh.valid();
+      if (carry) {
+        EP_RETURN_IF_ERROR(ops::record_row_carry(g, {f.level.channels, sp.capacity, sp.count_index, c_old_rows_[l]}, sp.coords,
+                                                 sp.table, f.sums, f.views, f.carry, counts_));
+      } else if (continuous) {
+        g.fill(f.sums, 0, g.tensor_bytes(f.sums), 0);
+        g.fill(f.views, 0, g.tensor_bytes(f.views), 0);
+      }
+      if (evict && carry) {
         for (uint32_t s = 0; s < N; ++s) {
           EP_RETURN_IF_ERROR(ops::record_view_fusion(g, f.level, true, s, sp.coords, f.slots[s], f.sums, f.views,
-                                                     view_params_, counts_));
+                                                     view_params_, counts_, f.carry.fresh));
         }
       }
       if (latest) {
@@ -133,7 +154,7 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
       }
       for (uint32_t s = 0; s < N; ++s) {
         EP_RETURN_IF_ERROR(ops::record_view_fusion(g, f.level, false, s, sp.coords, f.slots[s], f.sums, f.views,
-                                                   view_params_, counts_));
+                                                   view_params_, counts_, carry ? f.carry.fresh : vk::View{}));
       }
       EP_RETURN_IF_ERROR(ops::record_view_fusion_concat(g, f.level, ((sp.channels + 3) / 4) * 4, sp.feats, f.sums,
                                                         f.views, f.fused, counts_));
@@ -148,15 +169,20 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
     }
     return Status::ok();
   };
-  auto record_backbone_network = [&](const std::array<nets::FeatureMap, 4>* latest, bool evict, vk::View points,
-                                     uint32_t point_capacity) -> Status {
+  auto record_voxelize = [&](vk::View points, uint32_t point_capacity) -> Status {
     g.begin_stage("voxelize");
     if (point_capacity != voxels_.inserts()) return Status(StatusCode::kInternal, "scene: points beyond the voxel set's plan");
+    if (continuous) EP_RETURN_IF_ERROR(voxels_.record_evict(g, counts_));
+    if (continuous && opt_.map_radius > 0.f) EP_RETURN_IF_ERROR(voxels_.record_cull(g, points, counts_));
     ops::VoxelizeParams vp;
     vp.voxel_size = opt_.voxel_size;
-    EP_RETURN_IF_ERROR(voxels_.record_insert(g, vp, points, counts_));
+    return voxels_.record_insert(g, vp, points, counts_);
+  };
+  auto record_backbone = [&]() -> Status {
     g.begin_stage("backbone3d");
-    EP_RETURN_IF_ERROR(mink_->record(g, voxels_.rows(), counts_));
+    return mink_->record(g, voxels_.rows(), counts_);
+  };
+  auto record_fused_network = [&](const std::array<nets::FeatureMap, 4>* latest, bool evict) -> Status {
     EP_RETURN_IF_ERROR(record_fusion(latest, evict));
     EP_RETURN_IF_ERROR(network());
     return g.status();
@@ -166,15 +192,17 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
   seg_init_ = 0;
   voxels_.record_clear_table(g);
   if (continuous) {
+    // Three segments, run in order; the backbone's only when its input changed (push_frame):
+    // its outputs are kept from frame to frame.
     seg_frame_ = g.begin_segment("frame");
     EP_ASSIGN_OR_RETURN(auto latest, record_image());
     vk::View points = g.tensor("points", uint64_t(cap.points_per_frame) * 16, vk::MemoryCategory::kActivations);
     EP_RETURN_IF_ERROR(record_device_points(points));
-    EP_RETURN_IF_ERROR(record_backbone_network(&latest, true, points, cap.points_per_frame));
-    // The rows of this frame are the old rows of the next one.
-    for (int l = 0; l < 4; ++l) {
-      g.copy(counts_, uint64_t(mink_->outputs()[l].count_index) * 4, counts_, uint64_t(c_old_rows_[l]) * 4, 4);
-    }
+    EP_RETURN_IF_ERROR(record_voxelize(points, cap.points_per_frame));
+    seg_backbone_ = g.begin_segment("backbone");
+    EP_RETURN_IF_ERROR(record_backbone());
+    seg_scene_ = g.begin_segment("scene");
+    EP_RETURN_IF_ERROR(record_fused_network(&latest, true));
   } else {
     seg_view_ = g.begin_segment("view");
     EP_ASSIGN_OR_RETURN(auto latest, record_image());
@@ -197,7 +225,9 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
       g.fill(fusion_[l].sums, 0, g.tensor_bytes(fusion_[l].sums), 0);
       g.fill(fusion_[l].views, 0, g.tensor_bytes(fusion_[l].views), 0);
     }
-    EP_RETURN_IF_ERROR(record_backbone_network(nullptr, false, points, cap.scene_points));
+    EP_RETURN_IF_ERROR(record_voxelize(points, cap.scene_points));
+    EP_RETURN_IF_ERROR(record_backbone());
+    EP_RETURN_IF_ERROR(record_fused_network(nullptr, false));
   }
   return g.status();
 }
@@ -224,7 +254,16 @@ Status SceneEncoder::attach(vk::Graph& graph, HostArena& arena) {
 Status SceneEncoder::read_counts() { return graph_->read(counts_, counts_host_.data(), kCountWords * 4); }
 
 void SceneEncoder::add_stage_timings() {
-  latency_.add_stage_timings(*graph_, opt_.mode == DetectionMode::kContinuous ? seg_frame_ : seg_answer_);
+  if (opt_.mode != DetectionMode::kContinuous) return latency_.add_stage_timings(*graph_, seg_answer_);
+  latency_.add_stage_timings(*graph_, seg_frame_);
+  if (backbone_recomputed_) latency_.add_stage_timings(*graph_, seg_backbone_);
+  latency_.add_stage_timings(*graph_, seg_scene_);
+}
+
+uint64_t SceneEncoder::backbone_rows() const {
+  uint64_t n = 0;
+  for (uint32_t i : mink_->set_count_indices()) n += counts_host_[i];
+  return n;
 }
 
 Status SceneEncoder::prepare_frame(const FrameInput& f, PreparedFrame* p) const {
@@ -235,6 +274,8 @@ Status SceneEncoder::prepare_frame(const FrameInput& f, PreparedFrame* p) const 
   if (!proj) return proj.status().with_context("the camera's projection (intrinsics, axis alignment and pose)");
   p->projection = *proj;
   if (!opt_.explicit_points) EP_RETURN_IF_ERROR(depth_.encode(f, &p->depth));
+  const auto m = ops::world_from_camera(f.axis_align, f.cam2global);
+  p->camera = {float(m[3]), float(m[7]), float(m[11])};
   return Status::ok();
 }
 
@@ -258,6 +299,9 @@ Status SceneEncoder::stage_frame(const FrameInput& f, const PreparedFrame& p, Vi
   } else {
     EP_RETURN_IF_ERROR(depth_.write(*graph_, f, p.depth));
   }
+
+  // The rolling map's block: where the camera is.
+  if (continuous()) EP_RETURN_IF_ERROR(voxels_.write_evict_frame(*graph_, p.camera, opt_.map_radius));
 
   // The view in the window.
   const uint32_t N = opt_.cap.window_views;
@@ -283,9 +327,22 @@ Status SceneEncoder::push_frame(const FrameInput& f) {
   ++counters_.frames;
   const auto t1 = Clock::now();
   if (continuous) {
+    // The backbone is a function of the voxel set alone: it runs when the set changed (voxels
+    // new or evicted). Any change changes every row: the stem's instance norm takes its
+    // statistics over all stride-2 rows.
     EP_RETURN_IF_ERROR(graph_->run(seg_frame_));
+    EP_RETURN_IF_ERROR(read_counts());
+    backbone_recomputed_ = opt_.full_recompute || !backbone_valid_ || counts_host_[voxels_.counters().new_total] > 0 ||
+                           counts_host_[voxels_.evicted_index()] > 0;
+    if (backbone_recomputed_) {
+      EP_RETURN_IF_ERROR(graph_->run(seg_backbone_));
+      backbone_valid_ = true;
+      ++counters_.full_recomputes;
+    }
+    EP_RETURN_IF_ERROR(graph_->run(seg_scene_));
     add_latency("device", ms_since(t1));
     EP_RETURN_IF_ERROR(read_counts());
+    counters_.voxels_evicted = counts_host_[voxels_.evicted_total_index()];
     answer_frame_ = f.index;
     answer_has_timestamp_ = f.has_timestamp;
     answer_timestamp_ = f.timestamp;
@@ -394,6 +451,20 @@ Status SceneEncoder::write_dump(const std::string& dir) const {
     EP_RETURN_IF_ERROR(write_f32(p + "fused_level" + L + "_feats.npy", {n, fc}, fused));
   }
   return Status::ok();
+}
+
+Expected<std::array<SceneEncoder::LevelRows, 4>> SceneEncoder::debug_fused_levels() const {
+  if (!opt_.dump) return Status(StatusCode::kFailedPrecondition, "created without dumps");
+  std::array<LevelRows, 4> out;
+  for (int l = 0; l < 4; ++l) {
+    const FusionLevel& f = fusion_[l];
+    const nets::SparseTensor& sp = mink_->outputs()[l];
+    const uint32_t n = counts_host_[sp.count_index];
+    out[l].channels = ((sp.channels + 3) / 4) * 4 + f.level.channels;
+    EP_ASSIGN_OR_RETURN(out[l].coords, download_coords(*graph_, f.dump_coords, n));
+    EP_ASSIGN_OR_RETURN(out[l].feats, download_rows(*graph_, f.dump_fused, n, out[l].channels));
+  }
+  return out;
 }
 
 }  // namespace ep::perception

@@ -29,6 +29,7 @@
 #include "nets/resnet.h"
 #include "nets/tensor_source.h"
 #include "nets/weight_store.h"
+#include "ops/row_carry.h"
 #include "ops/view_fusion.h"
 #include "perception/depth_staging.h"
 #include "perception/frame_capacities.h"
@@ -53,6 +54,12 @@ struct SceneOptions {
   bool explicit_points = false;  // frames bring their points; depth is not unprojected
   bool dump = false;             // keep the intermediate tensors for write_dump()
   float voxel_size = 0.01f;
+  // Continuous: the rolling map keeps the voxels within this many metres of the camera (0: no
+  // distance rule); the oldest go first whenever the set could not take one more frame.
+  float map_radius = 0.f;
+  // Continuous: the window's image sums are rebuilt from every window view each frame instead
+  // of carried over and updated by the view that entered and the one that left.
+  bool full_recompute = false;
   std::array<float, 3> mean = {123.675f, 116.28f, 103.53f}, std = {58.395f, 57.12f, 57.375f};
 };
 
@@ -95,10 +102,16 @@ class SceneEncoder {
   uint32_t points() const { return counts_host_[voxels_.points_index()]; }
   uint32_t voxels() const { return counts_host_[voxels_.rows().count_index]; }
   uint32_t overflow() const { return counts_host_[voxels_.counters().overflow]; }
+  uint32_t evicted() const { return continuous() ? counts_host_[voxels_.evicted_index()] : 0; }  // this frame
+  // Rows of the backbone's sets (strides 2..64) this answer, and whether it recomputed them
+  // (continuous: only when the voxel set changed; multi-view: always).
+  uint64_t backbone_rows() const;
+  bool backbone_recomputed() const { return !continuous() || backbone_recomputed_; }
 
   // Per-answer latency entries (host input, device, then what the owner adds).
   void add_latency(const char* name, double ms) { latency_.add(name, ms); }
   void add_stage_timings();  // the timed stages of the segment that made the answer
+  void add_latency_total() { latency_.add_total(); }
   std::span<const StageTime> latency() const { return latency_.entries(); }
 
   FrameCounters& counters() { return counters_; }
@@ -110,11 +123,19 @@ class SceneEncoder {
 
   // The input voxels, sparse levels and fusion of the last answer (docs/dump-names.md).
   Status write_dump(const std::string& dir) const;
+  // Tests (options.dump): the fused levels of the last answer, rows in device order.
+  struct LevelRows {
+    std::vector<int32_t> coords;  // [rows][3]
+    std::vector<float> feats;     // [rows][channels]
+    uint32_t channels = 0;
+  };
+  Expected<std::array<LevelRows, 4>> debug_fused_levels() const;
 
  private:
   struct FusionLevel {
     ops::ViewFusionLevel level;
     vk::TensorId sums = vk::kNoTensor, views = vk::kNoTensor;
+    ops::RowCarryBuffers carry;  // continuous, incremental: the sums follow the level's rows
     std::vector<vk::TensorId> slots;  // one feature map per window slot
     vk::View fused;
     // dump copies
@@ -124,6 +145,7 @@ class SceneEncoder {
   struct PreparedFrame {
     std::array<float, 16> projection{};
     ops::DepthPointsParamBlock depth{};
+    std::array<float, 3> camera{};  // the camera centre in the aligned world
   };
   // Checks a frame and derives its parameters; writes nothing (a refusal changes no state).
   Status prepare_frame(const FrameInput& f, PreparedFrame* p) const;
@@ -143,7 +165,9 @@ class SceneEncoder {
   ViewWindow window_;  // views pushed: since the last answer (multiview) or ever (continuous)
 
   vk::Graph* graph_ = nullptr;
-  uint32_t seg_init_ = 0, seg_frame_ = 0, seg_view_ = 0, seg_answer_ = 0;
+  uint32_t seg_init_ = 0, seg_frame_ = 0, seg_backbone_ = 0, seg_scene_ = 0, seg_view_ = 0, seg_answer_ = 0;
+  bool backbone_valid_ = false;       // continuous: the backbone's kept outputs are of the current set
+  bool backbone_recomputed_ = false;  // continuous: the last frame ran the backbone
   vk::TensorId points_in_ = vk::kNoTensor, frame_words_ = vk::kNoTensor;
   vk::TensorId view_params_ = vk::kNoTensor, counts_ = vk::kNoTensor;
   uint32_t c_depth_chunks_ = 0, c_depth_valid_ = 0, c_zero_ = 0;

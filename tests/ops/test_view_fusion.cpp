@@ -4,11 +4,15 @@
 // several wrap-arounds, written to the image channels of a dense volume (MODE 3).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <cstring>
 #include <vector>
 
 #include "ops/conv2d.h"
+#include "ops/row_carry.h"
+#include "ops/voxel_hash.h"
 #include "ops/view_fusion.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
@@ -187,6 +191,126 @@ TEST_F(GridFusion, BorderBandViewIsSummedButNotCounted) {
   view_fusion_reference_points(l, {{0.f, 0.f, 1.f}}, refs, &want, &want_n);
   EXPECT_EQ(want_n[0], 1u);
   EXPECT_EQ(want[0], got[0]);
+}
+
+}  // namespace
+}  // namespace ep::ops
+
+namespace ep::ops {
+namespace {
+
+// Sparse rows whose set changes every frame (rows dropped, reordered, added) with the window's
+// state carried over by coordinate (ops/row_carry.h) and the fresh rows flagged: after every
+// frame each row's fused image features equal the batch reference over the window's views.
+class SparseFusion : public test::VkTest {};
+
+TEST_F(SparseFusion, CarriedRowsWithFreshFlagsEqualBatchOverTheWindow) {
+  constexpr uint32_t C = 8, H = 13, W = 11, slots = 3, frames = 9, capacity = 600, sparse_c = 4;
+  constexpr uint32_t kRows = 0, kPrev = 1, kOverflow = 2;
+  ViewFusionLevel l;
+  l.channels = C;
+  l.map_h = H;
+  l.map_w = W;
+  l.capacity = capacity;
+  l.rows_count = kRows;
+  l.old_rows_count = kPrev;  // unused with fresh flags
+  l.voxel_size = 0.1f;
+  vk::GraphBuilder g(test::device(), test::kernels());
+  std::vector<uint32_t> zeros = {0, 0, 0};
+  auto tc = g.tensor("counts", 12, vk::MemoryCategory::kState, zeros.data());
+  auto coords_in = g.tensor("coords in", uint64_t(capacity) * 16, vk::MemoryCategory::kStaging);
+  auto count_in = g.tensor("count in", 4, vk::MemoryCategory::kStaging);
+  auto coords = g.tensor("coords", uint64_t(capacity) * 16, vk::MemoryCategory::kState);
+  std::vector<float> zero_sparse(size_t(capacity) * sparse_c, 0.f);
+  auto sparse = g.tensor("sparse", zero_sparse.size() * 4, vk::MemoryCategory::kWeights, zero_sparse.data());
+  auto latest = g.tensor("latest map", l.map_bytes(), vk::MemoryCategory::kStaging);
+  auto params = g.tensor("params", view_params_bytes(slots), vk::MemoryCategory::kStaging);
+  std::vector<float> zero_sums(size_t(capacity) * c4(C) * 4, 0.f);
+  auto sums = g.tensor("sums", zero_sums.size() * 4, vk::MemoryCategory::kState, zero_sums.data());
+  std::vector<uint32_t> zero_views(capacity, 0);
+  auto views = g.tensor("views", uint64_t(capacity) * 4, vk::MemoryCategory::kState, zero_views.data());
+  std::vector<vk::TensorId> slot_maps;
+  for (uint32_t s = 0; s < slots; ++s) slot_maps.push_back(g.tensor("slot", l.map_bytes(), vk::MemoryCategory::kState));
+  VoxelTable t;
+  t.slots = voxel_table_slots(capacity, capacity);
+  t.keys = g.tensor("keys", VoxelTable::key_bytes(t.slots), vk::MemoryCategory::kActivations);
+  t.vals = g.tensor("vals", VoxelTable::word_bytes(t.slots), vk::MemoryCategory::kActivations);
+  t.rows = g.tensor("rows", VoxelTable::word_bytes(t.slots), vk::MemoryCategory::kActivations);
+  RowCarryBuffers b;
+  b.prev_coords = g.tensor("previous coords", uint64_t(capacity) * 16, vk::MemoryCategory::kState);
+  b.scratch_state = g.tensor("scratch sums", zero_sums.size() * 4, vk::MemoryCategory::kActivations);
+  b.scratch_words = g.tensor("scratch views", uint64_t(capacity) * 4, vk::MemoryCategory::kActivations);
+  b.fresh = g.tensor("fresh", uint64_t(capacity) * 4, vk::MemoryCategory::kActivations);
+  GuardedBuffer fused(g, "fused", size_t(capacity) * (sparse_c + C));
+  g.copy(coords_in, 0, coords, 0, uint64_t(capacity) * 16);
+  g.copy(count_in, 0, tc, kRows * 4, 4);
+  ASSERT_TRUE(record_index_rows(g, coords, capacity, t, tc, kRows, kOverflow).is_ok());
+  ASSERT_TRUE(record_row_carry(g, {C, capacity, kRows, kPrev}, coords, t, sums, views, b, tc).is_ok());
+  for (uint32_t s = 0; s < slots; ++s) {
+    ASSERT_TRUE(record_view_fusion(g, l, true, s, coords, slot_maps[s], sums, views, params, tc, b.fresh).is_ok());
+  }
+  for (uint32_t s = 0; s < slots; ++s) ASSERT_TRUE(record_window_store(g, l.map_bytes(), s, latest, slot_maps[s], params).is_ok());
+  for (uint32_t s = 0; s < slots; ++s) {
+    ASSERT_TRUE(record_view_fusion(g, l, false, s, coords, slot_maps[s], sums, views, params, tc, b.fresh).is_ok());
+  }
+  ASSERT_TRUE(record_view_fusion_concat(g, l, sparse_c, sparse, sums, views, fused.view(), tc).is_ok());
+  auto graph = g.build();
+  ASSERT_TRUE(graph.has_value()) << graph.status().message();
+
+  std::mt19937 rng(11);
+  std::vector<ViewSlotParams> cams, entries(slots + 1);
+  std::vector<std::vector<float>> maps;
+  std::vector<uint32_t> words(view_params_bytes(slots) / 4);
+  std::vector<Coord> rows;
+  int next = 0;
+  for (uint32_t f = 0; f < frames; ++f) {
+    cams.push_back(camera(-0.3f + 0.1f * f, -0.2f * float(f % 3), 0.2f, 300.f + 40.f * float(f % 2), 0.25f * float(f) - 0.9f));
+    auto m = test::random_floats(size_t(C) * H * W, 200 + f);
+    std::vector<float> m4(size_t(c4(C)) * H * W * 4);
+    nchw_to_c4(1, C, H, W, m.data(), m4.data());
+    maps.push_back(std::move(m4));
+    // Rows: drop some, shuffle on odd frames, append new ones (a lattice in front of the cameras).
+    std::vector<Coord> kept;
+    for (const Coord& c : rows)
+      if (f % 2 == 0 || rng() % 4 != 0) kept.push_back(c);
+    if (f % 2 == 1) std::shuffle(kept.begin(), kept.end(), rng);
+    for (uint32_t i = 0; i < 60 && kept.size() < capacity; ++i, ++next) {
+      kept.push_back({next % 17 - 8, 5 + next / 17 % 12, next / 204 - 3});
+    }
+    rows = kept;
+    const uint32_t n = uint32_t(rows.size());
+    std::vector<int32_t> c4rows(size_t(n) * 4, 0);
+    for (uint32_t r = 0; r < n; ++r)
+      for (int a = 0; a < 3; ++a) c4rows[r * 4 + a] = rows[r][a];
+    ASSERT_TRUE((*graph)->write(coords_in, c4rows.data(), c4rows.size() * 4).is_ok());
+    ASSERT_TRUE((*graph)->write(count_in, &n, 4).is_ok());
+    const uint32_t slot = f % slots;
+    const uint32_t evict = f >= slots ? slot : kNoSlot;
+    if (evict != kNoSlot) entries[slots] = entries[evict];
+    entries[slot] = cams[f];
+    write_view_params_header(words, slot, evict, evict != kNoSlot ? slots : kNoSlot);
+    for (uint32_t s = 0; s <= slots; ++s) write_view_params_slot(words, s, entries[s]);
+    ASSERT_TRUE((*graph)->write(params, words.data(), words.size() * 4).is_ok());
+    ASSERT_TRUE((*graph)->write(latest, maps[f].data(), l.map_bytes()).is_ok());
+    ASSERT_TRUE((*graph)->run(0).is_ok());
+
+    std::vector<ViewReference> window;
+    for (uint32_t v = f + 1 >= slots ? f + 1 - slots : 0; v <= f; ++v) window.push_back({maps[v].data(), cams[v]});
+    std::vector<float> want;
+    std::vector<uint32_t> want_counts;
+    view_fusion_reference(l, rows, window, &want, &want_counts);
+    std::vector<float> out = fused.read(**graph), got(size_t(n) * C);
+    for (uint32_t r = 0; r < n; ++r)
+      for (uint32_t ch = 0; ch < C; ++ch) got[size_t(r) * C + ch] = out[size_t(r) * (sparse_c + C) + sparse_c + ch];
+    std::vector<uint32_t> got_counts(n);
+    ASSERT_TRUE((*graph)->download(views, got_counts.data(), uint64_t(n) * 4).is_ok());
+    EXPECT_EQ(got_counts, want_counts) << "frame " << f;
+    EXPECT_PARITY(got, want, 1e-12, 2e-6) << "frame " << f;
+    EXPECT_TRUE(fused.guards_intact(**graph));
+    uint32_t seen = 0;
+    for (uint32_t r = 0; r < n; ++r) seen += want_counts[r] > 0;
+    EXPECT_GT(seen, n / 8) << "frame " << f << ": the views should see part of the rows";
+  }
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 // The continuous detector over many frames at tiny widths (the tiny random model of the model
 // tests' fixture, the generated synthetic: room at 160x120, 2000 points per frame):
 //   - after the first frame, pushing 200+ frames makes no heap allocation on project threads
-//     and creates no Vulkan object or memory (the window wraps, the voxel set fills up);
+//     and creates no Vulkan object or memory (the window wraps, the rolling map evicts by radius
+//     and for room, so nothing overflows);
 //   - a frame with a non-finite pose, a non-rigid pose, an image larger than planned or a
 //     timestamp going back is refused with a status and changes nothing: the next valid frame's
 //     answer equals that of a run that never saw the bad frames;
@@ -87,9 +88,10 @@ class DetectorFrames : public test::VkTest {
     return cap;
   }
 
-  std::unique_ptr<Detector> make(uint32_t window) {
+  std::unique_ptr<Detector> make(uint32_t window, float map_radius = 0.f) {
     perception::DetectorOptions opt;
     opt.prune_budget = 2000;  // the head's generated levels stay small at tiny widths (CI time)
+    opt.map_radius = map_radius;
     auto d = Detector::create(test::device(), test::kernels(), *model_, perception::DetectionMode::kContinuous,
                               capacities(window), opt);
     EXPECT_TRUE(d.has_value()) << d.status().message();
@@ -118,7 +120,7 @@ TEST_F(DetectorFrames, TwoHundredFramesAfterTheFirstAllocateNothing) {
   constexpr uint32_t kFrames = 210;
   Frames frames(kFrames + 1);
   ASSERT_TRUE(frames.open().is_ok());
-  auto det = make(/*window=*/8);  // small: the window wraps and evicts many times
+  auto det = make(/*window=*/8, /*map_radius=*/2.5f);  // the window wraps and evicts many times
   ASSERT_TRUE(det);
   auto first = frames.next();
   ASSERT_TRUE(first.has_value()) << first.status().message();
@@ -156,10 +158,12 @@ TEST_F(DetectorFrames, TwoHundredFramesAfterTheFirstAllocateNothing) {
   EXPECT_EQ(vk_after.allocations, vk_before.allocations);
   EXPECT_EQ(vk_after.refused, vk_before.refused);
   EXPECT_EQ(det->counters().refused_frames, 0u);
-  // The room outgrows the voxel capacity within these frames: overflow is counted, the set stays full.
+  // The room outgrows the voxel capacity within these frames: the rolling map evicts (the
+  // voxels beyond 2.5 m of the camera, the oldest when the set could not take another frame).
   EXPECT_GT(voxels, 1000u);
   EXPECT_LE(voxels, capacities(8).voxels);
-  if (det->counters().voxel_overflow) { EXPECT_EQ(voxels, capacities(8).voxels); }
+  EXPECT_GT(det->counters().voxels_evicted, 0u);
+  EXPECT_EQ(det->counters().voxel_overflow, 0u);
   EXPECT_GT(boxes, 0u) << "the random tiny model gives boxes on most frames";
   std::printf("%u frames: driver allocations per frame %.1f (reported, not asserted); RSS %.1f -> %.1f MiB; %u voxels\n",
               kFrames, double(heap.driver + heap.codec) / kFrames, rss_before / 1048576.0, rss_after / 1048576.0, voxels);

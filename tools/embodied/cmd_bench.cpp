@@ -34,6 +34,7 @@
 #include "core/process_memory.h"
 #include "io/json_writer.h"
 #include "model/model_file.h"
+#include "perception/answer_compare.h"
 #include "perception/detector.h"
 #include "recorded/manifest_writer.h"
 #include "source_factory.h"
@@ -67,6 +68,9 @@ struct BenchOptions {
   std::vector<uint32_t> recompute_at;  // frame counts at which to emulate recompute-everything
   bool json = false;
   bool reference = false;
+  float map_radius = 0.f;        // continuous: the rolling map's radius (m)
+  bool full_recompute = false;   // continuous: recompute every row each frame
+  bool against_full_recompute = false;  // continuous: a second detector with --full-recompute on the same frames
 };
 
 void usage() {
@@ -74,7 +78,8 @@ void usage() {
                "usage: embodied bench [--model FILE] [--source SOURCE] [--frames N] [--json] [--reference]\n"
                "                      [--checkpoint X.pth] [--mode continuous|multiview] [--window N] [--points N]\n"
                "                      [--voxels N] [--cache-dir DIR] [--reference-threads N] [--per-frame FILE.jsonl]\n"
-               "                      [--recompute-at K1,K2,...] [--prune-budget N]\n"
+               "                      [--recompute-at K1,K2,...] [--prune-budget N] [--map-radius R]\n"
+               "                      [--full-recompute | --against-full-recompute]\n"
                "  Runs the loop without output writers: latency per stage (median, p95), host RSS (peak, steady),\n"
                "  device bytes per category, binary size, allocations after start-up, driver allocations per frame.\n"
                "  Without --model, a seeded random tiny detection model is generated into the cache directory\n"
@@ -85,7 +90,10 @@ void usage() {
                "  --recompute-at: after the loop, emulate the official recompute-everything continuous mode at\n"
                "  these frame counts (a multi-view answer over frames 0..k-1: every image re-encoded, all points,\n"
                "  the continuous pruning budget) and report its cost beside ours at frame k.\n"
-               "  --prune-budget: the head's pruning budget instead of the model's (soak runs at tiny widths).\n"
+               "  --prune-budget: the head's pruning budget instead of the model's (soak runs at tiny widths).\n"               "  --map-radius R: continuous, the rolling map keeps the voxels within R metres of the camera.\n"
+               "  --full-recompute: continuous, every row recomputed each frame. --against-full-recompute: a\n"
+               "  second detector recomputing every row runs on the same frames, each frame pushed to both in\n"
+               "  turn: both latencies per frame, their ratio, and whether the answers agree.\n"
                "  --json: one JSON object on stdout.\n");
 }
 
@@ -113,6 +121,10 @@ Status parse(int argc, char** argv, BenchOptions* o, bool* help) {
       o->reference = true;
       continue;
     }
+    if (!std::strcmp(a, "--full-recompute") || !std::strcmp(a, "--against-full-recompute")) {
+      (a[2] == 'f' ? o->full_recompute : o->against_full_recompute) = true;
+      continue;
+    }
     if (i + 1 >= argc) return Status::error(StatusCode::kInvalidArgument, "%s needs a value", a);
     const char* v = argv[++i];
     if (!std::strcmp(a, "--model")) o->model = v;
@@ -121,6 +133,13 @@ Status parse(int argc, char** argv, BenchOptions* o, bool* help) {
     else if (!std::strcmp(a, "--cache-dir")) o->cache_dir = v;
     else if (!std::strcmp(a, "--mode")) o->mode = v;
     else if (!std::strcmp(a, "--per-frame")) o->per_frame = v;
+    else if (!std::strcmp(a, "--map-radius")) {
+      char* end = nullptr;
+      o->map_radius = std::strtof(v, &end);
+      if (!*v || *end || !(o->map_radius >= 0.f) || !std::isfinite(o->map_radius)) {
+        return Status::error(StatusCode::kInvalidArgument, "--map-radius: '%s' is not a distance in metres", v);
+      }
+    }
     else if (!std::strcmp(a, "--recompute-at")) {
       for (const char* p = v; *p;) {
         char* end = nullptr;
@@ -145,6 +164,12 @@ Status parse(int argc, char** argv, BenchOptions* o, bool* help) {
     } else {
       return Status::error(StatusCode::kInvalidArgument, "unknown option '%s'", a);
     }
+  }
+  if (o->full_recompute && o->against_full_recompute) {
+    return Status(StatusCode::kInvalidArgument, "--full-recompute and --against-full-recompute: give one");
+  }
+  if (o->mode == "multiview" && (o->full_recompute || o->against_full_recompute || o->map_radius > 0.f)) {
+    return Status(StatusCode::kInvalidArgument, "--map-radius and --full-recompute are for --mode continuous");
   }
   if (o->mode != "continuous" && o->mode != "multiview") {
     return Status::error(StatusCode::kInvalidArgument, "--mode must be continuous or multiview, not '%s'", o->mode.c_str());
@@ -258,6 +283,9 @@ struct FrameRow {
   uint32_t points = 0, voxels = 0, boxes = 0;
   std::array<uint32_t, 4> head_rows{};
   uint64_t rss_bytes = 0;  // after this frame
+  uint64_t rows_recomputed = 0, rows_total = 0, voxels_evicted = 0;
+  double full_ms = -1;     // --against-full-recompute: the full recompute's push of this frame
+  bool same_answer = true;  // --against-full-recompute: the same boxes (label, box, score within 1e-4)
 };
 
 struct Summary {
@@ -347,6 +375,13 @@ Status write_per_frame(const std::string& path, const std::vector<FrameRow>& row
     j.begin_array();
     for (uint32_t n : row.head_rows) j.unsigned_integer(n);
     j.end_array();
+    j.key("rows_recomputed"), j.unsigned_integer(row.rows_recomputed);
+    j.key("rows_total"), j.unsigned_integer(row.rows_total);
+    j.key("voxels_evicted"), j.unsigned_integer(row.voxels_evicted);
+    if (row.full_ms >= 0) {
+      j.key("full_recompute_total_ms"), j.number(row.full_ms);
+      j.key("same_answer"), j.raw(row.same_answer ? "true" : "false");
+    }
     j.key("latency_ms");
     j.begin_object();
     for (size_t i = 0; i < names.size() && i < StageSamples::kMaxStages; ++i) {
@@ -493,12 +528,25 @@ int cmd_bench(int argc, char** argv) {
   perception::DetectorOptions dopt;
   dopt.explicit_points = info.max_points > 0;
   dopt.prune_budget = o.prune_budget;
+  dopt.map_radius = o.map_radius;
+  dopt.full_recompute = o.full_recompute;
+  const auto dmode = multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
   const auto t_create = Clock::now();
-  auto det = perception::Detector::create(**ctx, **kernels, *model,
-                                          multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous,
-                                          cap, dopt);
+  auto det = perception::Detector::create(**ctx, **kernels, *model, dmode, cap, dopt);
   if (!det) return fail("detector", det.status());
   const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
+  // --against-full-recompute: the same detector recomputing every row, on the same frames.
+  std::unique_ptr<perception::Detector> full;
+  if (o.against_full_recompute) {
+    perception::DetectorOptions fopt = dopt;
+    fopt.full_recompute = true;
+    auto f = perception::Detector::create(**ctx, **kernels, *model, dmode, cap, fopt);
+    if (!f) return fail("full-recompute detector", f.status());
+    full = std::move(f).value();
+  }
+  std::vector<double> full_totals;
+  full_totals.reserve(o.frames);
+  uint64_t answers_differ = 0;
   auto queue = drivers::FrameQueue::create(4, info.capacities(), drivers::QueuePolicy::kWait);
   if (!queue) return fail("queue", queue.status());
   drivers::CaptureOptions copt;
@@ -537,6 +585,16 @@ int cmd_bench(int argc, char** argv) {
     const auto t0 = Clock::now();
     Status s = (*det)->push_frame(to_frame_input(*f));
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    double full_ms = -1;
+    bool same = true;
+    if (full && s.is_ok()) {
+      const auto t1 = Clock::now();
+      s = full->push_frame(to_frame_input(*f));
+      full_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
+      same = perception::compare_detections((*det)->answer(), full->answer()).same;
+      answers_differ += same ? 0 : 1;
+      if (frames > 0) full_totals.push_back(full_ms);
+    }
     (*queue)->end_read();
     if (!s.is_ok()) {
       if (s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kCapacityExceeded) {
@@ -555,9 +613,15 @@ int cmd_bench(int argc, char** argv) {
       row->voxels = a.voxels;
       row->boxes = static_cast<uint32_t>(a.boxes.size());
       row->head_rows = a.head_rows;
+      row->rows_recomputed = a.rows_recomputed;
+      row->rows_total = a.rows_total;
+      row->voxels_evicted = (*det)->counters().voxels_evicted;
+      row->full_ms = full_ms;
+      row->same_answer = same;
     }
     for (const perception::StageTime& t : (*det)->answer().latency) {
       if (multiview) break;
+      if (!std::strcmp(t.name, "total")) continue;  // the loop's own total below includes it
       // Pipelines compile at their first dispatch: the first frame stays out of the statistics.
       const size_t i = frames == 0 ? stages.index(t.name) : stages.add(t.name, t.ms);
       if (row && i < StageSamples::kMaxStages) row->stage_ms[i] = t.ms, row->has_stage[i] = true;
@@ -578,7 +642,9 @@ int cmd_bench(int argc, char** argv) {
     loop_status = (*det)->finish();
     totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     if (loop_status.is_ok()) {
-      for (const perception::StageTime& t : (*det)->answer().latency) stages.add(t.name, t.ms);
+      for (const perception::StageTime& t : (*det)->answer().latency) {
+        if (std::strcmp(t.name, "total")) stages.add(t.name, t.ms);
+      }
     }
   }
   const alloc::Counts heap = alloc::difference(alloc::snapshot(), heap_before);
@@ -603,6 +669,10 @@ int cmd_bench(int argc, char** argv) {
   const size_t last_boxes = (*det)->answer().boxes.size();
   const uint32_t last_voxels = (*det)->answer().voxels;
   const uint64_t voxel_overflow = (*det)->counters().voxel_overflow;
+  const uint64_t voxels_evicted = (*det)->counters().voxels_evicted;
+  const uint64_t full_recomputes = (*det)->counters().full_recomputes;
+  const Summary full_summary = summarise(full_totals);
+  const Summary ours_summary = summarise(totals);
   const uint64_t vk_created = (vk_after.objects - vk_before.objects) + (vk_after.allocations - vk_before.allocations) +
                               (vk_after.refused - vk_before.refused);
   const double driver_per_frame = double(heap.driver + heap.codec) / double(frames);
@@ -615,6 +685,7 @@ int cmd_bench(int argc, char** argv) {
     if (Status s = write_per_frame(o.per_frame, rows, row_count, stage_names); !s.is_ok()) return fail("--per-frame", s);
   }
   det->reset();
+  full.reset();
 
   // --- the official recompute-everything continuous mode, emulated -----------------------------
   std::vector<RecomputeRow> recompute;
@@ -695,6 +766,17 @@ int cmd_bench(int argc, char** argv) {
     j.key("boxes_last_answer"), j.unsigned_integer(last_boxes);
     j.key("voxels"), j.unsigned_integer(last_voxels);
     j.key("voxel_overflow"), j.unsigned_integer(voxel_overflow);
+    j.key("voxels_evicted"), j.unsigned_integer(voxels_evicted);
+    j.key("full_recomputes"), j.unsigned_integer(full_recomputes);
+    if (o.against_full_recompute) {
+      j.key("against_full_recompute");
+      j.begin_object();
+      j.key("total_median_ms"), j.number(full_summary.median);
+      j.key("total_p95_ms"), j.number(full_summary.p95);
+      j.key("ratio_of_medians"), j.number(full_summary.median > 0 ? ours_summary.median / full_summary.median : 0.0);
+      j.key("answers_differ"), j.unsigned_integer(answers_differ);
+      j.end_object();
+    }
     j.key("wall_s"), j.number(loop_s);
     if (!recompute.empty()) {
       j.key("recompute_everything");
@@ -782,6 +864,14 @@ int cmd_bench(int argc, char** argv) {
                   r.total_ms > 0 ? r.ours_ms / r.total_ms : 0.0);
     }
   }
+  if (o.against_full_recompute) {
+    std::printf("\nagainst the full recompute on the same frames: total median %.2f ms (ours %.2f), p95 %.2f; ratio of "
+                "medians %.3f; answers differing: %" PRIu64 "\n",
+                full_summary.median, ours_summary.median, full_summary.p95,
+                full_summary.median > 0 ? ours_summary.median / full_summary.median : 0.0, answers_differ);
+  }
+  std::printf("rolling map: %" PRIu64 " voxels evicted; %" PRIu64 " full recomputes; voxel overflow %" PRIu64 "\n",
+              voxels_evicted, full_recomputes, voxel_overflow);
   std::printf("\nhost RSS: peak %.1f MiB, steady %.1f MiB (after the first frame %.1f MiB); host arena %.1f MiB\n",
               mem.peak_rss_bytes / 1048576.0, steady / 1048576.0, after_first / 1048576.0, host_arena / 1048576.0);
   std::printf("device bytes:");

@@ -70,7 +70,11 @@ class AnswerWriter {
     const perception::DetectorCounters& c = det.counters();
     const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
                                               {"points", a.points},
-                                              {"voxels", a.voxels}};
+                                              {"voxels", a.voxels},
+                                              {"rows_recomputed", a.rows_recomputed},
+                                              {"rows_total", a.rows_total},
+                                              {"voxels_evicted", c.voxels_evicted},
+                                              {"full_recomputes", c.full_recomputes}};
     perception::DetectionAnswer j;
     j.frame = a.frame;
     if (a.has_timestamp) j.timestamp = a.timestamp;
@@ -197,7 +201,11 @@ class GroundTask : public Task {
     const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
                                               {"points", gr_->scene_points()},
                                               {"voxels", gr_->scene_voxels()},
-                                              {"visual_tokens", gr_->visual_tokens()}};
+                                              {"visual_tokens", gr_->visual_tokens()},
+                                              {"rows_recomputed", gr_->scene_rows_recomputed()},
+                                              {"rows_total", gr_->scene_rows_total()},
+                                              {"voxels_evicted", c.voxels_evicted},
+                                              {"full_recomputes", c.full_recomputes}};
     perception::DetectionAnswer j;
     j.frame = gr_->scene_frame();
     if (gr_->scene_has_timestamp()) j.timestamp = gr_->scene_timestamp();
@@ -317,6 +325,8 @@ int cmd_run(int argc, char** argv) {
     gopt.explicit_points = info.max_points > 0;
     gopt.fp16_weights = o.fp16_weights;
     gopt.dump = !o.dump.empty();
+    gopt.map_radius = o.map_radius;
+    gopt.full_recompute = o.full_recompute;
     auto gr = perception::Grounder::create(**ctx, **kernels, *model, dmode, gcap, gopt);
     if (!gr) return fail("grounder", gr.status());
     auto t = std::make_unique<GroundTask>(std::move(gr).value(), o.prompts, o.top_k);
@@ -328,6 +338,8 @@ int cmd_run(int argc, char** argv) {
     dopt.keep_pitch_roll = o.keep_pitch_roll;
     dopt.max_output_boxes = o.max_boxes;
     dopt.dump = !o.dump.empty();
+    dopt.map_radius = o.map_radius;
+    dopt.full_recompute = o.full_recompute;
     auto det = perception::Detector::create(**ctx, **kernels, *model, dmode, cap, dopt);
     if (!det) return fail("detector", det.status());
     auto t = std::make_unique<DetectTask>(std::move(det).value());

@@ -194,7 +194,7 @@ void occupancy_settings(const RunOptions& o, perception::OccupancyMode* mode, pe
   if (o.voxels) cap->voxels = o.voxels;
   else if (multiview) cap->voxels = cap->scene_points;
   opt->fp16_weights = o.fp16_weights;
-  opt->recompute_image_volume = o.recompute_volume;
+  opt->recompute_image_volume = o.recompute_volume || o.full_recompute;
   opt->dump = !o.dump.empty();
 }
 

@@ -1,5 +1,6 @@
 #include "tools/embodied/run_options.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -23,9 +24,11 @@ void print_run_usage(const char* command) {
                "                    [--out FILE.jsonl|-] [--dump DIR] [--max-frames N] [--every K]\n"
                "                    [--poses POSES] [--axis-align source|identity|FILE|16 numbers] [--up +z|-y|x,y,z]\n"
                "                    [--window N] [--voxels N] [--max-boxes N] [--keep-pitch-roll] [--quiet]\n"
+               "                    [--map-radius R] [--full-recompute] (continuous: the rolling map's radius in metres;\n"
+               "                     every row recomputed each frame)\n"
                "                    [--overlay DIR] [--ply DIR] (detect: boxes over the image, voxel points and boxes)\n"
                "  SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
-               "          openni2:[URI], libcamera:ID, synthetic:[?frames=N] (default synthetic:)\n"
+               "          openni2:[URI], libcamera:ID, synthetic:[?frames=N[&rooms=K]] (default synthetic:)\n"
                "  ground: --prompt TEXT [--prompt TEXT ...] [--top-k K] [--fp16-weights]\n"
                "  occupancy: [--fp16-weights] [--png DIR] [--ply DIR] [--recompute-volume] [--plan]\n"
                "             (--plan prints the memory plan without allocating; --model may then be\n"
@@ -59,6 +62,8 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       o->recompute_volume = true;
     } else if (!std::strcmp(a, "--plan")) {
       o->plan = true;
+    } else if (!std::strcmp(a, "--full-recompute")) {
+      o->full_recompute = true;
     } else {
       const char* v = value(a);
       EP_RETURN_IF_ERROR(need(v, a));
@@ -75,6 +80,14 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       else if (!std::strcmp(a, "--up")) o->up = v;
       else if (!std::strcmp(a, "--prompt")) o->prompts.push_back(v);
       else if (!std::strcmp(a, "--png")) o->png = v;
+      else if (!std::strcmp(a, "--map-radius")) {
+        char* end = nullptr;
+        const float r = std::strtof(v, &end);
+        if (!*v || *end || !(r >= 0.f) || !std::isfinite(r)) {
+          return Status::error(StatusCode::kInvalidArgument, "--map-radius: '%s' is not a distance in metres", v);
+        }
+        o->map_radius = r;
+      }
       else if (!std::strcmp(a, "--max-frames")) {
         uint32_t n;
         if (!parse_u32(v, &n)) return Status::error(StatusCode::kInvalidArgument, "--max-frames: '%s' is not a count", v);
@@ -100,6 +113,13 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
   }
   if (o->task != "occupancy" && (o->recompute_volume || o->plan || !o->png.empty())) {
     return Status(StatusCode::kInvalidArgument, "--recompute-volume, --plan and --png are for --task occupancy");
+  }
+  if (o->task == "occupancy" && o->map_radius > 0.f) {
+    return Status(StatusCode::kInvalidArgument,
+                  "--map-radius is for --task detect and --task ground (the occupancy grid is fixed in the aligned world)");
+  }
+  if (o->mode == "multiview" && (o->map_radius > 0.f || o->full_recompute)) {
+    return Status(StatusCode::kInvalidArgument, "--map-radius and --full-recompute are for --mode continuous");
   }
   if (o->task == "detect" && o->fp16_weights) {
     return Status(StatusCode::kInvalidArgument, "--fp16-weights is for --task occupancy and --task ground");

@@ -31,6 +31,8 @@ struct RunOptions {
   bool keep_pitch_roll = false;
   bool quiet = false;
   bool fp16_weights = false;        // weights stored as halves (occupancy: 3D neck and head; ground: text path)
+  float map_radius = 0.f;           // continuous detect / ground: the rolling map's radius (m), 0 = none
+  bool full_recompute = false;      // continuous: recompute every row each frame (occupancy: as --recompute-volume)
   // --task ground
   std::vector<std::string> prompts;  // --prompt, repeatable
   uint32_t top_k = 10;               // boxes per prompt: the answer and the next top_k - 1

@@ -11,8 +11,8 @@
 #include <chrono>
 #include <cstdint>
 
-#include "frame_source.h"
-#include "synthetic/room_scene.h"
+#include "embodied/drivers/frame_source.h"
+#include "embodied/drivers/synthetic/room_scene.h"
 
 namespace ep::drivers {
 

@@ -1,11 +1,11 @@
-#include "perception/detector.h"
+#include "embodied/perception/detector.h"
 
 #include <algorithm>
 #include <cstring>
 
-#include "core/log.h"
-#include "perception/detector_impl.h"
-#include "perception/model_source.h"
+#include "embodied/core/log.h"
+#include "embodied/perception/detector_impl.h"
+#include "embodied/perception/model_source.h"
 
 namespace ep::perception {
 

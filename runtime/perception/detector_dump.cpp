@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "perception/detector_impl.h"
-#include "perception/dump_files.h"
-#include "perception/top_down_dump.h"
+#include "embodied/perception/detector_impl.h"
+#include "embodied/perception/dump_files.h"
+#include "embodied/perception/top_down_dump.h"
 
 namespace ep::perception {
 

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/log.h"
-#include "perception/box_decode.h"
-#include "perception/detector_impl.h"
+#include "embodied/core/log.h"
+#include "embodied/perception/box_decode.h"
+#include "embodied/perception/detector_impl.h"
 
 namespace ep::perception {
 namespace {

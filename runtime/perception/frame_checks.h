@@ -6,8 +6,8 @@
 
 #include <cstdint>
 
-#include "core/status.h"
-#include "perception/frame_input.h"
+#include "embodied/core/status.h"
+#include "embodied/perception/frame_input.h"
 
 namespace ep::perception {
 

@@ -28,17 +28,17 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
-#include "model/hyper_table.h"
-#include "model/model_file.h"
-#include "perception/frame_capacities.h"
-#include "perception/frame_counters.h"
-#include "perception/frame_input.h"
-#include "perception/latency_log.h"
-#include "perception/pipeline_mode.h"
-#include "vk/context.h"
-#include "vk/graph.h"
-#include "vk/kernel_cache.h"
+#include "embodied/core/status.h"
+#include "embodied/model/hyper_table.h"
+#include "embodied/model/model_file.h"
+#include "embodied/perception/frame_capacities.h"
+#include "embodied/perception/frame_counters.h"
+#include "embodied/perception/frame_input.h"
+#include "embodied/perception/latency_log.h"
+#include "embodied/perception/pipeline_mode.h"
+#include "embodied/vk/context.h"
+#include "embodied/vk/graph.h"
+#include "embodied/vk/kernel_cache.h"
 
 namespace ep::perception {
 

@@ -5,10 +5,10 @@
 #include <string>
 #include <vector>
 
-#include "ops/conv2d.h"
-#include "ops/conv3d.h"
-#include "perception/dump_files.h"
-#include "perception/occupancy_impl.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/conv3d.h"
+#include "embodied/perception/dump_files.h"
+#include "embodied/perception/occupancy_impl.h"
 
 namespace ep::perception {
 namespace {

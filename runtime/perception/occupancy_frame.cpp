@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/log.h"
-#include "perception/occupancy_impl.h"
+#include "embodied/core/log.h"
+#include "embodied/perception/occupancy_impl.h"
 
 namespace ep::perception {
 namespace {

@@ -6,19 +6,19 @@
 #include <string>
 #include <vector>
 
-#include "core/host_arena.h"
-#include "nets/imvoxel_neck.h"
-#include "nets/mink_resnet.h"
-#include "nets/resnet.h"
-#include "ops/view_fusion.h"
-#include "perception/depth_staging.h"
-#include "perception/frame_checks.h"
-#include "perception/image_staging.h"
-#include "perception/latency_log.h"
-#include "perception/occupancy.h"
-#include "perception/view_geometry.h"
-#include "perception/view_window.h"
-#include "perception/voxel_set.h"
+#include "embodied/core/host_arena.h"
+#include "embodied/nets/imvoxel_neck.h"
+#include "embodied/nets/mink_resnet.h"
+#include "embodied/nets/resnet.h"
+#include "embodied/ops/view_fusion.h"
+#include "embodied/perception/depth_staging.h"
+#include "embodied/perception/frame_checks.h"
+#include "embodied/perception/image_staging.h"
+#include "embodied/perception/latency_log.h"
+#include "embodied/perception/occupancy.h"
+#include "embodied/perception/view_geometry.h"
+#include "embodied/perception/view_window.h"
+#include "embodied/perception/voxel_set.h"
 
 namespace ep::perception {
 

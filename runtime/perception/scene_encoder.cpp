@@ -1,15 +1,15 @@
 // SceneEncoder: planning and recording of the shared front end, and its per-frame host work
 // (checks, resize, parameter blocks). Nothing in the frame loop allocates.
-#include "perception/scene_encoder.h"
+#include "embodied/perception/scene_encoder.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
-#include "core/log.h"
-#include "perception/dump_files.h"
-#include "perception/model_source.h"
-#include "perception/view_geometry.h"
+#include "embodied/core/log.h"
+#include "embodied/perception/dump_files.h"
+#include "embodied/perception/model_source.h"
+#include "embodied/perception/view_geometry.h"
 
 namespace ep::perception {
 namespace {

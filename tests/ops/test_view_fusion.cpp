@@ -10,10 +10,10 @@
 #include <cstring>
 #include <vector>
 
-#include "ops/conv2d.h"
-#include "ops/row_carry.h"
-#include "ops/voxel_hash.h"
-#include "ops/view_fusion.h"
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/row_carry.h"
+#include "embodied/ops/voxel_hash.h"
+#include "embodied/ops/view_fusion.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 

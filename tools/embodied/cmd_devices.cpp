@@ -1,31 +1,26 @@
 // embodied devices: the Vulkan devices the runtime can use and the cameras the drivers find
 // (V4L2 capture nodes, OpenNI2 devices, libcamera cameras), saying plainly when there are none.
 #include <cstdio>
-#include <cstring>
+#include <optional>
 
 #include "tools/embodied/command.h"
-#include "vk/context.h"
+#include "tools/embodied/command_line.h"
+#include "embodied/vk/context.h"
 #if EP_HAVE_V4L2
-#include "v4l2/v4l2_source.h"
+#include "embodied/drivers/v4l2/v4l2_source.h"
 #endif
 #if EP_HAVE_OPENNI2
-#include "openni2/openni2_source.h"
+#include "embodied/drivers/openni2/openni2_source.h"
 #endif
 #if EP_HAVE_LIBCAMERA
-#include "libcamera/libcamera_source.h"
+#include "embodied/drivers/libcamera/libcamera_source.h"
 #endif
 
 namespace ep::cli {
 
 int cmd_devices(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      std::printf("usage: embodied devices\n\nLists Vulkan devices and cameras, with the --source URI of each camera.\n");
-      return 0;
-    }
-    std::fprintf(stderr, "embodied devices: unknown option '%s'\n", argv[i]);
-    return 2;
-  }
+  CommandLine cl("devices", "Lists Vulkan devices and cameras, with the --source URI of each camera.");
+  if (std::optional<int> done = cl.parse(argc, argv)) return *done;
   int cameras = 0;
   std::printf("Vulkan devices:\n");
   auto vk = ep::vk::list_devices();

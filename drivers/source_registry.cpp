@@ -44,7 +44,7 @@ SourcePtr recorded(const SourceUri& u, const SourceOptions& options) {
 }
 
 SourcePtr synthetic_source(const SourceUri& u, const SourceOptions& options) {
-  EP_RETURN_IF_ERROR(u.check_keys({"frames", "width", "height", "live", "fps"}));
+  EP_RETURN_IF_ERROR(u.check_keys({"frames", "width", "height", "live", "fps", "rooms"}));
   SyntheticOptions s;
   EP_ASSIGN_OR_RETURN(long long frames, u.int_param("frames", options.max_frames >= 0 ? options.max_frames : 100, 1,
                                                     1ll << 40));
@@ -52,6 +52,8 @@ SourcePtr synthetic_source(const SourceUri& u, const SourceOptions& options) {
   EP_ASSIGN_OR_RETURN(long long h, u.int_param("height", 480, 8, 4096));
   EP_ASSIGN_OR_RETURN(s.live, u.bool_param("live", false));
   EP_ASSIGN_OR_RETURN(s.fps, u.double_param("fps", 30.0));
+  EP_ASSIGN_OR_RETURN(long long rooms, u.int_param("rooms", 0, 0, 16));
+  s.rooms = uint32_t(rooms);
   if (options.max_frames >= 0 && frames > options.max_frames) frames = options.max_frames;
   s.frames = uint64_t(frames);
   s.width = uint32_t(w);
@@ -160,7 +162,7 @@ const SourceScheme kSchemes[] = {
      "libopenni2-dev", kOpenNi2List},
     {"libcamera", SourceKind::kCamera, "libcamera:ID", "a libcamera camera", kLibcameraMake, "libcamera cameras",
      "libcamera-dev", kLibcameraList},
-    {"synthetic", SourceKind::kGenerated, "synthetic:[?frames=N]", "a rendered room", synthetic_source},
+    {"synthetic", SourceKind::kGenerated, "synthetic:[?frames=N&rooms=K]", "a rendered room, or a walk through K rooms", synthetic_source},
 };
 
 }  // namespace

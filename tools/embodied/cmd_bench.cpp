@@ -6,6 +6,7 @@
 // official recompute-everything continuous mode (bench/recompute.h).
 #include <chrono>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -55,6 +56,12 @@ BenchReport loop_report(const BenchOptions& o, const Session& session, const per
   r.last_boxes = det.answer().boxes.size();
   r.voxels = det.answer().voxels;
   r.voxel_overflow = det.counters().voxel_overflow;
+  r.voxels_evicted = det.counters().voxels_evicted;
+  r.full_recomputes = det.counters().full_recomputes;
+  if (o.against_full_recompute) {
+    r.full_recompute_total = summarise(loop.full_totals);
+    r.answers_differ = loop.answers_differ;
+  }
   r.heap_after_startup = loop.heap.project();
   r.vulkan_after_startup = loop.vulkan_created;
   r.heap_hooks_installed = alloc::hooks_installed();
@@ -109,17 +116,27 @@ int cmd_bench(int argc, char** argv) {
   perception::DetectorOptions dopt;
   dopt.explicit_points = session->info().max_points > 0;
   dopt.prune_budget = o.prune_budget;
+  dopt.map_radius = o.pipeline.map_radius;
+  dopt.full_recompute = o.pipeline.full_recompute;
+  const perception::DetectionMode dmode =
+      o.pipeline.multiview() ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
   const auto t_create = Clock::now();
-  auto det = perception::Detector::create(*session->ctx, *session->kernels, *model,
-                                          o.pipeline.multiview() ? perception::DetectionMode::kMultiview
-                                                                 : perception::DetectionMode::kContinuous,
-                                          session->capacities, dopt);
+  auto det = perception::Detector::create(*session->ctx, *session->kernels, *model, dmode, session->capacities, dopt);
   if (!det) return fail("detector", det.status());
   const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
+  // --against-full-recompute: the same detector recomputing every row, on the same frames.
+  std::unique_ptr<perception::Detector> full;
+  if (o.against_full_recompute) {
+    perception::DetectorOptions fopt = dopt;
+    fopt.full_recompute = true;
+    auto f = perception::Detector::create(*session->ctx, *session->kernels, *model, dmode, session->capacities, fopt);
+    if (!f) return fail("full-recompute detector", f.status());
+    full = std::move(f).value();
+  }
   release_freed_heap();  // as embodied run does: the start-up's freed heap leaves the resident set
 
   // --- the loop and our figures --------------------------------------------------------------
-  auto loop = run_bench_loop(*session, **det, o);
+  auto loop = run_bench_loop(*session, **det, o, full.get());
   if (!loop) return fail(nullptr, loop.status());
   std::vector<std::string> stage_names;
   BenchReport report = loop_report(o, *session, **det, *loop, create_ms, &stage_names);
@@ -130,6 +147,7 @@ int cmd_bench(int argc, char** argv) {
     }
   }
   det->reset();
+  full.reset();
 
   // --- the official recompute-everything continuous mode, emulated -----------------------------
   if (!o.recompute_at.empty()) {

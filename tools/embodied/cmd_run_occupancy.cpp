@@ -147,7 +147,7 @@ void occupancy_settings(const RunOptions& o, perception::OccupancyMode* mode, pe
   if (o.pipeline.voxels) cap->voxels = o.pipeline.voxels;
   else if (multiview) cap->voxels = cap->scene_points;
   opt->fp16_weights = o.task.fp16_weights;
-  opt->recompute_image_volume = o.task.recompute_volume;
+  opt->recompute_image_volume = o.task.recompute_volume || o.pipeline.full_recompute;
   opt->dump = !o.output.dump.empty();
 }
 

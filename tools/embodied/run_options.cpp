@@ -96,7 +96,11 @@ Status check_run_options(const RunOptions& o) {
   }
   if (t.task == "ground" && t.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--task ground needs --prompt TEXT");
   if (t.task != "ground" && !t.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--prompt is for --task ground");
-  return Status::ok();
+  if (t.task == "occupancy" && o.pipeline.map_radius > 0.f) {
+    return Status(StatusCode::kInvalidArgument,
+                  "--map-radius is for --task detect and --task ground (the occupancy grid is fixed in the aligned world)");
+  }
+  return check_pipeline_args(o.pipeline);
 }
 
 }  // namespace ep::cli

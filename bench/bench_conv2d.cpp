@@ -1,5 +1,7 @@
 // Conv2d GFLOP/s at ResNet50 layer shapes (480x480 input) on the chosen device, beside the
-// measured FMA peak. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv2d
+// measured FMA peak; Winograd is counted by the direct convolution's FLOPs (so its figure is the
+// direct rate it stands for). The 3x3 stride-1 layers run every algorithm (direct, F(2x2),
+// F(4x4)) in the same process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv2d
 #include <benchmark/benchmark.h>
 
 #include <vector>
@@ -24,15 +26,15 @@ const Layer kLayers[] = {
     {"l4_3x3_512_15", 512, 15, 512, 3, 1},    {"l4_1x1_2048_512_15", 2048, 15, 512, 1, 1},
 };
 
-void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texel, bool shared) {
+void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texel, bool shared, ops::Conv2dAlgorithm a) {
   ops::Conv2dShape s;
   s.cin = l.cin; s.height = s.width = l.hw; s.cout = l.cout;
   s.kernel_h = s.kernel_w = l.k; s.stride = l.stride; s.pad_h = s.pad_w = l.k / 2;
-  ops::Conv2dOptions opt{ops::Activation::kRelu, false, tile, shared, texel};
+  ops::Conv2dOptions opt{ops::Activation::kRelu, false, tile, shared, texel, a};
   const ops::Conv2dTile t = ops::conv2d_tile(s, opt);
   std::vector<float> w(size_t(s.cout) * s.cin * l.k * l.k, 0.01f), b(s.cout, 0.f);
-  std::vector<float> pw(ops::conv2d_packed_weight_floats(s, t)), pb(ops::conv2d_packed_bias_floats(s, t));
-  if (!ops::pack_conv2d_weights(s, t, w.data(), b.data(), pw, pb).is_ok()) return state.SkipWithError("pack");
+  std::vector<float> pw(ops::conv2d_packed_weight_floats(s, opt)), pb(ops::conv2d_packed_bias_floats(s, opt));
+  if (!ops::pack_conv2d_weights(s, opt, w.data(), b.data(), pw, pb).is_ok()) return state.SkipWithError("pack");
   vk::GraphBuilder g(device(), kernels());
   auto x = g.tensor("x", ops::conv2d_input_bytes(s), vk::MemoryCategory::kState);
   auto wt = g.tensor("w", pw.size() * 4, vk::MemoryCategory::kWeights, pw.data());
@@ -52,26 +54,35 @@ void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texe
   state.counters["px"] = t.px;
   state.counters["ocv"] = t.ocv;
   state.counters["texel"] = ops::conv2d_texel_path(device().limits(), device().features(), s, opt, 0, 0);
+  state.counters["winograd"] = a == ops::Conv2dAlgorithm::kWinograd4 ? 4 : a == ops::Conv2dAlgorithm::kWinograd2 ? 2 : 0;
+}
+
+const char* algorithm_suffix(ops::Conv2dAlgorithm a) {
+  return a == ops::Conv2dAlgorithm::kWinograd4 ? "/winograd4" : a == ops::Conv2dAlgorithm::kWinograd2 ? "/winograd2" : "/direct";
 }
 
 // Tiles with both read paths, then the texel-only ones (8x2, 4x4).
 const ops::Conv2dTile kVariants[] = {{0, 0}, {4, 2}, {2, 4}, {4, 1}, {2, 2}, {1, 4}, {8, 1}, {8, 2}, {4, 4}, {2, 8}};
 
 // EP_BENCH_ALL_TILES=1: every tile, texel and storage-buffer reads, shuffled and plain weights;
-// otherwise the automatic choice with both read paths.
+// otherwise the automatic tile with both read paths. Every algorithm the layer allows.
 int register_all() {
   const bool all = std::getenv("EP_BENCH_ALL_TILES") != nullptr;
   for (const Layer& l : kLayers) {
-    for (const ops::Conv2dTile& t : kVariants) {
-      if (!all && t.px) continue;
-      const bool texel_only = (t.px == 8 && t.ocv == 2) || (t.px == 4 && t.ocv == 4);
-      for (int texel = 1; texel >= 0; --texel) {
-        if (!texel && texel_only) continue;
-        for (int shared = 1; shared >= (all ? 0 : 1); --shared) {
-          std::string name = std::string("conv2d/") + l.name + "/tile" + std::to_string(t.px) + "x" + std::to_string(t.ocv) +
-                             (texel ? "/texel" : "/ssbo") + (shared ? "" : "/plain");
-          benchmark::RegisterBenchmark(name.c_str(), BM_Conv2d, l, t, texel == 1, shared == 1)
-              ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+    const bool winograd = l.k == 3 && l.stride == 1;
+    for (ops::Conv2dAlgorithm a : {ops::Conv2dAlgorithm::kDirect, ops::Conv2dAlgorithm::kWinograd2, ops::Conv2dAlgorithm::kWinograd4}) {
+      if (a != ops::Conv2dAlgorithm::kDirect && !winograd) continue;
+      for (const ops::Conv2dTile& t : kVariants) {
+        if (!all && t.px) continue;
+        const bool texel_only = (t.px == 8 && t.ocv == 2) || (t.px == 4 && t.ocv == 4);
+        for (int texel = 1; texel >= 0; --texel) {
+          if (!texel && texel_only) continue;
+          for (int shared = 1; shared >= (all ? 0 : 1); --shared) {
+            std::string name = std::string("conv2d/") + l.name + algorithm_suffix(a) + "/tile" + std::to_string(t.px) + "x" +
+                               std::to_string(t.ocv) + (texel ? "/texel" : "/ssbo") + (shared ? "" : "/plain");
+            benchmark::RegisterBenchmark(name.c_str(), BM_Conv2d, l, t, texel == 1, shared == 1, a)
+                ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+          }
         }
       }
     }

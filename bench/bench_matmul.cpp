@@ -220,7 +220,8 @@ BENCHMARK_CAPTURE(BM_LoadStraight, ubo_uniform, "bench_load_straight_ubo_uniform
 // ---- matmul -------------------------------------------------------------------------------
 
 // Args: M, K, N, W layout (0 [N][K], 1 [K][N]), fp16 weights, the tile (rows, cols4; 0 = default),
-// and 1 for 32-bit loads only (the variant for devices without shaderInt64).
+// 1 for 32-bit loads only (kLoop on devices without shaderInt64), and the variant
+// (ops::MatmulVariant: 0 the profile's choice, 1 loop, 2 subgroup, 3 tiled, 4 tiled fp16).
 void BM_Matmul(benchmark::State& state) {
   ops::MatmulParams p;
   p.m = uint32_t(state.range(0)), p.k = uint32_t(state.range(1)), p.n = uint32_t(state.range(2));
@@ -229,6 +230,8 @@ void BM_Matmul(benchmark::State& state) {
   p.bias = true;
   if (state.range(5)) p.tiling.rows = uint32_t(state.range(5)), p.tiling.cols4 = uint32_t(state.range(6));
   p.tiling.load64 = state.range(7) == 0;
+  p.tiling.variant = static_cast<ops::MatmulVariant>(state.range(8));
+  state.counters["variant"] = double(ops::matmul_variant(p, device().ctx->profile(), device().ctx->features()));
   vk::GraphBuilder g(*device().ctx, *device().kernels);
   vk::TensorId a = g.tensor("a", p.a_floats() * 4, vk::MemoryCategory::kActivations);
   vk::TensorId w = g.tensor("w", p.w_floats() * 4, vk::MemoryCategory::kState);
@@ -247,23 +250,31 @@ void BM_Matmul(benchmark::State& state) {
 }
 // The sizes of the networks: RoBERTa/decoder linears (4096 = 16 prompts x 256 tokens), the FFN
 // up-projection, the grounding head, a sparse-conv-like 1x1 over 100k voxels.
+// The loop kernel (fp32 and fp16 weights, 64- and 32-bit loads) and the subgroup kernel (fp32);
+// the variant the device's profile picks is the last row of each size.
 void matmul_sizes(benchmark::internal::Benchmark* b) {
-  for (int fp16 : {0, 1}) {
-    for (int loads32 : {0, 1}) {
-      b->Args({4096, 768, 768, 0, fp16, 0, 0, loads32});
-      b->Args({4096, 768, 3072, 0, fp16, 0, 0, loads32});
-      b->Args({256, 256, 2048, 0, fp16, 0, 0, loads32});
-      b->Args({100000, 64, 64, 1, fp16, 0, 0, loads32});
+  const std::vector<std::vector<int64_t>> sizes = {
+      {4096, 768, 768, 0}, {4096, 768, 3072, 0}, {256, 256, 2048, 0}, {100000, 64, 64, 1}, {32, 768, 768, 0}};
+  for (const auto& s : sizes) {
+    for (int fp16 : {0, 1}) {
+      for (int loads32 : {0, 1}) b->Args({s[0], s[1], s[2], s[3], fp16, 0, 0, loads32, 1});
     }
+    b->Args({s[0], s[1], s[2], s[3], 0, 0, 0, 0, 2});
+    b->Args({s[0], s[1], s[2], s[3], 0, 0, 0, 0, 0});
   }
 }
 BENCHMARK(BM_Matmul)->Apply(matmul_sizes)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
 // Register tiles at one size.
 void matmul_tiles(benchmark::internal::Benchmark* b) {
   for (auto t : std::vector<std::pair<int, int>>{{4, 2}, {4, 3}, {6, 2}, {8, 1}, {8, 2}, {4, 4}, {2, 4}, {3, 3}, {2, 2}, {8, 3}, {8, 4}, {12, 2}, {16, 2}, {16, 1}}) {
-    b->Args({4096, 768, 768, 0, 0, t.first, t.second, 0});
+    b->Args({4096, 768, 768, 0, 0, t.first, t.second, 0, 1});
   }
-  for (auto t : std::vector<std::pair<int, int>>{{8, 2}, {8, 4}, {16, 2}, {16, 4}}) b->Args({100000, 64, 64, 1, 0, t.first, t.second, 0});
+  for (auto t : std::vector<std::pair<int, int>>{{8, 2}, {8, 4}, {16, 2}, {16, 4}}) b->Args({100000, 64, 64, 1, 0, t.first, t.second, 0, 1});
+  // The subgroup kernel's compiled tiles.
+  for (auto t : std::vector<std::pair<int, int>>{{4, 4}, {2, 8}, {4, 8}, {8, 4}, {4, 2}, {2, 4}, {8, 2}}) {
+    b->Args({4096, 768, 768, 0, 0, t.first, t.second, 0, 2});
+    b->Args({100000, 64, 64, 1, 0, t.first, t.second, 0, 2});
+  }
 }
 BENCHMARK(BM_Matmul)
     ->Apply(matmul_tiles)

@@ -14,6 +14,7 @@
 // storage-buffer load is a scalar loop over the lanes (measured: about 10x cheaper per vec4).
 //
 //   input   [N][C4in][H][W] vec4          weights [OCB][C4in][KH][KW][OCV][4] vec4
+//   (or [OCB][N][C4in][KH][KW][OCV][4] with a weight set per image: the Winograd GEMM)
 //   bias    [OCB * OCV] vec4              output  [N][C4out][Ho][Wo] vec4 (residual alike)
 // where OCB = ceil(C4out / OCV) output blocks; padded weight blocks are zero.
 #extension GL_GOOGLE_include_directive : require
@@ -36,7 +37,7 @@
 #define OCV 2
 #endif
 
-layout(local_size_x = 64) in;
+layout(local_size_x_id = 6) in;  // 64, or fewer lanes for small outputs
 layout(constant_id = 0) const uint KH = 3;
 layout(constant_id = 1) const uint KW = 3;
 layout(constant_id = 2) const uint STRIDE = 1;
@@ -65,6 +66,7 @@ layout(push_constant) uniform Push {
   uint pad_y, pad_x;
   uint tiles_x;       // ceil(wo / PX)
   uint block_offset;  // first output block of this dispatch (weights split over bindings)
+  uint w_batches;     // 1: the same weights for every image; else a weight set per image
 } p;
 
 const uint SPAN = (PX - 1) * STRIDE + KW;  // input columns one row of a tile touches
@@ -89,7 +91,7 @@ void main() {
   const uint plane = p.h * p.w;
   for (uint c = 0; c < p.c4in; ++c) {
     const uint in_base = (n * p.c4in + c) * plane;
-    const uint w_base_c = (block * p.c4in + c) * KH * KW * OCV * 4;
+    const uint w_base_c = ((block * p.w_batches + (p.w_batches == 1 ? 0 : n)) * p.c4in + c) * KH * KW * OCV * 4;
     for (uint ky = 0; ky < KH; ++ky) {
       const int iy = int(oy * STRIDE + ky) - int(p.pad_y);
       const bool row_ok = iy >= 0 && iy < int(p.h);

@@ -1,2 +1,3 @@
-# ops/softmax: MASK is a specialization constant.
+# ops/softmax: MASK is a specialization constant; softmax_subgroup reduces each row in a subgroup.
 ep_shader(NAME softmax SOURCE softmax.comp)
+ep_shader(NAME softmax_subgroup SOURCE softmax.comp DEFINES SUBGROUP)

@@ -18,7 +18,28 @@ mutations=(
   "shaders/conv2d.comp|s/#define LOAD_W(i) texelFetch(w_texels, int(i))/#define LOAD_W(i) texelFetch(w_texels, int(i) ^ 1)/|Texel/Conv2dParity.*"
   "shaders/conv2d.comp|s/#define LOAD_X(i) x\[i\]/#define LOAD_X(i) x[i + 1]/|Storage/Conv2dParity.*"
   "shaders/conv2d.comp|s/#define LOAD_W(i) w\[i\]/#define LOAD_W(i) w[i ^ 1u]/|Storage/Conv2dParity.*"
+  "shaders/conv2d.comp|s/(p.w_batches == 1 ? 0 : n)/(p.w_batches == 1 ? 0 : 0)/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/  r\[3\] = -2.0 \* d\[1\] - d\[2\] + 2.0 \* d\[3\] + d\[4\];/  r[3] = -2.0 * d[1] - d[2] + 2.0 * d[3] - d[4];/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/  r\[3\] = b + 8.0 \* e + m\[5\];/  r[3] = b + 8.0 * e;/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/  r\[2\] = d\[2\] - d\[1\];/  r[2] = d[2] + d[1];/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/  r\[1\] = m\[1\] - m\[2\] - m\[3\];/  r[1] = m[1] - m[2];/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/const bool x_ok = ix >= 0 \&\& ix < int(p.w);/const bool x_ok = ix >= 0 \&\& ix <= int(p.w);/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/      if (oy < p.h \&\& ox < p.w) {/      if (oy < p.h) {/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/        if (RESIDUAL != 0) v += res\[at\];/        if (RESIDUAL != 0) v += res[at - ox];/|Winograd*/Conv2dParity.*"
+  "shaders/winograd.comp|s/#define LOAD_X(i) texelFetch(x_texels, int(i))/#define LOAD_X(i) texelFetch(x_texels, int(i) + 1)/|WinogradTexel/Conv2dParity.*"
   "shaders/embedding.comp|s/const uint local = id - p.first;/const uint local = id;/|*EmbeddingParity*"
+  "shaders/matmul_sg.comp|s/    waddr\[r\] = W_KN == 1u ? w0 + i \* p.ldw4 + col : w0 + (col \* 4u + i) \* p.ldw4;/    waddr[r] = W_KN == 1u ? w0 + i * p.ldw4 + col : w0 + col * 4u * p.ldw4;/|Subgroup/MatmulParity.*"
+  "shaders/matmul_sg.comp|s/        \[\[unroll\]\] for (uint j = 0u; j < 4u; ++j) wk\[j\] = vec4(t\[0\]\[j\], t\[1\]\[j\], t\[2\]\[j\], t\[3\]\[j\]);/        [[unroll]] for (uint j = 0u; j < 4u; ++j) wk[j] = t[j];/|Subgroup/MatmulParity.*"
+  "shaders/matmul_sg.comp|s/  const uint wstep = W_KN == 1u ? 4u \* p.ldw4 : 1u;/  const uint wstep = W_KN == 1u ? p.ldw4 : 1u;/|Subgroup/MatmulParity.*"
+  "shaders/matmul_sg.comp|s/arow\[r\] = a0 + min(m0 + r, p.m - 1u) \* p.lda4;/arow[r] = a0 + min(m0 + r, p.m) * p.lda4;/|Subgroup/MatmulParity.*"
+  "shaders/matmul_sg.comp|s/#define LOAD_A(i) texelFetch(a_texels, int(i))/#define LOAD_A(i) texelFetch(a_texels, int(i) ^ 1)/|Subgroup/MatmulParity.*"
+  "shaders/matmul_sg.comp|s/#define LOAD_W(i) w\[i\]/#define LOAD_W(i) w[i ^ 1u]/|Subgroup/MatmulParity.*"
+  "shaders/matmul_tiled.comp|s/      const uint k = q0 \* 4u + t \/ 16u, col = col4_0 + t % 16u;/      const uint k = q0 * 4u + t \/ 16u, col = col4_0 + t % 8u;/|Tiled*/MatmulParity.*"
+  "shaders/matmul_tiled.comp|s/w_tile\[(t % 4u) \* 4u + j\]\[t \/ 16u\]\[(t \/ 4u) % 4u\] = SFLOAT(v\[j\]);/w_tile[(t % 4u) * 4u + j][t \/ 16u][t % 4u] = SFLOAT(v[j]);/|Tiled*/MatmulParity.*"
+  "shaders/matmul_tiled.comp|s/      const vec4 v = row < p.m \&\& q < p.k4 ? a\[a0 + row \* p.lda4 + q\] : vec4(0.0);/      const vec4 v = row < p.m ? a[a0 + row * p.lda4 + q] : vec4(0.0);/|Tiled*/MatmulParity.*"
+  "shaders/matmul_tiled.comp|s/    \[\[unroll\]\] for (uint i = 0u; i < 4u; ++i) acc\[i\] += vec4(part\[i\]);/    [[unroll]] for (uint i = 0u; i < 4u; ++i) acc[i] = vec4(part[i]);/|TiledFp16/MatmulParity.*"
+  "shaders/softmax.comp|s/  const float inv = 1.0 \/ subgroupAdd(s);/  const float inv = 1.0 \/ s;/|Subgroup/SoftmaxParity.*"
+  "shaders/softmax.comp|s/  m = subgroupMax(m);/  m = subgroupMin(m);/|Subgroup/SoftmaxParity.*"
   "shaders/embedding.comp|s/o\[i\] = (w + type_row\[c\]) + pos\[pid \* p.w4 + c\];/o[i] = w + pos[pid * p.w4 + c];/|*EmbeddingParity*"
   "shaders/row_max.comp|s/if (COL_MASK != 0u) v += col_mask\[j\];/if (COL_MASK != 0u) v -= col_mask[j];/|*RowMax*"
   "shaders/row_max.comp|s/m = max(m, v);/m = max(m, v * 0.5);/|*RowMax*"
@@ -70,7 +91,7 @@ for m in "${mutations[@]}"; do
   sed -i "$expr" "$file"
   if cmp -s "$file" "$file.orig"; then
     echo "MUTATION DID NOT APPLY: $file: $expr"; status=1
-  elif ! cmake --build "$build" > /dev/null 2>&1; then
+  elif ! cmake --build "$build" --target test_ops > /dev/null 2>&1; then
     echo "build failed for mutation (counts as caught): $file: $expr"
   else
     test_bin=$(find "$build/tests" -name test_ops -type f | head -n 1)
@@ -83,5 +104,5 @@ for m in "${mutations[@]}"; do
   mv "$file.orig" "$file"
   touch "$file"  # newer than the outputs built from the mutated copy
 done
-cmake --build "$build" > /dev/null 2>&1
+cmake --build "$build" --target test_ops > /dev/null 2>&1
 exit $status

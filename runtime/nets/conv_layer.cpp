@@ -21,9 +21,9 @@ Expected<ConvLayer> load_conv_layer(vk::GraphBuilder& g, WeightStore& store, con
     EP_ASSIGN_OR_RETURN(HostTensor b, src.get_shaped(prefix + ".bias", bshape));
     bias = std::move(b.data);
   }
-  const ops::Conv2dTile t = ops::conv2d_tile(shape, layer.options);
-  std::vector<float> pw(ops::conv2d_packed_weight_floats(shape, t)), pb(ops::conv2d_packed_bias_floats(shape, t));
-  EP_RETURN_IF_ERROR(ops::pack_conv2d_weights(shape, t, w.data.data(), bias.data(), pw, pb));
+  std::vector<float> pw(ops::conv2d_packed_weight_floats(shape, layer.options));
+  std::vector<float> pb(ops::conv2d_packed_bias_floats(shape, layer.options));
+  EP_RETURN_IF_ERROR(ops::pack_conv2d_weights(shape, layer.options, w.data.data(), bias.data(), pw, pb));
   layer.weights = store.add(g, prefix + ".weight", std::move(pw));
   layer.bias = store.add(g, prefix + ".bias", std::move(pb));
   return layer;

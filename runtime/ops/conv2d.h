@@ -2,9 +2,15 @@
 // weights and bias, optional residual add (before the activation) and fused activation.
 //
 // Weights are packed once at start-up (pack_conv2d_weights) from PyTorch's [Cout][Cin][kh][kw]
-// into the shader's blocked layout. When the packed weights exceed one binding, the op splits
-// them over several dispatches by output-channel blocks. Input and weights are read through
-// texel buffers where they fit (faster on lavapipe), through storage buffers otherwise.
+// into the layout of the algorithm the op will use (conv2d_algorithm):
+//  - direct: the shader's blocked layout. When the packed weights exceed one binding, the op
+//    splits them over several dispatches by output-channel blocks. Input and weights are read
+//    through texel buffers where they fit (faster on lavapipe), storage buffers otherwise.
+//  - Winograd F(4x4, 3x3) or F(2x2, 3x3) for 3x3 kernels at stride 1: the weights transformed
+//    once (U = G g G^T, in double precision) into (M + 2)^2 weight sets of a 1x1 convolution;
+//    each run transforms the input tiles, multiplies with the 1x1 kernel (one batch item per
+//    transformed position), and transforms back with bias, residual and activation
+//    (shaders/winograd.comp). 2.25x (F2) or 4x (F4) fewer multiplies than the direct kernel.
 #pragma once
 
 #include <cstdint>
@@ -32,15 +38,24 @@ struct Conv2dTile {
   uint32_t px = 0, ocv = 0;
 };
 
+enum class Conv2dAlgorithm : uint32_t { kAuto = 0, kDirect, kWinograd2, kWinograd4 };
+
 struct Conv2dOptions {
   Activation act = Activation::kNone;
   bool residual = false;  // out = act(conv(x) + bias + residual)
   Conv2dTile tile;        // benchmarks force variants; packing must use the same tile
   bool shared_weights = true;  // false forces the variant without subgroup shuffles
   bool texel = true;           // read input and weights through texel buffers when they fit
+  Conv2dAlgorithm algorithm = Conv2dAlgorithm::kAuto;  // kAuto: conv2d_algorithm() decides
 };
 
-// The tile record_conv2d uses for this shape and these options.
+// kAuto resolved: Winograd F(4x4) for 3x3 kernels at stride 1 (measured fastest on lavapipe,
+// docs/lavapipe-performance.md; parity to fp32 tolerance at the ResNet-50 and FPN shapes), the
+// direct kernel otherwise. A forced Winograd on another shape is refused by record_conv2d.
+Conv2dAlgorithm conv2d_algorithm(const Conv2dShape& s, const Conv2dOptions& opt);
+bool conv2d_winograd_fits(const Conv2dShape& s);  // 3x3, stride 1
+
+// The tile of the direct kernel record_conv2d uses (for Winograd: of its 1x1 GEMM).
 Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt);
 
 // Whether record_conv2d reads the input and weights through texel buffers: opt.texel, RGBA32F
@@ -53,12 +68,13 @@ bool conv2d_texel_path(const vk::DeviceLimits& limits, const vk::DeviceFeatures&
 uint32_t c4(uint32_t channels);  // channels rounded up to vec4 groups
 uint64_t conv2d_input_bytes(const Conv2dShape& s);
 uint64_t conv2d_output_bytes(const Conv2dShape& s);
-uint64_t conv2d_packed_weight_floats(const Conv2dShape& s, Conv2dTile t);
-uint64_t conv2d_packed_bias_floats(const Conv2dShape& s, Conv2dTile t);
+// Floats of the packed weights and bias for the algorithm and tile these options give.
+uint64_t conv2d_packed_weight_floats(const Conv2dShape& s, const Conv2dOptions& opt);
+uint64_t conv2d_packed_bias_floats(const Conv2dShape& s, const Conv2dOptions& opt);
 
-// Packs [Cout][Cin][kh][kw] weights and [Cout] bias (may be null = 0) for tile `t`.
-Status pack_conv2d_weights(const Conv2dShape& s, Conv2dTile t, const float* weight_oihw, const float* bias,
-                           std::span<float> packed_weights, std::span<float> packed_bias);
+// Packs [Cout][Cin][kh][kw] weights and [Cout] bias (may be null = 0) for these options.
+Status pack_conv2d_weights(const Conv2dShape& s, const Conv2dOptions& opt, const float* weight_oihw,
+                           const float* bias, std::span<float> packed_weights, std::span<float> packed_bias);
 
 // Folds an inference batch norm into a convolution: w' = w * g / sqrt(v + eps),
 // b' = (b - mean) * g / sqrt(v + eps) + beta. `bias` may start at zero.
@@ -66,7 +82,8 @@ void fold_batch_norm(uint32_t cout, uint32_t weights_per_output, float* weight, 
                      const float* beta, const float* mean, const float* var, float eps);
 
 // Records the convolution. `weights` and `bias` hold pack_conv2d_weights() output for the
-// tile conv2d_tile(s, opt) returns; `residual` is used when opt.residual.
+// same options; `residual` is used when opt.residual. Winograd declares its two transformed
+// tensors as activations of the graph.
 Status record_conv2d(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOptions& opt, vk::View input,
                      vk::View weights, vk::View bias, vk::View residual, vk::View output);
 

@@ -1,6 +1,7 @@
 #include "embodied/ops/matmul.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <numeric>
 
 namespace ep::ops {
@@ -55,12 +56,21 @@ Status validate(const MatmulParams& p) {
     return Status(StatusCode::kOutOfRange, "matmul: operand too large for 32-bit indexing");
   }
   const MatmulTiling& t = p.tiling;
-  if (t.rows == 0 || t.rows > 16 || t.cols4 > 4) return Status(StatusCode::kInvalidArgument, "matmul: tiling out of range");
-  if (p.batch > 65535 || (uint64_t(p.n) / 4 + t.cols4_for(p.n) - 1) / t.cols4_for(p.n) > 65535) {
+  if (t.rows > 16 || t.cols4 > 8) return Status(StatusCode::kInvalidArgument, "matmul: tiling out of range");
+  if (p.batch > 65535 || p.n / 4 > 65535) {
     return Status(StatusCode::kOutOfRange, "matmul: batch or column groups exceed the 65535 workgroup limit");
   }
-  if ((uint64_t(p.m) + t.rows - 1) / t.rows > 65535ull * 64) return Status(StatusCode::kOutOfRange, "matmul: too many rows");
+  if (uint64_t(p.m) > 65535ull * 64) return Status(StatusCode::kOutOfRange, "matmul: too many rows");
   return Status::ok();
+}
+
+MatmulVariant matmul_variant(const MatmulParams& p, const vk::KernelProfile& profile, const vk::DeviceFeatures& f) {
+  if (p.tiling.variant != MatmulVariant::kAuto) return p.tiling.variant;
+  if (profile.shared_tiles) {
+    return profile.fp16_arithmetic && p.fp16_weights ? MatmulVariant::kTiledFp16 : MatmulVariant::kTiled;
+  }
+  const bool shuffles = f.subgroup_shuffle && f.subgroup_size >= 4 && f.subgroup_size <= 64;
+  return shuffles && !p.fp16_weights ? MatmulVariant::kSubgroup : MatmulVariant::kLoop;
 }
 
 Status record_matmul(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::View w, vk::View bias,
@@ -85,6 +95,15 @@ Status record_matmul(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk:
 
 namespace {
 
+// kSubgroup tiles compiled in matmul.shaders.cmake; the default measured fastest on lavapipe.
+constexpr uint32_t kSubgroupTiles[][2] = {{4, 4}, {2, 8}, {4, 8}, {8, 4}, {4, 2}, {2, 4}, {4, 1}, {8, 2}};
+
+bool subgroup_tile_exists(uint32_t rows, uint32_t cols4) {
+  for (const auto& t : kSubgroupTiles)
+    if (t[0] == rows && t[1] == cols4) return true;
+  return false;
+}
+
 Status record_one(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::View w, vk::View bias, vk::View residual,
                   vk::View out) {
   const MatmulTiling& t = p.tiling;
@@ -93,13 +112,10 @@ Status record_one(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::Vi
   const vk::Arg args[] = {vk::in(a, p.a_floats() * 4), vk::in(w, p.w_floats() * (p.fp16_weights ? 2 : 4)),
                           vk::in(bias, p.bias ? p.bias_floats() * 4 : 16), vk::in(residual, p.residual ? p.r_floats() * 4 : 16),
                           vk::out(out, p.o_floats() * 4)};
-  const uint32_t cols4 = t.cols4_for(p.n);
-  const vk::SpecConstants spec = {t.rows,
-                                  cols4,
-                                  static_cast<uint32_t>(p.w_layout),
-                                  static_cast<uint32_t>(p.act),
-                                  p.bias ? 1u : 0u,
-                                  p.residual ? 1u : 0u};
+  const vk::Context& ctx = g.context();
+  const vk::DeviceFeatures& f = ctx.features();
+  const MatmulVariant variant = matmul_variant(p, ctx.profile(), f);
+  const uint32_t layout = static_cast<uint32_t>(p.w_layout), act = static_cast<uint32_t>(p.act);
   const uint32_t push[12] = {p.m,
                              p.k / 4,
                              p.n / 4,
@@ -112,7 +128,37 @@ Status record_one(vk::GraphBuilder& g, const MatmulParams& p, vk::View a, vk::Vi
                              static_cast<uint32_t>(p.o_stride() / 4),
                              static_cast<uint32_t>(p.r_stride() / 4),
                              static_cast<uint32_t>(p.bias_stride() / 4)};
-  const vk::Groups groups = {vk::div_up(vk::div_up(p.m, t.rows), 64), vk::div_up(p.n / 4, cols4), p.batch};
+  if (variant == MatmulVariant::kTiled || variant == MatmulVariant::kTiledFp16) {
+    const char* shader = variant == MatmulVariant::kTiledFp16 ? (p.fp16_weights ? "matmul_tiled_fp16_f16w" : "matmul_tiled_fp16")
+                                                              : (p.fp16_weights ? "matmul_tiled_f16w" : "matmul_tiled");
+    if (variant == MatmulVariant::kTiledFp16 && !f.float16) {
+      return Status(StatusCode::kUnsupported, "matmul: fp16 arithmetic needs shaderFloat16");
+    }
+    const vk::SpecConstants spec = {layout, act, p.bias ? 1u : 0u, p.residual ? 1u : 0u};
+    return g.dispatch(shader, spec, args, push, sizeof(push), {vk::div_up(p.m, 64), vk::div_up(p.n / 4, 16), p.batch});
+  }
+  if (variant == MatmulVariant::kSubgroup) {
+    if (p.fp16_weights) return Status(StatusCode::kUnsupported, "matmul: the subgroup variant reads fp32 weights only");
+    if (!f.subgroup_shuffle) return Status(StatusCode::kUnsupported, "matmul: the subgroup variant needs subgroup shuffles");
+    const uint32_t rows = t.rows ? t.rows : 4, cols4 = t.cols4 ? t.cols4 : 4;
+    if (!subgroup_tile_exists(rows, cols4)) {
+      return Status::error(StatusCode::kInvalidArgument, "matmul: no subgroup tile %ux%u", rows, cols4);
+    }
+    const vk::DeviceLimits& lim = ctx.limits();
+    const uint64_t align = std::max<uint64_t>(lim.min_texel_offset_alignment, 16), max_bytes = lim.max_texel_buffer_elements * 16;
+    const bool texel = t.texel && f.texel_rgba32f && a.offset % align == 0 && w.offset % align == 0 &&
+                       p.a_floats() * 4 <= max_bytes && p.w_floats() * 4 <= max_bytes;
+    char shader[40];
+    std::snprintf(shader, sizeof(shader), "matmul_sg_r%u_c%u%s", rows, cols4, texel ? "_texel" : "");
+    const uint32_t sg = f.subgroup_size, groups_x = vk::div_up(p.m, rows);
+    const uint32_t local = std::clamp((groups_x + sg - 1) / sg * sg, sg, 64u);
+    const vk::SpecConstants spec = {layout, act, p.bias ? 1u : 0u, p.residual ? 1u : 0u, sg, local};
+    return g.dispatch(shader, spec, args, push, sizeof(push), {vk::div_up(groups_x, local), vk::div_up(p.n / 4, cols4), p.batch});
+  }
+  if (t.rows_or_default() > 16 || t.cols4_for(p.n) > 4) return Status(StatusCode::kInvalidArgument, "matmul: tiling out of range");
+  const uint32_t rows = t.rows_or_default(), cols4 = t.cols4_for(p.n);
+  const vk::SpecConstants spec = {rows, cols4, layout, act, p.bias ? 1u : 0u, p.residual ? 1u : 0u};
+  const vk::Groups groups = {vk::div_up(vk::div_up(p.m, rows), 64), vk::div_up(p.n / 4, cols4), p.batch};
   const bool load64 = t.load64 && g.context().limits().shader_int64;
   const char* shader = p.fp16_weights ? (load64 ? "matmul_f16w_l64" : "matmul_f16w") : (load64 ? "matmul_l64" : "matmul");
   return g.dispatch(shader, spec, args, push, sizeof(push), groups);

@@ -22,13 +22,27 @@ namespace ep::ops {
 
 enum class WeightLayout : uint32_t { kNK = 0, kKN = 1 };
 
-// The register tile of one invocation. The defaults measured fastest on lavapipe: 8 rows by the
-// widest of 4, 3 or 2 vec4 columns that divides N / 4 (bench_matmul's MatmulTile: 8 x 4 beat
-// 8 x 3, 8 x 2 and 4 x 4 by 10 to 30 %; 16 rows and more columns spill without gaining).
+// The shader variants (vk/kernel_profile.h picks one; tests and benchmarks force each):
+//   kLoop      shaders/matmul.comp: every lane loads its own W (fp16 weights, devices without
+//              subgroup shuffles, and the reference point of bench_matmul);
+//   kSubgroup  shaders/matmul_sg.comp: W loads shared across a subgroup by shuffles, texel reads,
+//              unrolled register tile: the `cpu` profile's choice for fp32 weights;
+//   kTiled     shaders/matmul_tiled.comp: 64 x 64 blocks staged in shared memory (`gpu`);
+//   kTiledFp16 the same with fp16 arithmetic (`gpu+fp16`, for fp16-stored weights only).
+enum class MatmulVariant : uint32_t { kAuto = 0, kLoop, kSubgroup, kTiled, kTiledFp16 };
+
+// The register tile of one invocation (kLoop and kSubgroup). kLoop's defaults measured fastest on
+// lavapipe: 8 rows by the widest of 4, 3 or 2 vec4 columns that divides N / 4 (bench_matmul's
+// MatmulTile: 8 x 4 beat 8 x 3, 8 x 2 and 4 x 4 by 10 to 30 %; 16 rows and more columns spill
+// without gaining). kSubgroup's tiles are compiled variants (matmul.shaders.cmake); 0 = its
+// measured default.
 struct MatmulTiling {
-  uint32_t rows = 8;   // rows of out
+  uint32_t rows = 0;   // rows of out; 0 = the variant's default
   uint32_t cols4 = 0;  // vec4 columns of out; 0 = chosen from N as above
-  bool load64 = true;  // read A and W as 64-bit words where the device has shaderInt64
+  bool load64 = true;  // kLoop: read A and W as 64-bit words where the device has shaderInt64
+  bool texel = true;   // kSubgroup: read A and W through texel buffers where the views allow
+  MatmulVariant variant = MatmulVariant::kAuto;
+  uint32_t rows_or_default() const { return rows ? rows : 8; }
   uint32_t cols4_for(uint32_t n) const {
     if (cols4) return cols4;
     const uint32_t n4 = n / 4;
@@ -74,6 +88,9 @@ struct MatmulParams {
 };
 
 Status validate(const MatmulParams& p);
+
+// The variant record_matmul runs for `p` on a device with this profile and these features.
+MatmulVariant matmul_variant(const MatmulParams& p, const vk::KernelProfile& profile, const vk::DeviceFeatures& f);
 
 // `bias` and `residual` are ignored (may be invalid Views) unless enabled in `p`. `out` must not
 // overlap A, W or bias; it may be `residual` itself (each element is read, then written, by the

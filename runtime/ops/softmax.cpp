@@ -25,7 +25,15 @@ Status record_softmax(vk::GraphBuilder& g, const SoftmaxParams& p, vk::View in, 
   if (!p.mask) mask = in;
   const vk::Arg args[] = {vk::in(in, bytes), vk::in(mask, p.mask ? uint64_t(p.mask_rows) * p.length * 4 : 4), vk::out(out, bytes)};
   const uint32_t push[6] = {p.rows, p.length, p.stride_or_default(), std::bit_cast<uint32_t>(p.scale), p.mask ? p.mask_rows : 1u, 0};
-  return g.dispatch("softmax", {p.mask ? 1u : 0u}, args, push, sizeof(push), grid_1d(p.rows, 64));
+  const vk::DeviceFeatures& f = g.context().features();
+  const bool subgroup = p.variant == SoftmaxParams::Variant::kSubgroup ||
+                        (p.variant == SoftmaxParams::Variant::kAuto && g.context().profile().subgroup_reductions);
+  if (!subgroup) return g.dispatch("softmax", {p.mask ? 1u : 0u}, args, push, sizeof(push), grid_1d(p.rows, 64));
+  if (!f.subgroup_arithmetic || f.subgroup_size == 0 || 64 % f.subgroup_size != 0) {
+    return Status(StatusCode::kUnsupported, "softmax: the subgroup variant needs subgroup arithmetic in 64-lane workgroups");
+  }
+  return g.dispatch("softmax_subgroup", {p.mask ? 1u : 0u}, args, push, sizeof(push),
+                    grid_1d(p.rows, 64 / f.subgroup_size));
 }
 
 void softmax_reference(const SoftmaxParams& p, const float* in, const float* mask, float* out) {

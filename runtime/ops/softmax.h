@@ -19,6 +19,9 @@ struct SoftmaxParams {
   float scale = 1.f;       // applied to in before the mask (attention's 1 / sqrt(d))
   bool mask = false;
   uint32_t mask_rows = 1;  // rows of the mask, which is packed [mask_rows][length]
+  // Per-row invocation (the `cpu` profile) or one subgroup per row with subgroup reductions
+  // (profile().subgroup_reductions); kAuto follows the profile.
+  enum class Variant : uint32_t { kAuto = 0, kRow, kSubgroup } variant = Variant::kAuto;
   uint32_t stride_or_default() const { return stride ? stride : length; }
   uint64_t floats() const { return uint64_t(rows - 1) * stride_or_default() + length; }
 };

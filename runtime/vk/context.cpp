@@ -65,6 +65,17 @@ bool instance_extension_available(const char* name) {
   return false;
 }
 
+bool device_extension_available(VkPhysicalDevice d, const char* name) {
+  uint32_t n = 0;
+  if (vkEnumerateDeviceExtensionProperties(d, nullptr, &n, nullptr) != VK_SUCCESS) return false;
+  std::vector<VkExtensionProperties> exts(n);
+  if (vkEnumerateDeviceExtensionProperties(d, nullptr, &n, exts.data()) != VK_SUCCESS) return false;
+  for (const auto& e : exts) {
+    if (!std::strcmp(e.extensionName, name)) return true;
+  }
+  return false;
+}
+
 uint64_t largest_device_local_heap(const VkPhysicalDeviceMemoryProperties& p) {
   uint64_t best = 0;
   for (uint32_t i = 0; i < p.memoryHeapCount; ++i) {
@@ -99,6 +110,7 @@ ContextOptions options_from_environment() {
     const unsigned long long s = std::strtoull(t, &end, 10);
     if (end != t && *end == '\0' && s > 0 && s < 1000000) o.fence_timeout_ns = s * 1000ull * 1000 * 1000;
   }
+  if (const char* k = std::getenv("EP_KERNEL_PROFILE")) o.kernel_profile = k;
   return o;
 }
 
@@ -108,6 +120,11 @@ Expected<std::unique_ptr<Context>> Context::create(const ContextOptions& options
   EP_RETURN_IF_ERROR(ctx->init_instance());
   EP_RETURN_IF_ERROR(ctx->pick_device());
   EP_RETURN_IF_ERROR(ctx->init_device());
+  ctx->profile_ = default_kernel_profile(ctx->is_cpu_device(), ctx->features_);
+  if (!options.kernel_profile.empty()) {
+    EP_ASSIGN_OR_RETURN(ctx->profile_, parse_kernel_profile(options.kernel_profile, ctx->profile_, ctx->features_));
+  }
+  EP_LOG_INFO("kernel profile: %s%s", ctx->profile_.name.c_str(), ctx->profile_.forced ? " (forced)" : "");
   return ctx;
 }
 
@@ -268,15 +285,27 @@ Status Context::init_device() {
   qi.pQueuePriorities = &priority;
   // Optional features the sparse ops need: 64-bit integers and 64-bit buffer atomics (the
   // voxel hash keys), and subgroup shuffles (shared weight loads).
+  // The fp16 variants (kernel profiles) need shaderFloat16 and 16-bit storage.
+  const bool ext_atomic64 = device_extension_available(physical_, VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
+  const bool ext_float16 = device_extension_available(physical_, VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME);
+  features_.cooperative_matrix = device_extension_available(physical_, "VK_KHR_cooperative_matrix");
+  VkPhysicalDeviceShaderFloat16Int8Features float16{};
+  float16.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES;
+  VkPhysicalDevice16BitStorageFeatures storage16{};
+  storage16.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES;
+  storage16.pNext = ext_float16 ? &float16 : nullptr;
   VkPhysicalDeviceShaderAtomicInt64Features atomics64{};
   atomics64.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES;
+  atomics64.pNext = &storage16;
   VkPhysicalDeviceFeatures2 f2{};
   f2.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2;
   f2.pNext = &atomics64;
   vkGetPhysicalDeviceFeatures2(physical_, &f2);
   features_.int64 = f2.features.shaderInt64;
   features_.float64 = f2.features.shaderFloat64;
-  features_.int64_atomics = features_.int64 && atomics64.shaderBufferInt64Atomics;
+  features_.int64_atomics = ext_atomic64 && features_.int64 && atomics64.shaderBufferInt64Atomics;
+  features_.float16 = ext_float16 && float16.shaderFloat16;
+  features_.storage16 = storage16.storageBuffer16BitAccess;
   VkPhysicalDeviceSubgroupProperties sub{};
   sub.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES;
   VkPhysicalDeviceProperties2 p2{};
@@ -286,6 +315,8 @@ Status Context::init_device() {
   features_.subgroup_size = sub.subgroupSize;
   features_.subgroup_shuffle = (sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) &&
                                (sub.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT);
+  features_.subgroup_arithmetic = (sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) &&
+                                  (sub.supportedOperations & VK_SUBGROUP_FEATURE_ARITHMETIC_BIT);
   VkFormatProperties fp{};
   vkGetPhysicalDeviceFormatProperties(physical_, VK_FORMAT_R32G32B32A32_SFLOAT, &fp);
   features_.texel_rgba32f = (fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT) != 0;
@@ -294,18 +325,39 @@ Status Context::init_device() {
   enabled.shaderInt64 = features_.int64;
   limits_.shader_int64 = features_.int64;  // ops/matmul loads four floats as two 64-bit words
   enabled.shaderFloat64 = features_.float64;
+  std::vector<const char*> extensions;
+  const void* chain = nullptr;
   VkPhysicalDeviceShaderAtomicInt64Features enable64{};
   enable64.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES;
-  enable64.shaderBufferInt64Atomics = features_.int64_atomics;
-  const char* ext_atomic64 = VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME;
+  enable64.shaderBufferInt64Atomics = VK_TRUE;
+  if (features_.int64_atomics) {
+    extensions.push_back(VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
+    enable64.pNext = const_cast<void*>(chain);
+    chain = &enable64;
+  }
+  VkPhysicalDeviceShaderFloat16Int8Features enable_f16{};
+  enable_f16.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES;
+  enable_f16.shaderFloat16 = VK_TRUE;
+  if (features_.float16) {
+    extensions.push_back(VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME);
+    enable_f16.pNext = const_cast<void*>(chain);
+    chain = &enable_f16;
+  }
+  VkPhysicalDevice16BitStorageFeatures enable_s16{};
+  enable_s16.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES;
+  enable_s16.storageBuffer16BitAccess = VK_TRUE;
+  if (features_.storage16) {  // core in Vulkan 1.1
+    enable_s16.pNext = const_cast<void*>(chain);
+    chain = &enable_s16;
+  }
   VkDeviceCreateInfo di{};
   di.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO;
-  di.pNext = features_.int64_atomics ? &enable64 : nullptr;
+  di.pNext = chain;
   di.queueCreateInfoCount = 1;
   di.pQueueCreateInfos = &qi;
   di.pEnabledFeatures = &enabled;
-  di.enabledExtensionCount = features_.int64_atomics ? 1 : 0;
-  di.ppEnabledExtensionNames = &ext_atomic64;
+  di.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
+  di.ppEnabledExtensionNames = extensions.data();
   EP_VK_RETURN_IF_ERROR(vkCreateDevice(physical_, &di, nullptr, &device_), "vkCreateDevice");
   ++counts_.objects;
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "embodied/core/status.h"
+#include "embodied/vk/kernel_profile.h"
 
 namespace ep::vk {
 
@@ -28,11 +29,12 @@ struct ContextOptions {
   // For tests: pretend the device has smaller limits, to exercise splitting on a small model.
   uint64_t max_binding_bytes_override = 0;
   uint64_t max_allocation_bytes_override = 0;
+  std::string kernel_profile;  // EP_KERNEL_PROFILE syntax (vk/kernel_profile.h); "" = the device's choice
 };
 
 // Options from the environment: EP_VK_DEVICE (name), EP_VK_VALIDATION=1, EP_VK_FENCE_TIMEOUT_S
 // (seconds a submission may run; default 300: a full-size occupancy answer on a CPU driver
-// takes longer).
+// takes longer), EP_KERNEL_PROFILE (the shader variants, vk/kernel_profile.h).
 ContextOptions options_from_environment();
 
 struct DeviceLimits {
@@ -61,6 +63,10 @@ struct DeviceFeatures {
   bool subgroup_shuffle = false;  // required by the shared-weight conv shaders
   uint32_t subgroup_size = 0;
   bool texel_rgba32f = false;     // uniform texel buffers of R32G32B32A32_SFLOAT (ops/conv2d)
+  bool subgroup_arithmetic = false;  // subgroupAdd / subgroupMax in compute shaders
+  bool float16 = false;              // shaderFloat16 (enabled when supported)
+  bool storage16 = false;            // 16-bit storage-buffer access (enabled when supported)
+  bool cooperative_matrix = false;   // VK_KHR_cooperative_matrix is offered
 };
 
 struct CreationCounts {
@@ -83,6 +89,9 @@ class Context {
   uint32_t queue_family() const { return queue_family_; }
   const DeviceLimits& limits() const { return limits_; }
   const DeviceFeatures& features() const { return features_; }
+  // The shader variants the ops use here (vk/kernel_profile.h): chosen from the device, or
+  // forced by EP_KERNEL_PROFILE / ContextOptions::kernel_profile.
+  const KernelProfile& profile() const { return profile_; }
   const std::string& device_name() const { return device_name_; }
   bool is_cpu_device() const { return device_type_ == VK_PHYSICAL_DEVICE_TYPE_CPU; }
   const ContextOptions& options() const { return options_; }
@@ -142,6 +151,7 @@ class Context {
   VkPhysicalDeviceMemoryProperties memory_props_{};
   DeviceLimits limits_;
   DeviceFeatures features_;
+  KernelProfile profile_;
   std::string device_name_;
   bool validation_ = false;
   bool sealed_ = false;

@@ -22,13 +22,24 @@ struct Case {
   Conv2dTile tile;
   bool shared_weights = true;
   bool texel = true;  // the instantiations below run every case on both read paths
+  Conv2dAlgorithm algorithm = Conv2dAlgorithm::kDirect;
 };
+
+const char* algorithm_name(Conv2dAlgorithm a) {
+  switch (a) {
+    case Conv2dAlgorithm::kWinograd2: return " winograd2";
+    case Conv2dAlgorithm::kWinograd4: return " winograd4";
+    case Conv2dAlgorithm::kAuto: return " auto";
+    default: return "";
+  }
+}
 
 // Readable (and stable) test names in CTest.
 void PrintTo(const Case& c, std::ostream* os) {
   *os << c.s.batch << "x" << c.s.cin << "x" << c.s.height << "x" << c.s.width << "->" << c.s.cout << " k"
       << c.s.kernel_h << "x" << c.s.kernel_w << " s" << c.s.stride << " tile" << c.tile.px << "x" << c.tile.ocv
-      << (c.residual ? " residual" : "") << (c.shared_weights ? "" : " plain") << (c.texel ? " texel" : " storage");
+      << (c.residual ? " residual" : "") << (c.shared_weights ? "" : " plain") << (c.texel ? " texel" : " storage")
+      << algorithm_name(c.algorithm);
 }
 
 Conv2dShape shape(uint32_t n, uint32_t cin, uint32_t h, uint32_t w, uint32_t cout, uint32_t k, uint32_t stride, uint32_t pad) {
@@ -74,12 +85,11 @@ TEST_P(Conv2dParity, MatchesUnfoldedReference) {
       }
 
   // Device: BN folded into weights and bias, C4 layout.
-  Conv2dOptions opt{c.act, c.residual, c.tile, c.shared_weights, c.texel};
-  const Conv2dTile t = conv2d_tile(s, opt);
+  Conv2dOptions opt{c.act, c.residual, c.tile, c.shared_weights, c.texel, c.algorithm};
   std::vector<float> wf = w, bf(s.cout, 0.f);
   fold_batch_norm(s.cout, per_out, wf.data(), bf.data(), gamma.data(), beta.data(), mean.data(), var.data(), eps);
-  std::vector<float> pw(conv2d_packed_weight_floats(s, t)), pb(conv2d_packed_bias_floats(s, t));
-  ASSERT_TRUE(pack_conv2d_weights(s, t, wf.data(), bf.data(), pw, pb).is_ok());
+  std::vector<float> pw(conv2d_packed_weight_floats(s, opt)), pb(conv2d_packed_bias_floats(s, opt));
+  ASSERT_TRUE(pack_conv2d_weights(s, opt, wf.data(), bf.data(), pw, pb).is_ok());
   std::vector<float> x4(conv2d_input_bytes(s) / 4), r4(conv2d_output_bytes(s) / 4);
   nchw_to_c4(s.batch, s.cin, s.height, s.width, x.data(), x4.data());
   nchw_to_c4(s.batch, s.cout, ho, wo, res.data(), r4.data());
@@ -88,9 +98,11 @@ TEST_P(Conv2dParity, MatchesUnfoldedReference) {
   GuardedBuffer gx(g, "x", x4.size(), x4.data()), gw(g, "w", pw.size(), pw.data()), gb(g, "b", pb.size(), pb.data());
   GuardedBuffer gr(g, "res", r4.size(), r4.data()), go(g, "out", r4.size());
   // The path the case asks for is the one that runs (the texel one fits every case here).
-  ASSERT_EQ(conv2d_texel_path(test::device().limits(), test::device().features(), s, opt, gx.view().offset,
-                              gw.view().offset),
-            c.texel && test::device().features().texel_rgba32f);
+  if (conv2d_algorithm(s, opt) == Conv2dAlgorithm::kDirect) {
+    ASSERT_EQ(conv2d_texel_path(test::device().limits(), test::device().features(), s, opt, gx.view().offset,
+                                gw.view().offset),
+              c.texel && test::device().features().texel_rgba32f);
+  }
   ASSERT_TRUE(record_conv2d(g, s, opt, gx.view(), gw.view(), gb.view(), gr.view(), go.view()).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
@@ -105,8 +117,11 @@ TEST_P(Conv2dParity, MatchesUnfoldedReference) {
         ASSERT_EQ(v, c.act == Activation::kSigmoid ? 0.5f : 0.f);
       }
   // Tolerance: fp32 accumulation over up to ~600 terms in a different order than the double
-  // reference, and the fold's rounding: 1e-10 NMSE, 1e-4 absolute on O(1..10) outputs.
-  EXPECT_PARITY(got, want, 1e-10, 1e-4);
+  // reference, and the fold's rounding: 1e-10 NMSE, 1e-4 absolute on O(1..10) outputs. Winograd
+  // F(4x4) adds the rounding of its transforms (entries up to 8 in A^T, 5 in B^T): 1e-9 and
+  // 5e-4; F(2x2) stays at the direct kernel's bounds.
+  const bool f4 = conv2d_algorithm(s, opt) == Conv2dAlgorithm::kWinograd4;
+  EXPECT_PARITY(got, want, f4 ? 1e-9 : 1e-10, f4 ? 5e-4 : 1e-4);
   EXPECT_TRUE(go.guards_intact(**graph));
 }
 
@@ -132,8 +147,45 @@ std::vector<Case> cases(bool texel) {
   return v;
 }
 
+// Winograd at both tile sizes: odd sizes (partial tiles), batch, padding 0 and 1, residual,
+// channels not a multiple of 4, outputs split over weight blocks, a 1-row GEMM (3 x 3 output).
+std::vector<Case> winograd_cases(bool texel) {
+  std::vector<Case> v;
+  for (Conv2dAlgorithm a : {Conv2dAlgorithm::kWinograd2, Conv2dAlgorithm::kWinograd4}) {
+    for (Case c : {Case{shape(1, 8, 13, 10, 8, 3, 1, 1), Activation::kRelu, true, {}},
+                   Case{shape(2, 16, 9, 11, 40, 3, 1, 1), Activation::kNone, false, {}},
+                   Case{shape(1, 5, 6, 9, 7, 3, 1, 0), Activation::kElu, false, {}},
+                   Case{shape(1, 12, 3, 3, 16, 3, 1, 1), Activation::kRelu, true, {}},
+                   Case{shape(1, 16, 17, 15, 12, 3, 1, 1), Activation::kSigmoid, false, {2, 2}, false}}) {
+      c.algorithm = a;
+      c.texel = texel;
+      v.push_back(c);
+    }
+  }
+  // The automatic choice takes Winograd F(4x4) for 3x3 at stride 1.
+  v.push_back(Case{shape(1, 16, 12, 12, 16, 3, 1, 1), Activation::kRelu, true, {}, true, texel, Conv2dAlgorithm::kAuto});
+  return v;
+}
+
 INSTANTIATE_TEST_SUITE_P(Texel, Conv2dParity, ::testing::ValuesIn(cases(true)));
 INSTANTIATE_TEST_SUITE_P(Storage, Conv2dParity, ::testing::ValuesIn(cases(false)));
+INSTANTIATE_TEST_SUITE_P(WinogradTexel, Conv2dParity, ::testing::ValuesIn(winograd_cases(true)));
+INSTANTIATE_TEST_SUITE_P(WinogradStorage, Conv2dParity, ::testing::ValuesIn(winograd_cases(false)));
+
+TEST(Conv2dAlgorithm, WinogradOnlyFor3x3Stride1) {
+  Conv2dOptions opt;
+  EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 1, 1), opt), Conv2dAlgorithm::kWinograd4);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 2, 1), opt), Conv2dAlgorithm::kDirect);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 1, 1, 0), opt), Conv2dAlgorithm::kDirect);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 3, 30, 30, 64, 7, 2, 3), opt), Conv2dAlgorithm::kDirect);
+  opt.algorithm = Conv2dAlgorithm::kDirect;
+  EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 1, 1), opt), Conv2dAlgorithm::kDirect);
+  // A forced Winograd on a shape it cannot run is refused when packing.
+  opt.algorithm = Conv2dAlgorithm::kWinograd4;
+  const Conv2dShape s = shape(1, 4, 8, 8, 4, 3, 2, 1);
+  std::vector<float> w(4 * 4 * 9, 0.f), pw(conv2d_packed_weight_floats(s, opt)), pb(conv2d_packed_bias_floats(s, opt));
+  EXPECT_FALSE(pack_conv2d_weights(s, opt, w.data(), nullptr, pw, pb).is_ok());
+}
 
 // The texel path is taken only where it fits; everything else falls back to storage buffers.
 TEST(Conv2dTexelPath, FallsBackWhereTexelViewsDoNotFit) {
@@ -175,9 +227,10 @@ TEST_F(Conv2dTexelViews, GraphRefusesBadTexelBindings) {
   const Conv2dTile t = conv2d_tile(s, opt);
   char name[48];
   std::snprintf(name, sizeof(name), "conv2d_px%u_oc%u_texel_plain", t.px, t.ocv);
-  struct Push { uint32_t v[10]; } push{};
-  const uint64_t in = conv2d_input_bytes(s), w = conv2d_packed_weight_floats(s, t) * 4;
-  const uint64_t b = conv2d_packed_bias_floats(s, t) * 4, o = conv2d_output_bytes(s);
+  struct Push { uint32_t v[11]; } push{};
+  push.v[10] = 1;
+  const uint64_t in = conv2d_input_bytes(s), w = conv2d_packed_weight_floats(s, opt) * 4;
+  const uint64_t b = conv2d_packed_bias_floats(s, opt) * 4, o = conv2d_output_bytes(s);
   auto run = [&](vk::Arg x, vk::Arg wt) {
     vk::GraphBuilder g(test::device(), test::kernels());
     const auto st = vk::MemoryCategory::kState;
@@ -186,7 +239,7 @@ TEST_F(Conv2dTexelViews, GraphRefusesBadTexelBindings) {
     x.tensor = tx;
     wt.tensor = tw;
     const vk::Arg args[] = {x, wt, vk::in(tb, b), vk::in(tb, b), vk::out(ty, o)};
-    return g.dispatch(name, {1, 1, 1, 0, 0, 1}, args, &push, sizeof(push), {1, 1, 1});
+    return g.dispatch(name, {1, 1, 1, 0, 0, 1, 64}, args, &push, sizeof(push), {1, 1, 1});
   };
   EXPECT_TRUE(run(vk::in(vk::View(0, 0), in), vk::in(vk::View(0, 0), w)).is_ok());
   EXPECT_FALSE(run(vk::inout(vk::View(0, 0), in), vk::in(vk::View(0, 0), w)).is_ok());   // written

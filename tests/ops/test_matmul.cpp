@@ -78,14 +78,14 @@ TEST_P(MatmulParity, MatchesReference) {
   std::vector<float> want = c.in_place_residual ? res : zeros;
   matmul_reference(p, a.data(), w.data(), bias.data(), res.data(), want.data());
   // Tolerance: fp32 sums of K products of values in [-1, 1] against a double reference; the
-  // error grows like sqrt(K) ulp of the partial sums.
-  EXPECT_PARITY(result.read(**graph), want, 1e-11, 2e-5);
+  // error grows like sqrt(K) ulp of the partial sums. fp16 arithmetic rounds A and W to halves
+  // and sums 16 products in fp16 (relative error ~1e-3 per chunk): 1e-5 NMSE, 5e-2 absolute.
+  const bool fp16_math = p.tiling.variant == MatmulVariant::kTiledFp16;
+  EXPECT_PARITY(result.read(**graph), want, fp16_math ? 1e-5 : 1e-11, fp16_math ? 5e-2 : 2e-5);
   EXPECT_TRUE(result.guards_intact(**graph));
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Ops, MatmulParity,
-    ::testing::Values(
+const std::vector<Case> kCases = {
         Case{"tiny_nk", mm(7, 12, 8)},
         Case{"loads32_nk_gelu_residual", loads32(with(mm(21, 72, 36), Activation::kGelu, true, true))},
         Case{"loads32_kn_heads", loads32(heads(2, 7, 16, 8))},
@@ -123,8 +123,58 @@ INSTANTIATE_TEST_SUITE_P(
                MatmulParams p = tiled(with(mm(6, 12, 16, WeightLayout::kKN), Activation::kNone, true, false), 2, 4);
                p.batch = 2, p.ldw = 20, p.w_batch_stride = 12 * 20, p.bias_batch_stride = 16;
                return p;
-             }()}),
-    [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
+             }()},
+        // Subgroup tiles: more columns than N / 4 (clamped loads), every compiled tile shape.
+        Case{"sg_tile_2x8_narrow", tiled(with(mm(23, 32, 12), Activation::kRelu, true, true), 2, 8)},
+        Case{"sg_tile_4x8_kn", tiled(with(mm(40, 44, 72, WeightLayout::kKN), Activation::kNone, true, false), 4, 8)},
+        Case{"sg_tile_8x4_heads", tiled(heads(2, 17, 16, 24), 8, 4)},
+        Case{"sg_tile_4x2", tiled(mm(9, 20, 8), 4, 2)},
+        Case{"sg_tile_4x1_kn", tiled(mm(70, 8, 12, WeightLayout::kKN), 4, 1)},
+        Case{"sg_tile_8x2_residual", tiled(with(mm(31, 16, 16), Activation::kNone, false, true), 8, 2)}};
+
+// Every case through every variant. The loop kernel cannot take tiles wider than 4 vec4s, the
+// subgroup kernel only its compiled tiles, and the fp16 kernels read fp32 or fp16 weights alike:
+// a tile a variant lacks falls back to that variant's default.
+std::vector<Case> cases_for(MatmulVariant v) {
+  static const uint32_t sg_tiles[][2] = {{4, 4}, {2, 8}, {4, 8}, {8, 4}, {4, 2}, {2, 4}, {4, 1}, {8, 2}};
+  std::vector<Case> out;
+  for (Case c : kCases) {
+    if (v == MatmulVariant::kSubgroup && c.p.fp16_weights) continue;  // fp32 weights only
+    MatmulTiling& t = c.p.tiling;
+    t.variant = v;
+    bool has = false;
+    for (const auto& st : sg_tiles) has = has || (st[0] == t.rows && st[1] == t.cols4);
+    if (v == MatmulVariant::kSubgroup && !has) t.rows = t.cols4 = 0;
+    if (v == MatmulVariant::kLoop && t.cols4 > 4) t.rows = t.cols4 = 0;
+    out.push_back(c);
+  }
+  return out;
+}
+
+auto case_name = [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); };
+INSTANTIATE_TEST_SUITE_P(Loop, MatmulParity, ::testing::ValuesIn(cases_for(MatmulVariant::kLoop)), case_name);
+INSTANTIATE_TEST_SUITE_P(Subgroup, MatmulParity, ::testing::ValuesIn(cases_for(MatmulVariant::kSubgroup)), case_name);
+INSTANTIATE_TEST_SUITE_P(Tiled, MatmulParity, ::testing::ValuesIn(cases_for(MatmulVariant::kTiled)), case_name);
+INSTANTIATE_TEST_SUITE_P(TiledFp16, MatmulParity, ::testing::ValuesIn(cases_for(MatmulVariant::kTiledFp16)), case_name);
+
+// The variant each profile picks.
+TEST(MatmulVariantChoice, FollowsTheProfile) {
+  vk::DeviceFeatures f;
+  f.subgroup_shuffle = true, f.subgroup_size = 8, f.float16 = true;
+  vk::KernelProfile cpu;
+  MatmulParams p = mm(64, 64, 64);
+  EXPECT_EQ(matmul_variant(p, cpu, f), MatmulVariant::kSubgroup);
+  p.fp16_weights = true;
+  EXPECT_EQ(matmul_variant(p, cpu, f), MatmulVariant::kLoop);
+  vk::KernelProfile gpu = vk::default_kernel_profile(false, f);
+  EXPECT_EQ(matmul_variant(p, gpu, f), MatmulVariant::kTiledFp16);
+  p.fp16_weights = false;
+  EXPECT_EQ(matmul_variant(p, gpu, f), MatmulVariant::kTiled);
+  f.subgroup_shuffle = false;
+  EXPECT_EQ(matmul_variant(p, cpu, f), MatmulVariant::kLoop);
+  p.tiling.variant = MatmulVariant::kTiled;
+  EXPECT_EQ(matmul_variant(p, cpu, f), MatmulVariant::kTiled);
+}
 
 TEST(MatmulValidation, RejectsBadParameters) {
   EXPECT_EQ(validate(mm(4, 6, 8)).code(), StatusCode::kInvalidArgument);   // K % 4
@@ -134,10 +184,10 @@ TEST(MatmulValidation, RejectsBadParameters) {
   p.lda = 6;
   EXPECT_EQ(validate(p).code(), StatusCode::kInvalidArgument);
   p = mm(4, 8, 8);
-  p.tiling.rows = 0;
+  p.tiling.rows = 17;
   EXPECT_EQ(validate(p).code(), StatusCode::kInvalidArgument);
   p = mm(4, 8, 8);
-  p.tiling.cols4 = 5;
+  p.tiling.cols4 = 9;
   EXPECT_EQ(validate(p).code(), StatusCode::kInvalidArgument);
   EXPECT_TRUE(validate(mm(4, 8, 8)).is_ok());
 }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "embodied/ops/softmax.h"
 #include "support/parity.h"
@@ -74,17 +75,26 @@ SoftmaxParams sm(uint32_t rows, uint32_t length, float scale = 1.f, bool mask = 
   return p;
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Ops, SoftmaxParity,
-    ::testing::Values(Case{"odd_7x13", sm(7, 13), MaskKind::kNone, 3.f},
+const std::vector<Case> kCases = {Case{"odd_7x13", sm(7, 13), MaskKind::kNone, 3.f},
                       Case{"large_logits_need_max", sm(5, 40), MaskKind::kNone, 200.f},
                       Case{"key_padding_scaled", sm(33, 256, 0.125f, true, 1), MaskKind::kKeyPadding, 8.f},
                       Case{"causal_per_head", sm(24, 12, 1.f, true, 12), MaskKind::kCausal, 4.f},
                       Case{"row_fully_masked_gives_zeros", sm(6, 9, 1.f, true, 3), MaskKind::kRowFullyMasked, 2.f},
                       Case{"strided_rows", sm(5, 10, 1.f, false, 1, 12), MaskKind::kNone, 2.f},
                       Case{"in_place", sm(9, 31, 0.5f, true, 1), MaskKind::kKeyPadding, 5.f, true},
-                      Case{"one_element", sm(3, 1), MaskKind::kNone, 1.f}),
-    [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
+                      Case{"one_element", sm(3, 1), MaskKind::kNone, 1.f},
+                      Case{"rows_past_one_grid_row", sm(70, 37, 1.f, true, 1), MaskKind::kKeyPadding, 3.f}};
+
+// Both variants in every run, whatever the device's profile picks.
+std::vector<Case> with_variant(SoftmaxParams::Variant v) {
+  std::vector<Case> out = kCases;
+  for (Case& c : out) c.p.variant = v;
+  return out;
+}
+auto case_name = [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); };
+INSTANTIATE_TEST_SUITE_P(Ops, SoftmaxParity, ::testing::ValuesIn(with_variant(SoftmaxParams::Variant::kRow)), case_name);
+INSTANTIATE_TEST_SUITE_P(Subgroup, SoftmaxParity, ::testing::ValuesIn(with_variant(SoftmaxParams::Variant::kSubgroup)),
+                         case_name);
 
 TEST(SoftmaxReference, FullyMaskedRowIsZeroAndRowsSumToOne) {
   SoftmaxParams p = sm(2, 3, 1.f, true, 2);

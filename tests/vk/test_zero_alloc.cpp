@@ -26,10 +26,9 @@ TEST(ZeroAllocation, ManyRoundsAfterStartUpAllocateNothing) {
   ops::Conv2dShape s;
   s.cin = 8; s.height = 20; s.width = 24; s.cout = 16; s.kernel_h = s.kernel_w = 3; s.pad_h = s.pad_w = 1;
   const ops::Conv2dOptions opt{ops::Activation::kRelu, false, {}};
-  const ops::Conv2dTile t = ops::conv2d_tile(s, opt);
   std::vector<float> w(size_t(s.cout) * s.cin * 9, 0.05f), b(s.cout, 0.1f);
-  std::vector<float> pw(ops::conv2d_packed_weight_floats(s, t)), pb(ops::conv2d_packed_bias_floats(s, t));
-  ASSERT_TRUE(ops::pack_conv2d_weights(s, t, w.data(), b.data(), pw, pb).is_ok());
+  std::vector<float> pw(ops::conv2d_packed_weight_floats(s, opt)), pb(ops::conv2d_packed_bias_floats(s, opt));
+  ASSERT_TRUE(ops::pack_conv2d_weights(s, opt, w.data(), b.data(), pw, pb).is_ok());
   const uint64_t in_bytes = ops::conv2d_input_bytes(s), out_bytes = ops::conv2d_output_bytes(s);
   std::vector<float> ones(out_bytes / 4, 1.f);
 

@@ -24,6 +24,9 @@ const Layer kLayers[] = {
     {"l2_3x3s2_128_120", 128, 120, 128, 3, 2}, {"l2_1x1_512_128_60", 512, 60, 128, 1, 1},
     {"l3_3x3_256_30", 256, 30, 256, 3, 1},    {"l3_1x1_256_1024_30", 256, 30, 1024, 1, 1},
     {"l4_3x3_512_15", 512, 15, 512, 3, 1},    {"l4_1x1_2048_512_15", 2048, 15, 512, 1, 1},
+    // Narrow 3x3s (detection's base-16 ResNet, the tiny test models): where Winograd starts to pay.
+    {"d1_3x3_16_120", 16, 120, 16, 3, 1},     {"d2_3x3_32_60", 32, 60, 32, 3, 1},
+    {"t_3x3_8_60", 8, 60, 8, 3, 1},
 };
 
 void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texel, bool shared, ops::Conv2dAlgorithm a) {

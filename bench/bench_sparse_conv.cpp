@@ -1,5 +1,6 @@
 // Sparse convolution GFLOP/s at MinkResNet34 / FCAF3D shapes on the chosen device, beside the
-// measured FMA peak, through texel buffers and storage buffers in the same process.
+// measured FMA peak, through texel buffers and storage buffers, fused and gather-GEMM-scatter
+// (and the automatic choice between them), in the same process.
 // Run: EP_VK_DEVICE=llvmpipe build/bench/bench_sparse_conv [EP_BENCH_ALL_TILES=1]
 //
 // The kernel map is made on the host: each of the 27 taps present with probability 0.4 (about
@@ -30,7 +31,8 @@ const Layer kLayers[] = {
     {"head_128_128_60k", 60000, 128, 128},
 };
 
-void BM_SparseConv(benchmark::State& state, Layer l, ops::SparseConvTile tile, bool texel) {
+void BM_SparseConv(benchmark::State& state, Layer l, ops::SparseConvTile tile, bool texel,
+                   ops::SparseConvParams::Algorithm algorithm) {
   ops::SparseConvParams p;
   p.volume = 27;
   p.cin = l.cin;
@@ -40,6 +42,7 @@ void BM_SparseConv(benchmark::State& state, Layer l, ops::SparseConvTile tile, b
   p.out_count_index = 0;
   p.tile = tile;
   p.texel = texel;
+  p.algorithm = algorithm;
   std::mt19937 rng(7);
   std::bernoulli_distribution present(0.4);
   std::uniform_int_distribution<int> near(-2000, 2000);
@@ -78,6 +81,7 @@ void BM_SparseConv(benchmark::State& state, Layer l, ops::SparseConvTile tile, b
   state.counters["rows_x"] = t.rows;
   state.counters["ocv"] = t.ocv;
   state.counters["taps_per_row"] = double(taps) / l.rows;
+  state.counters["gather_gemm"] = ops::sparse_conv_algorithm(p) == ops::SparseConvParams::Algorithm::kGatherGemm;
 }
 
 // EP_BENCH_ALL_TILES=1: every tile; otherwise the automatic one. Both read paths each time.
@@ -89,10 +93,14 @@ int register_all() {
     for (const ops::SparseConvTile& t : kVariants) {
       if (!all && t.rows) continue;
       for (int texel = 1; texel >= 0; --texel) {
-        std::string name = std::string("sparse_conv/") + l.name + "/tile" + std::to_string(t.rows) + "x" +
-                           std::to_string(t.ocv) + (texel ? "/texel" : "/ssbo");
-        benchmark::RegisterBenchmark(name.c_str(), BM_SparseConv, l, t, texel == 1)
-            ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+        using A = ops::SparseConvParams::Algorithm;
+        for (A a : {A::kFused, A::kGatherGemm, A::kAuto}) {
+          const char* an = a == A::kFused ? "/fused" : a == A::kGatherGemm ? "/gather_gemm" : "/auto";
+          std::string name = std::string("sparse_conv/") + l.name + an + "/tile" + std::to_string(t.rows) + "x" +
+                             std::to_string(t.ocv) + (texel ? "/texel" : "/ssbo");
+          benchmark::RegisterBenchmark(name.c_str(), BM_SparseConv, l, t, texel == 1, a)
+              ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+        }
       }
     }
   }

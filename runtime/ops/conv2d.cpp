@@ -169,7 +169,11 @@ bool conv2d_winograd_fits(const Conv2dShape& s) { return s.kernel_h == 3 && s.ke
 
 Conv2dAlgorithm conv2d_algorithm(const Conv2dShape& s, const Conv2dOptions& opt) {
   if (opt.algorithm != Conv2dAlgorithm::kAuto) return opt.algorithm;
-  return conv2d_winograd_fits(s) ? Conv2dAlgorithm::kWinograd4 : Conv2dAlgorithm::kDirect;
+  // bench/bench_conv2d on lavapipe: F(4x4) is 2.4-3.9x the direct kernel from 64 channels on,
+  // level at 32, 0.75x at 16 and 0.45x at 8 (the transforms' loads and stores and two extra
+  // dispatches outweigh the multiplies saved).
+  const bool wide = std::min(s.cin, s.cout) >= 64;
+  return conv2d_winograd_fits(s) && wide ? Conv2dAlgorithm::kWinograd4 : Conv2dAlgorithm::kDirect;
 }
 
 Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt) {

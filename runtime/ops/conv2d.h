@@ -49,9 +49,9 @@ struct Conv2dOptions {
   Conv2dAlgorithm algorithm = Conv2dAlgorithm::kAuto;  // kAuto: conv2d_algorithm() decides
 };
 
-// kAuto resolved: Winograd F(4x4) for 3x3 kernels at stride 1 (measured fastest on lavapipe,
-// docs/lavapipe-performance.md; parity to fp32 tolerance at the ResNet-50 and FPN shapes), the
-// direct kernel otherwise. A forced Winograd on another shape is refused by record_conv2d.
+// kAuto resolved: Winograd F(4x4) for 3x3 kernels at stride 1 with at least 64 input and output
+// channels (measured fastest on lavapipe, docs/lavapipe-performance.md), the direct kernel
+// otherwise. A forced Winograd on another shape is refused by record_conv2d.
 Conv2dAlgorithm conv2d_algorithm(const Conv2dShape& s, const Conv2dOptions& opt);
 bool conv2d_winograd_fits(const Conv2dShape& s);  // 3x3, stride 1
 

@@ -1,6 +1,7 @@
 #include "embodied/ops/sparse_conv.h"
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstring>
 
@@ -80,6 +81,85 @@ Status pack_sparse_conv_weights(const SparseConvParams& p, const float* w, const
   return Status::ok();
 }
 
+SparseConvParams::Algorithm sparse_conv_algorithm(const SparseConvParams& p) {
+  if (p.identity || p.volume == 1) return SparseConvParams::Algorithm::kFused;
+  if (p.algorithm != SparseConvParams::Algorithm::kAuto) return p.algorithm;
+  // bench/bench_sparse_conv on lavapipe (27 taps, ~11 present per row): the gather-GEMM form is
+  // 1.1-1.2x faster at 128 input channels, 1.6x at 256, 2.4x at 512, and 0.85x at 64 (its
+  // per-offset read-modify-write of the output rows costs more than the skipped taps save).
+  return p.cin >= 128 ? SparseConvParams::Algorithm::kGatherGemm : SparseConvParams::Algorithm::kFused;
+}
+
+namespace {
+
+struct GemmPush {
+  uint32_t c4in, c4out, out_count, out_capacity, block_offset, tap;
+};
+
+Status record_gather_gemm(vk::GraphBuilder& g, const SparseConvParams& p, vk::View input, vk::View nbr,
+                          vk::View weights, vk::View bias, vk::View residual, vk::View output, vk::View counts) {
+  const SparseConvTile t = sparse_conv_tile(p);
+  const vk::DeviceFeatures& f = g.context().features();
+  const vk::DeviceLimits& lim = g.context().limits();
+  if (!f.subgroup_shuffle || f.subgroup_size < 4 || kLocal % f.subgroup_size != 0) {
+    return Status(StatusCode::kUnsupported, "sparse conv: the gather-GEMM form needs subgroup shuffles");
+  }
+  const uint64_t in_bytes = g.tensor_bytes(input.tensor) - input.offset;
+  const bool texel = sparse_conv_texel_path(lim, f, p, input.offset, in_bytes, weights.offset);
+  const uint32_t total_blocks = blocks(p, t);
+  const uint64_t block_bytes = block_weight_bytes(p, t);
+  const uint64_t max_range = texel ? lim.max_texel_buffer_elements * 16 : lim.max_storage_buffer_range;
+  const uint32_t per_dispatch = static_cast<uint32_t>(std::min<uint64_t>(total_blocks, max_range / block_bytes));
+  if (!per_dispatch) return Status(StatusCode::kUnsupported, "sparse conv: one output block exceeds a binding");
+  const uint64_t out_bytes = sparse_feature_bytes(p.out_capacity, p.cout);
+  const uint64_t bias_bytes = sparse_conv_packed_bias_floats(p) * 4;
+  const uint64_t list_bytes = uint64_t(p.volume) * p.out_capacity * 4, nbr_bytes = uint64_t(p.out_capacity) * p.volume * 4;
+  const vk::View lists = g.tensor("sparse gemm lists", list_bytes, vk::MemoryCategory::kActivations);
+  const vk::View list_counts = g.tensor("sparse gemm list counts", (p.volume + 3) / 4 * 16, vk::MemoryCategory::kActivations);
+  const vk::SpecConstants spec{p.volume, static_cast<uint32_t>(p.act), p.residual ? 1u : 0u, f.subgroup_size};
+  auto args_for = [&](vk::View w, uint64_t w_bytes, vk::Access out_access) {
+    return std::array<vk::Arg, 9>{vk::in(input, in_bytes),
+                                  vk::in(w, w_bytes),
+                                  vk::in(bias, bias_bytes),
+                                  p.residual ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes),
+                                  vk::Arg{output.tensor, out_access, output.offset, out_bytes},
+                                  vk::in(nbr, nbr_bytes),
+                                  vk::inout(lists, list_bytes),
+                                  vk::inout(list_counts, (p.volume + 3) / 4 * 16),
+                                  vk::in(counts, uint64_t(p.out_count_index + 1) * 4)};
+  };
+  // Per-row passes (lists, bias, activation): one invocation per output row.
+  vk::View row_args = g.tensor("sparse gemm row args", 12, vk::MemoryCategory::kActivations);
+  EP_RETURN_IF_ERROR(record_indirect_args(g, counts, p.out_count_index, kLocal, p.out_capacity, row_args));
+  g.fill(list_counts.tensor, list_counts.offset, (p.volume + 3) / 4 * 16, 0);
+  const GemmPush rows_push{c4of(p.cin), c4of(p.cout), p.out_count_index, p.out_capacity, 0, 0};
+  auto lists_args = args_for(weights, 16, vk::Access::kRead);
+  lists_args[4] = vk::in(output, out_bytes);
+  EP_RETURN_IF_ERROR(g.dispatch_indirect("sparse_gemm_lists", spec, lists_args, &rows_push, sizeof(rows_push),
+                                         row_args.tensor, row_args.offset));
+  auto init_args = args_for(weights, 16, vk::Access::kWrite);
+  EP_RETURN_IF_ERROR(g.dispatch_indirect("sparse_gemm_init", spec, init_args, &rows_push, sizeof(rows_push),
+                                         row_args.tensor, row_args.offset));
+  char shader[48];
+  std::snprintf(shader, sizeof(shader), "sparse_gemm_r%u_oc%u%s", t.rows, t.ocv, texel ? "_texel" : "");
+  for (uint32_t first = 0; first < total_blocks; first += per_dispatch) {
+    const uint32_t count = std::min(per_dispatch, total_blocks - first);
+    const auto accum_args = args_for(weights.at(first * block_bytes), count * block_bytes, vk::Access::kReadWrite);
+    for (uint32_t k = 0; k < p.volume; ++k) {
+      vk::View args = g.tensor("sparse gemm args", 12, vk::MemoryCategory::kActivations);
+      EP_RETURN_IF_ERROR(record_indirect_args(g, list_counts, k, kLocal * t.rows, p.out_capacity, args, count));
+      const GemmPush push{c4of(p.cin), c4of(p.cout), p.out_count_index, p.out_capacity, first, k};
+      EP_RETURN_IF_ERROR(g.dispatch_indirect(shader, spec, accum_args, &push, sizeof(push), args.tensor, args.offset));
+    }
+  }
+  if (p.act == Activation::kNone) return Status::ok();
+  auto act_args = args_for(weights, 16, vk::Access::kReadWrite);
+  return g.dispatch_indirect("sparse_gemm_act", spec, act_args, &rows_push, sizeof(rows_push), row_args.tensor,
+                             row_args.offset);
+}
+
+}  // namespace
+
 Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::View input, vk::View nbr,
                           vk::View weights, vk::View bias, vk::View residual, vk::View output, vk::View counts) {
   if (!p.volume || !p.cin || !p.cout || !p.out_capacity) {
@@ -87,6 +167,9 @@ Status record_sparse_conv(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
   }
   if (p.residual && !residual.valid()) return Status(StatusCode::kInvalidArgument, "sparse conv: residual missing");
   if (p.identity && p.volume != 1) return Status(StatusCode::kInvalidArgument, "sparse conv: identity needs volume 1");
+  if (sparse_conv_algorithm(p) == SparseConvParams::Algorithm::kGatherGemm) {
+    return record_gather_gemm(g, p, input, nbr, weights, bias, residual, output, counts);
+  }
   if (p.identity) nbr = bias;  // bound but not read
   const SparseConvTile t = sparse_conv_tile(p);
   const vk::DeviceFeatures& f = g.context().features();

@@ -29,7 +29,15 @@ struct SparseConvParams {
   bool shared_weights = true;
   bool identity = false;  // volume 1 on the same rows (a per-row linear layer): nbr unused
   bool texel = true;      // read input rows and weights through texel buffers when they fit
+  // kFused: one output-stationary kernel over every offset (shaders/sparse_conv.comp).
+  // kGatherGemm: per offset, a GEMM over the rows that have that neighbour, added into the
+  // output (shaders/sparse_gemm.comp; 3 + 2 x volume dispatches, a list per offset). Both take
+  // the same packed weights. kAuto: the faster per shape (sparse_conv_algorithm).
+  enum class Algorithm : uint32_t { kAuto = 0, kFused, kGatherGemm } algorithm = Algorithm::kAuto;
 };
+
+// kAuto resolved (identity convolutions are always fused).
+SparseConvParams::Algorithm sparse_conv_algorithm(const SparseConvParams& p);
 
 SparseConvTile sparse_conv_tile(const SparseConvParams& p);
 

@@ -162,8 +162,8 @@ std::vector<Case> winograd_cases(bool texel) {
       v.push_back(c);
     }
   }
-  // The automatic choice takes Winograd F(4x4) for 3x3 at stride 1.
-  v.push_back(Case{shape(1, 16, 12, 12, 16, 3, 1, 1), Activation::kRelu, true, {}, true, texel, Conv2dAlgorithm::kAuto});
+  // The automatic choice takes Winograd F(4x4) for 3x3 at stride 1 from 64 channels on.
+  v.push_back(Case{shape(1, 64, 7, 9, 64, 3, 1, 1), Activation::kRelu, true, {}, true, texel, Conv2dAlgorithm::kAuto});
   return v;
 }
 
@@ -178,6 +178,8 @@ TEST(Conv2dAlgorithm, WinogradOnlyFor3x3Stride1) {
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 2, 1), opt), Conv2dAlgorithm::kDirect);
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 1, 1, 0), opt), Conv2dAlgorithm::kDirect);
   EXPECT_EQ(conv2d_algorithm(shape(1, 3, 30, 30, 64, 7, 2, 3), opt), Conv2dAlgorithm::kDirect);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 32, 30, 30, 64, 3, 1, 1), opt), Conv2dAlgorithm::kDirect);  // narrow
+  EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 32, 3, 1, 1), opt), Conv2dAlgorithm::kDirect);
   opt.algorithm = Conv2dAlgorithm::kDirect;
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 1, 1), opt), Conv2dAlgorithm::kDirect);
   // A forced Winograd on a shape it cannot run is refused when packing.

@@ -27,6 +27,7 @@ struct SparseCase {
   bool shared = true;
   bool identity = false;  // kernel 1 on the same rows without a map
   bool texel = true;      // the instantiations below run every case on both read paths
+  SparseConvParams::Algorithm algorithm = SparseConvParams::Algorithm::kFused;
 };
 
 class SparseConvParity : public test::VkTest, public ::testing::WithParamInterface<SparseCase> {};
@@ -69,6 +70,7 @@ TEST_P(SparseConvParity, KernelMapAndConvolutionMatchReference) {
   sp.shared_weights = c.shared;
   sp.identity = c.identity;
   sp.texel = c.texel;
+  sp.algorithm = c.algorithm;
   const uint32_t rows_in = uint32_t(in_set.coords.size()), rows_out = uint32_t(out_coords.size());
   auto feats = test::random_floats(size_t(rows_in) * c.cin, 3);
   auto w = test::random_floats(size_t(sp.volume) * c.cin * c.cout, 4, -0.3f, 0.3f);
@@ -160,8 +162,25 @@ std::vector<SparseCase> cases(bool texel) {
   return v;
 }
 
+// The gather-GEMM-scatter form on every case it takes (kernel maps of volume > 1).
+std::vector<SparseCase> gather_gemm_cases(bool texel) {
+  std::vector<SparseCase> v;
+  for (SparseCase c : cases(texel)) {
+    if (c.kernel == 1 || !c.shared) continue;
+    c.algorithm = SparseConvParams::Algorithm::kGatherGemm;
+    v.push_back(c);
+  }
+  SparseCase wide{3, false, 12, 40, Activation::kElu, true, {}};  // two output blocks of 4 x 8
+  wide.texel = texel;
+  wide.algorithm = SparseConvParams::Algorithm::kGatherGemm;
+  v.push_back(wide);
+  return v;
+}
+
 INSTANTIATE_TEST_SUITE_P(Texel, SparseConvParity, ::testing::ValuesIn(cases(true)));
 INSTANTIATE_TEST_SUITE_P(Storage, SparseConvParity, ::testing::ValuesIn(cases(false)));
+INSTANTIATE_TEST_SUITE_P(GatherGemmTexel, SparseConvParity, ::testing::ValuesIn(gather_gemm_cases(true)));
+INSTANTIATE_TEST_SUITE_P(GatherGemmStorage, SparseConvParity, ::testing::ValuesIn(gather_gemm_cases(false)));
 
 // The texel path is taken only where it fits; everything else falls back to storage buffers.
 TEST(SparseConvTexelPath, FallsBackWhereTexelViewsDoNotFit) {

@@ -1,0 +1,12 @@
+# ops/sparse_conv's gather-GEMM-scatter form: the per-row passes (offset lists, bias, activation)
+# and the per-offset GEMM at the tiles sparse_conv_tile() picks, texel or storage-buffer reads.
+ep_shader(NAME sparse_gemm_lists SOURCE sparse_gemm.comp DEFINES PASS=1 TEXEL=0)
+ep_shader(NAME sparse_gemm_init SOURCE sparse_gemm.comp DEFINES PASS=2 TEXEL=0)
+ep_shader(NAME sparse_gemm_act SOURCE sparse_gemm.comp DEFINES PASS=4 TEXEL=0)
+foreach(tile 4x8 4x4 4x1 2x2 2x8 1x8 2x4 1x4)
+  string(REPLACE "x" ";" rc ${tile})
+  list(GET rc 0 rx)
+  list(GET rc 1 ocv)
+  ep_shader(NAME sparse_gemm_r${rx}_oc${ocv}_texel SOURCE sparse_gemm.comp DEFINES PASS=3 RX=${rx} OCV=${ocv} TEXEL=1)
+  ep_shader(NAME sparse_gemm_r${rx}_oc${ocv} SOURCE sparse_gemm.comp DEFINES PASS=3 RX=${rx} OCV=${ocv} TEXEL=0)
+endforeach()

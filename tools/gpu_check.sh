@@ -66,15 +66,18 @@ done
 
 min_time=0.3
 [[ "${GPU_CHECK_QUICK:-0}" == 1 ]] && min_time=0.05
-run_bench() {  # name, time limit, binary, arguments...
-  local name=$1 limit=$2 b
+run_bench() {  # title, time limit, binary, arguments...
+  local title=$1 limit=$2 b log rc
   b=$(bin "$3")
+  log="$out/$3.log"
   shift 3
-  step "$name"
+  step "$title"
   if [[ -z "$b" ]]; then echo "  not built"; return; fi
-  timeout "$limit" "$b" "$@" > "$out/$name.log" 2>&1 || echo "  exit status $? (124: timed out)"
-  grep -E "device|FMA peak|GFLOP|ms total|resnet|^  [a-z]" "$out/$name.log" | grep -v "^Running\|^Run on\|^\*\*\*" | head -60 |
-    sed -E 's#/min_time:[0-9.]+(/real_time)?##; s/^/  /'
+  timeout "$limit" "$b" "$@" > "$log" 2>&1
+  rc=$?
+  (( rc != 0 )) && echo "  exit status $rc$( (( rc == 124 )) && echo ' (timed out)')"
+  grep -E "device|FMA peak|GFLOP|ms total|resnet|^  [a-z]" "$log" | grep -v "^Running\|^Run on\|^\*\*\*" | head -60 |
+    sed -E 's#/min_time:[0-9.]+(/(real|manual)_time)?##; s/^/  /'
 }
 quick_filter() { [[ "${GPU_CHECK_QUICK:-0}" == 1 ]] && echo "$1" || echo "$2"; }
 run_bench "conv2d (ResNet-50 shapes at 480)" 120 bench_conv2d --benchmark_min_time=$min_time \

@@ -4,12 +4,14 @@
 // fp16 weights, in one process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv3d
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <string>
 #include <vector>
 
 #include "bench_support.h"
 #include "embodied/ops/conv3d.h"
 #include "embodied/ops/half.h"
+#include "embodied/ops/winograd3d.h"
 
 namespace ep::bench {
 namespace {
@@ -73,7 +75,79 @@ void BM_Conv3d(benchmark::State& state, Layer l, bool texel, bool fp16) {
   state.counters["texel"] = ops::conv3d_texel_input(device().limits(), device().features(), s, opt, 0);
 }
 
+// The Winograd path at the same shape: flops counted as the direct convolution's.
+void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dTile tile) {
+  ops::Conv3dShape s;
+  s.cin = s.cout = l.c;
+  s.x = l.x, s.y = l.y, s.z = l.z;
+  s.kernel = 3, s.stride = 1, s.pad = 1;
+  ops::Conv3dOptions opt;
+  opt.act = ops::Activation::kRelu;
+  auto plan = ops::plan_winograd3d(device().limits(), device().features(), s, fp16, tile);
+  if (!plan) return state.SkipWithError(plan.status().message());
+  std::vector<float> w(size_t(s.cout) * s.cin * 27, 0.01f), b(s.cout, 0.f);
+  std::vector<float> pw(plan->packed_floats()), pb(plan->packed_bias_floats());
+  if (!ops::pack_winograd3d_weights(*plan, w.data(), 0, plan->blocks, pw).is_ok() ||
+      !ops::pack_winograd3d_bias(*plan, b.data(), pb).is_ok()) {
+    return state.SkipWithError("pack");
+  }
+  vk::GraphBuilder g(device(), kernels());
+  auto x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
+  auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
+  auto y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
+  std::vector<std::vector<float>> data;
+  std::vector<vk::View> wv;
+  const uint64_t bf = plan->block_floats();
+  for (size_t i = 0; i < plan->chunks.size(); ++i) {
+    const float* src = pw.data() + plan->chunks.first[i] * bf;
+    const uint64_t n = plan->chunks.count[i] * bf;
+    if (fp16) {
+      std::vector<float> halves(n / 2);
+      ops::floats_to_halves(src, n, reinterpret_cast<uint16_t*>(halves.data()));
+      data.push_back(std::move(halves));
+    } else {
+      data.emplace_back(src, src + n);
+    }
+  }
+  for (auto& d : data) wv.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
+  // EP_BENCH_WINOGRAD_STAGE=input|gemm|output times that stage alone (flops still the direct op's).
+  const char* stage = std::getenv("EP_BENCH_WINOGRAD_STAGE");
+  const std::string only = stage ? stage : "";
+  Status st;
+  if (only.empty()) {
+    st = ops::record_winograd3d(g, *plan, opt, x, wv, bt, {}, y);
+  } else {
+    auto v = g.tensor("v", plan->v_bytes(), vk::MemoryCategory::kState);
+    auto m = g.tensor("m", plan->m_bytes(), vk::MemoryCategory::kState);
+    st = only == "input" ? ops::record_winograd3d_input(g, *plan, x, v)
+         : only == "gemm" ? ops::record_winograd3d_gemm(g, *plan, v, wv, m)
+                          : ops::record_winograd3d_output(g, *plan, opt, m, bt, {}, y);
+  }
+  if (!st.is_ok()) return state.SkipWithError(st.message());
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  (void)(*graph)->run(0);
+  const double cpu0 = process_cpu_seconds();
+  for (auto _ : state) {
+    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
+  }
+  report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
+}
+
 int register_all() {
+  const bool all_tiles = std::getenv("EP_BENCH_ALL_TILES") != nullptr;
+  for (const Layer& l : kLayers) {
+    for (int fp16 = 0; fp16 <= 1; ++fp16) {
+      std::vector<ops::Winograd3dTile> tiles = {{}};
+      if (all_tiles) tiles = {{2, 4}, {1, 8}};
+      for (ops::Winograd3dTile t : tiles) {
+        std::string name = std::string("winograd3d/") + l.name + (fp16 ? "/f16w" : "/f32w");
+        if (t.nt) name += "/nt" + std::to_string(t.nt) + "_mo" + std::to_string(t.mo);
+        benchmark::RegisterBenchmark(name.c_str(), BM_Winograd3d, l, fp16 == 1, t)
+            ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+      }
+    }
+  }
   for (const Layer& l : kLayers) {
     for (int fp16 = 0; fp16 <= 1; ++fp16) {
       for (int texel = 1; texel >= 0; --texel) {

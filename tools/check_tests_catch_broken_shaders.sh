@@ -61,6 +61,16 @@ mutations=(
   "shaders/dense_grid.comp|s/volume\[(p.c4_offset + ch) \* cells + idx\]/volume[ch * cells + idx]/|*DenseGrid*"
   "shaders/view_fusion.comp|s/fused\[ch \* p.capacity + r\] = n > 0u ? sums\[r \* p.c4 + ch\] \/ float(n)/fused[ch * p.capacity + r] = n > 0u ? sums[r * p.c4 + ch] \/ float(n + 1u)/|*GridFusion*"
   "shaders/view_fusion.comp|s/CENTRES != 0 ? intBitsToFloat(c) :/CENTRES != 0 ? intBitsToFloat(c) + vec3(0.02) :/|*GridFusion*"
+  "shaders/winograd3d_input.comp|s/const vec4 a = d0 - d2, b = d1 + d2/const vec4 a = d0 + d2, b = d1 + d2/|*Winograd3d*"
+  "shaders/winograd3d_input.comp|s/(col_ok \&\& iz >= 0 \&\& iz < int(p.zi))/(col_ok \&\& iz >= 0 \&\& iz <= int(p.zi))/|*Winograd3d*"
+  "shaders/winograd3d_input.comp|s/const uint base = (p.c_first + cl)/const uint base = (cl)/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/acc\[i\]\[j\] = fma(w, vec4(x\[i\]\[ci\]), acc\[i\]\[j\]);/acc[i][j] = fma(w, vec4(x[i][0]), acc[i][j]);/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/const uint v_chunk = ((c0 \/ p.cc) \* 64 + point)/const uint v_chunk = (point)/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/mine\[2 \* r + 1\] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));/mine[2 * r + 1] = vec4(unpackHalf2x16(h.w), unpackHalf2x16(h.z));/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/m\[(point \* p.ocv + block \* MO + j) \* p.tpad + ti\]/m[(point * p.ocv + j) * p.tpad + ti]/|*Winograd3d*"
+  "shaders/winograd3d_output.comp|s/b = m1 - m2 - m3;/b = m1 - m2 + m3;/|*Winograd3d*"
+  "shaders/winograd3d_output.comp|s/        if (RESIDUAL == 1) v += res\[o\];/        if (RESIDUAL == 1) v += res[o + 1];/|*Winograd3d*"
+  "shaders/winograd3d_output.comp|s/const uint chunk_base = (oc4 \/ p.occ) \* 64/const uint chunk_base = (oc4 \/ p.occ) * 32/|*Winograd3d*"
 )
 status=0
 for m in "${mutations[@]}"; do

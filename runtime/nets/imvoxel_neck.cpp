@@ -1,7 +1,6 @@
 #include "embodied/nets/imvoxel_neck.h"
 
 #include "embodied/ops/dense_grid.h"
-#include "embodied/ops/half.h"
 
 namespace ep::nets {
 namespace {
@@ -23,11 +22,12 @@ ops::Conv3dShape conv_shape(uint32_t cin, std::array<uint32_t, 3> size, uint32_t
   return s;
 }
 
-ops::Conv3dOptions conv_options(ops::Activation act, ops::Residual residual, bool fp16) {
+ops::Conv3dOptions conv_options(ops::Activation act, ops::Residual residual, bool fp16, bool winograd = true) {
   ops::Conv3dOptions o;
   o.act = act;
   o.residual = residual;
   o.fp16_weights = fp16;
+  o.winograd = winograd;
   return o;
 }
 
@@ -37,70 +37,6 @@ void tap(vk::GraphBuilder& g, vk::View to, vk::View from, uint64_t bytes) {
 }
 
 }  // namespace
-
-uint64_t Conv3dLayer::weight_bytes() const {
-  uint64_t b = bias_bytes;
-  for (size_t i = 0; i < chunks.size(); ++i) b += chunks.bytes(i);
-  return b;
-}
-
-Status Conv3dLayer::record(vk::GraphBuilder& g, vk::View input, vk::View output, vk::View residual) const {
-  std::vector<vk::View> views(weights.begin(), weights.end());
-  return ops::record_conv3d(g, shape, options, chunks, input, views, bias, residual, output);
-}
-
-Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store, const TensorSource& src,
-                                        const std::string& prefix, const ops::Conv3dShape& shape,
-                                        const ops::Conv3dOptions& options) {
-  Conv3dLayer layer;
-  layer.shape = shape;
-  layer.options = options;
-  const uint64_t k = shape.kernel;
-  const std::vector<uint64_t> wshape = shape.transposed ? std::vector<uint64_t>{shape.cin, shape.cout, k, k, k}
-                                                        : std::vector<uint64_t>{shape.cout, shape.cin, k, k, k};
-  const std::string wkey = prefix + ".weight", bkey = prefix + ".bias";
-  EP_ASSIGN_OR_RETURN(std::vector<uint64_t> stored, src.shape(wkey));
-  if (stored != wshape) {
-    return Status::error(StatusCode::kInvalidArgument, "tensor '%s' has shape %s, expected %s", wkey.c_str(),
-                         shape_string(stored).c_str(), shape_string(wshape).c_str());
-  }
-  const ops::Conv3dTile t = ops::conv3d_tile(shape, options);
-  EP_ASSIGN_OR_RETURN(layer.chunks, ops::conv3d_chunks(shape, t, options.fp16_weights,
-                                                       g.context().limits().max_storage_buffer_range));
-  const uint64_t block_floats = ops::conv3d_block_floats(shape, t);
-  layer.bias_bytes = ops::conv3d_packed_bias_floats(shape, t) * 4;
-  if (store.plan_only()) {
-    for (size_t i = 0; i < layer.chunks.size(); ++i) layer.weights.push_back(store.reserve(g, wkey, layer.chunks.bytes(i)));
-    layer.bias = store.reserve(g, bkey, layer.bias_bytes);
-    return layer;
-  }
-  std::vector<float> bias(shape.cout, 0.f);
-  if (src.has(bkey)) {
-    const uint64_t bshape[] = {shape.cout};
-    EP_ASSIGN_OR_RETURN(HostTensor b, src.get_shaped(bkey, bshape));
-    bias = std::move(b.data);
-  }
-  std::vector<float> pw(uint64_t(ops::conv3d_blocks(shape, t)) * block_floats), pb(ops::conv3d_packed_bias_floats(shape, t));
-  {
-    EP_ASSIGN_OR_RETURN(HostTensor w, src.get(wkey));
-    EP_RETURN_IF_ERROR(ops::pack_conv3d_weights(shape, t, w.data.data(), bias.data(), pw, pb));
-  }
-  for (size_t i = 0; i < layer.chunks.size(); ++i) {
-    const float* from = pw.data() + layer.chunks.first[i] * block_floats;
-    const uint64_t n = layer.chunks.count[i] * block_floats;
-    if (options.fp16_weights) {
-      std::vector<uint16_t> h(n);
-      ops::floats_to_halves(from, n, h.data());
-      layer.weights.push_back(store.add_halves(g, wkey, std::move(h)));
-    } else if (layer.chunks.size() == 1) {
-      layer.weights.push_back(store.add(g, wkey, std::move(pw)));
-    } else {
-      layer.weights.push_back(store.add(g, wkey, std::vector<float>(from, from + n)));
-    }
-  }
-  layer.bias = store.add(g, bkey, std::move(pb));
-  return layer;
-}
 
 Expected<ImVoxelNeckSpec> infer_imvoxel_neck_spec(const TensorSource& src, const std::string& prefix) {
   ImVoxelNeckSpec s;
@@ -137,7 +73,7 @@ Expected<ImVoxelNeck> ImVoxelNeck::load(vk::GraphBuilder& g, WeightStore& store,
       (spec.z >> (L - 1)) << (L - 1) != spec.z) {
     return Status(StatusCode::kInvalidArgument, "neck: the grid must halve exactly at every level");
   }
-  const bool h = spec.fp16_weights;
+  const bool h = spec.fp16_weights, wg = spec.winograd;
   using ops::Activation;
   using ops::Residual;
   for (uint32_t i = 0; i < L; ++i) {
@@ -151,13 +87,13 @@ Expected<ImVoxelNeck> ImVoxelNeck::load(vk::GraphBuilder& g, WeightStore& store,
       const std::string bp = lp + std::to_string(b);
       ResModule m;
       EP_ASSIGN_OR_RETURN(m.conv1, load_conv3d_layer(g, store, src, bp + ".conv1", conv_shape(cin, in_size, c, 3, strided ? 2 : 1),
-                                                     conv_options(Activation::kRelu, Residual::kNone, h)));
+                                                     conv_options(Activation::kRelu, Residual::kNone, h, wg)));
       EP_ASSIGN_OR_RETURN(m.conv2, load_conv3d_layer(g, store, src, bp + ".conv2", conv_shape(c, n.level_size(i), c, 3, 1),
-                                                     conv_options(Activation::kRelu, Residual::kBeforeActivation, h)));
+                                                     conv_options(Activation::kRelu, Residual::kBeforeActivation, h, wg)));
       if (strided) {
         m.has_downsample = true;
         EP_ASSIGN_OR_RETURN(m.downsample, load_conv3d_layer(g, store, src, bp + ".downsample.0", conv_shape(cin, in_size, c, 1, 2),
-                                                            conv_options(Activation::kNone, Residual::kNone, h)));
+                                                            conv_options(Activation::kNone, Residual::kNone, h, wg)));
       }
       lv.blocks.push_back(std::move(m));
     }
@@ -166,16 +102,16 @@ Expected<ImVoxelNeck> ImVoxelNeck::load(vk::GraphBuilder& g, WeightStore& store,
       const auto s = n.level_size(i);
       const uint32_t cp = n.level_channels(i - 1);
       EP_ASSIGN_OR_RETURN(lv.up_transposed, load_conv3d_layer(g, store, src, up + ".0", ops::conv_transpose3d_shape(c, s[0], s[1], s[2], cp),
-                                                              conv_options(Activation::kRelu, Residual::kNone, h)));
+                                                              conv_options(Activation::kRelu, Residual::kNone, h, wg)));
       // y_{i-1} = x_{i-1} + relu(bn(conv(.))): the residual is added after the activation.
       EP_ASSIGN_OR_RETURN(lv.up_conv, load_conv3d_layer(g, store, src, up + ".3", conv_shape(cp, n.level_size(i - 1), cp, 3, 1),
-                                                        conv_options(Activation::kRelu, Residual::kAfterActivation, h)));
+                                                        conv_options(Activation::kRelu, Residual::kAfterActivation, h, wg)));
     }
     n.levels_.push_back(std::move(lv));
   }
   EP_ASSIGN_OR_RETURN(n.out_block_, load_conv3d_layer(g, store, src, spec.prefix + ".out_block_0.0",
                                                       conv_shape(spec.in_channels, n.level_size(0), spec.out_channels, 3, 1),
-                                                      conv_options(Activation::kRelu, Residual::kNone, h)));
+                                                      conv_options(Activation::kRelu, Residual::kNone, h, wg)));
   return n;
 }
 
@@ -208,12 +144,7 @@ Status ImVoxelNeck::record(vk::GraphBuilder& g, vk::View input, vk::View output,
     EP_RETURN_IF_ERROR(up.up_conv.record(g, u, sum, x[i]));
     if (taps && taps->up[i + 1].valid()) {
       // up_block output alone = sum - x_i: recorded as its own conv for the dump.
-      EP_RETURN_IF_ERROR(ops::record_conv3d(g, up.up_conv.shape,
-                                            conv_options(ops::Activation::kRelu, ops::Residual::kNone,
-                                                         up.up_conv.options.fp16_weights),
-                                            up.up_conv.chunks, u,
-                                            std::vector<vk::View>(up.up_conv.weights.begin(), up.up_conv.weights.end()),
-                                            up.up_conv.bias, {}, taps->up[i + 1]));
+      EP_RETURN_IF_ERROR(up.up_conv.record_as(g, ops::Residual::kNone, u, taps->up[i + 1]));
     }
     if (taps) tap(g, taps->y[i], sum, level_bytes(i));
     y = sum;
@@ -238,6 +169,15 @@ uint64_t ImVoxelNeck::weight_bytes() const {
     if (!lv.up_transposed.weights.empty()) b += lv.up_transposed.weight_bytes() + lv.up_conv.weight_bytes();
   }
   return b;
+}
+
+uint32_t ImVoxelNeck::winograd_layers() const {
+  uint32_t n = out_block_.winograd.has_value();
+  for (const Level& lv : levels_) {
+    for (const ResModule& r : lv.blocks) n += r.conv1.winograd.has_value() + r.conv2.winograd.has_value();
+    n += lv.up_conv.winograd.has_value();
+  }
+  return n;
 }
 
 Expected<OccupancyHead> OccupancyHead::load(vk::GraphBuilder& g, WeightStore& store, const TensorSource& src,

@@ -8,39 +8,18 @@
 // ResModule: conv3 (stride s) BN ReLU conv3 BN, + identity or (k1 stride-2 conv + BN), ReLU;
 // up_block: ConvTranspose3d k2 s2, BN, ReLU, conv3, BN, ReLU; out_block: conv3, BN, ReLU. Batch
 // norms come folded from the model file (models/FORMAT.md 7.2). Volumes are C4 volumes
-// (ops/conv3d.h). Weights may be stored as halves; every kernel larger than one binding is
-// split into chunks of output channels, each chunk its own weights tensor.
+// (ops/conv3d.h); the layers are nets/conv3d_layer.h's (Winograd for the stride-1 3x3x3 ones).
 #pragma once
 
 #include <array>
 #include <string>
 #include <vector>
 
+#include "embodied/nets/conv3d_layer.h"
 #include "embodied/nets/tensor_source.h"
 #include "embodied/nets/weight_store.h"
-#include "embodied/ops/conv3d.h"
 
 namespace ep::nets {
-
-// A Conv3d / ConvTranspose3d layer: `<prefix>.weight` and `<prefix>.bias` (folded BN; absent = 0).
-struct Conv3dLayer {
-  ops::Conv3dShape shape;
-  ops::Conv3dOptions options;
-  ops::Conv3dChunks chunks;
-  std::vector<vk::TensorId> weights;  // one per chunk
-  vk::TensorId bias = vk::kNoTensor;
-  uint64_t bias_bytes = 0;            // the packed bias (output channels padded to the tile)
-
-  uint64_t output_bytes() const { return ops::conv3d_output_bytes(shape); }
-  uint64_t weight_bytes() const;  // kernel chunks and bias, as stored
-  Status record(vk::GraphBuilder& g, vk::View input, vk::View output, vk::View residual = {}) const;
-};
-
-// `shape` gives sizes, kernel, stride, padding and cin/cout (checked against the stored weight).
-// A plan-only store declares the chunks without reading the weights.
-Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store, const TensorSource& src,
-                                        const std::string& prefix, const ops::Conv3dShape& shape,
-                                        const ops::Conv3dOptions& options);
 
 struct ImVoxelNeckSpec {
   std::string prefix = "neck_3d";
@@ -49,6 +28,7 @@ struct ImVoxelNeckSpec {
   std::vector<uint32_t> blocks = {1, 1, 1};  // ResModules per level
   uint32_t x = 40, y = 40, z = 16;
   bool fp16_weights = false;
+  bool winograd = true;  // false: every convolution direct (ops/conv3d)
 };
 
 // Widths and depths from the tensors under `prefix` (the grid size is the caller's).
@@ -80,6 +60,7 @@ class ImVoxelNeck {
   const ImVoxelNeckSpec& spec() const { return spec_; }
   double macs() const;
   uint64_t weight_bytes() const;
+  uint32_t winograd_layers() const;  // convolutions that take the Winograd path
 
  private:
   struct ResModule {

@@ -54,6 +54,7 @@ struct Conv3dOptions {
   Conv3dTile tile;
   bool shared_weights = true;  // false: the variant without subgroup shuffles
   bool texel = true;           // read the input through a texel buffer when it fits
+  bool winograd = true;        // nets: stride-1 3x3x3 layers take ops/winograd3d where it applies
 };
 
 Conv3dTile conv3d_tile(const Conv3dShape& s, const Conv3dOptions& opt);

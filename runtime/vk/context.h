@@ -61,6 +61,7 @@ struct DeviceFeatures {
   bool subgroup_shuffle = false;  // required by the shared-weight conv shaders
   uint32_t subgroup_size = 0;
   bool texel_rgba32f = false;     // uniform texel buffers of R32G32B32A32_SFLOAT (ops/conv2d)
+  bool texel_rgba32ui = false;    // and of R32G32B32A32_UINT (packed halves, ops/winograd3d)
 };
 
 struct CreationCounts {

@@ -101,18 +101,19 @@ Status GraphBuilder::add_dispatch(Kind kind, std::string_view shader, const Spec
                            tensors_[a.tensor].name.c_str());
     }
   }
-  // Texel-buffer bindings (the shader's reflection says which) are read-only views of vec4
-  // texels: whole texels, within maxTexelBufferElements, at an aligned offset (tensors are
-  // placed at texel-aligned offsets, so the view's offset into its tensor decides).
+  // Texel-buffer bindings (the shader's reflection says which) are read-only views of 16-byte
+  // texels (vec4 or uvec4): whole texels, within maxTexelBufferElements, at an aligned offset
+  // (tensors are placed at texel-aligned offsets, so the view's offset into its tensor decides).
   for (uint32_t b = 0; b < args.size(); ++b) {
-    if (k->iface.bindings[b] != DescriptorKind::kUniformTexelBuffer) continue;
+    const DescriptorKind kind = k->iface.bindings[b];
+    if (!is_texel(kind)) continue;
     const Arg& a = args[b];
     const TensorInfo& ti = tensors_[a.tensor];
     const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
     const DeviceLimits& l = ctx_.limits();
-    if (!ctx_.features().texel_rgba32f) {
-      return Status::error(StatusCode::kUnsupported, "kernel '%s': the device has no RGBA32F uniform texel buffers",
-                           k->name.c_str());
+    if (kind == DescriptorKind::kUniformTexelBuffer ? !ctx_.features().texel_rgba32f : !ctx_.features().texel_rgba32ui) {
+      return Status::error(StatusCode::kUnsupported, "kernel '%s': the device has no %s uniform texel buffers",
+                           k->name.c_str(), kind == DescriptorKind::kUniformTexelBuffer ? "RGBA32F" : "RGBA32UI");
     }
     if (a.access != Access::kRead) {
       return Status::error(StatusCode::kInvalidArgument, "kernel '%s' binding %u: a texel buffer is read-only",
@@ -308,8 +309,8 @@ Status GraphBuilder::check_binding(const Command& c, uint32_t b, uint64_t* range
   const TensorInfo& ti = tensors_[a.tensor];
   const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
   const DescriptorKind kind = c.kernel->iface.bindings[b];
-  if (kind == DescriptorKind::kUniformTexelBuffer) {
-    // vec4 texels: offset and range in whole texels, within the device's view limit.
+  if (is_texel(kind)) {
+    // 16-byte texels: offset and range in whole texels, within the device's view limit.
     const uint64_t offset = ti.offset + a.offset;
     const uint64_t texels = range / 16;
     if (offset % texel_alignment(lim) || range % 16 || texels == 0 || texels > lim.max_texel_buffer_elements) {
@@ -480,7 +481,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     ++n_sets;
     for (uint32_t b = 0; b < c.arg_count; ++b) {
       const DescriptorKind k = c.kernel->iface.bindings[b];
-      (k == DescriptorKind::kUniformBuffer ? n_uniform : k == DescriptorKind::kUniformTexelBuffer ? n_texel : n_storage) += 1;
+      (k == DescriptorKind::kUniformBuffer ? n_uniform : is_texel(k) ? n_texel : n_storage) += 1;
     }
   }
   std::vector<VkDescriptorSet> sets(commands_.size(), VK_NULL_HANDLE);
@@ -499,8 +500,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     std::vector<VkDescriptorBufferInfo> infos;
     std::vector<VkBufferView> texels;
     std::vector<VkWriteDescriptorSet> writes;
-    // Texel-buffer views, one per distinct (block, offset, range).
-    std::map<std::tuple<uint32_t, uint64_t, uint64_t>, VkBufferView> views;
+    // Texel-buffer views, one per distinct (block, offset, range, format).
+    std::map<std::tuple<uint32_t, uint64_t, uint64_t, bool>, VkBufferView> views;
     for (size_t i = 0; i < commands_.size(); ++i) {
       const Command& c = commands_[i];
       if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
@@ -528,17 +529,18 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
         w.dstBinding = b;
         w.descriptorCount = 1;
         w.descriptorType = descriptor_type(kind);
-        if (kind == DescriptorKind::kUniformTexelBuffer) {
-          // vec4 texels: offset and range in whole texels (check_binding held them to the limits).
+        if (is_texel(kind)) {
+          // 16-byte texels: offset and range in whole texels (check_binding held them to the limits).
           const uint64_t offset = ti.offset + a.offset;
           const uint64_t texels_in_range = range / 16;
-          const auto key = std::make_tuple(ti.block, offset, texels_in_range * 16);
+          const bool uint_texels = kind == DescriptorKind::kUniformTexelBufferUint;
+          const auto key = std::make_tuple(ti.block, offset, texels_in_range * 16, uint_texels);
           auto it = views.find(key);
           if (it == views.end()) {
             VkBufferViewCreateInfo vi{};
             vi.sType = VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO;
             vi.buffer = graph->blocks_[ti.block].buffer;
-            vi.format = VK_FORMAT_R32G32B32A32_SFLOAT;
+            vi.format = uint_texels ? VK_FORMAT_R32G32B32A32_UINT : VK_FORMAT_R32G32B32A32_SFLOAT;
             vi.offset = offset;
             vi.range = texels_in_range * 16;
             EP_ASSIGN_OR_RETURN(VkBufferView view, ctx_.create_buffer_view(vi, "texel buffer view"));

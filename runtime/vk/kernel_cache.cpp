@@ -13,7 +13,8 @@ namespace ep::vk {
 VkDescriptorType descriptor_type(DescriptorKind k) {
   switch (k) {
     case DescriptorKind::kUniformBuffer: return VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
-    case DescriptorKind::kUniformTexelBuffer: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+    case DescriptorKind::kUniformTexelBuffer:
+    case DescriptorKind::kUniformTexelBufferUint: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
     default: return VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
   }
 }

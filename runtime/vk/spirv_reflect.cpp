@@ -24,7 +24,7 @@ enum : uint32_t { kModeLocalSize = 17, kModeLocalSizeId = 38, kBuiltInWorkgroupS
 
 struct Type {
   uint32_t op = 0;
-  uint32_t a = 0, b = 0;  // meaning depends on op
+  uint32_t a = 0, b = 0, c = 0;  // meaning depends on op
   std::vector<uint32_t> members;
 };
 
@@ -115,6 +115,7 @@ class Reader {
         t.op = op;
         t.a = a[2];
         t.b = a[6];
+        t.c = a[1];
         types_[a[0]] = std::move(t);
         break;
       }
@@ -227,7 +228,7 @@ class Reader {
       const uint32_t b = static_cast<uint32_t>(d->second.binding);
       if (b >= ShaderInterface::kMaxBindings) return Status(StatusCode::kUnsupported, "shader binding index too high");
       if (v.storage == kScUniformConstant) {
-        // Only samplerBuffer (a sampled image of Dim Buffer, sampled = 1) is supported.
+        // Only samplerBuffer / usamplerBuffer (a sampled image of Dim Buffer, sampled = 1).
         auto st = types_.find(pointee);
         if (st == types_.end() || st->second.op != kOpTypeSampledImage) {
           return Status::error(StatusCode::kUnsupported, "binding %u: only samplerBuffer texel buffers are supported", b);
@@ -236,10 +237,12 @@ class Reader {
         if (im == types_.end() || im->second.op != kOpTypeImage || im->second.a != kDimBuffer || im->second.b != 1) {
           return Status::error(StatusCode::kUnsupported, "binding %u: only samplerBuffer texel buffers are supported", b);
         }
+        auto sampled = types_.find(im->second.c);
+        const bool uint_texels = sampled != types_.end() && sampled->second.op == kOpTypeInt;
         if (out->bindings[b] != DescriptorKind::kNone) {
           return Status::error(StatusCode::kCorruptData, "SPIR-V binding %u declared twice", b);
         }
-        out->bindings[b] = DescriptorKind::kUniformTexelBuffer;
+        out->bindings[b] = uint_texels ? DescriptorKind::kUniformTexelBufferUint : DescriptorKind::kUniformTexelBuffer;
         if (b + 1 > out->binding_count) out->binding_count = b + 1;
         continue;
       }

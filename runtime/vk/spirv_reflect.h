@@ -13,7 +13,12 @@ namespace ep::vk {
 
 // kUniformTexelBuffer: a samplerBuffer read with texelFetch (vec4 texels, R32G32B32A32_SFLOAT
 // views): on lavapipe a texel fetch is a vector gather, cheaper than per-lane buffer loads.
-enum class DescriptorKind : uint8_t { kNone = 0, kStorageBuffer, kUniformBuffer, kUniformTexelBuffer };
+// kUniformTexelBufferUint: a usamplerBuffer (uvec4 texels, R32G32B32A32_UINT views), for packed
+// data such as halves.
+enum class DescriptorKind : uint8_t { kNone = 0, kStorageBuffer, kUniformBuffer, kUniformTexelBuffer, kUniformTexelBufferUint };
+inline bool is_texel(DescriptorKind k) {
+  return k == DescriptorKind::kUniformTexelBuffer || k == DescriptorKind::kUniformTexelBufferUint;
+}
 
 struct ShaderInterface {
   static constexpr uint32_t kMaxBindings = 16;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <tuple>
 #include <random>
 #include <vector>
 
@@ -49,10 +50,11 @@ ops::Conv3dShape shp(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t 
   return s;
 }
 
-class Neck : public test::VkTest, public ::testing::WithParamInterface<bool> {};
+// (fp16 weights, Winograd for the stride-1 3x3x3 layers)
+class Neck : public test::VkTest, public ::testing::WithParamInterface<std::tuple<bool, bool>> {};
 
 TEST_P(Neck, MatchesTheChainOfReferences) {
-  const bool fp16 = GetParam();
+  const auto [fp16, winograd] = GetParam();
   constexpr uint32_t C = 8, O = 4, K = 9, X = 8, Y = 8, Z = 4;
   Weights wt;
   const std::string p = "neck_3d.";
@@ -70,7 +72,7 @@ TEST_P(Neck, MatchesTheChainOfReferences) {
   wt.conv(p + "up_block_2.3", {2 * C, 2 * C, 3, 3, 3}, 12);
   wt.conv(p + "out_block_0.0", {O, C, 3, 3, 3}, 13);
   wt.conv("bbox_head.occ.0", {K, O, 1, 1, 1}, 14, false);
-  if (fp16) {  // the reference sees the stored halves
+  if (fp16 && !winograd) {  // the reference sees the stored halves (with Winograd: of the transformed weights)
     for (auto& [name, v] : wt.w) {
       for (float& x : v) x = ops::half_to_float(ops::float_to_half(x));
     }
@@ -83,6 +85,7 @@ TEST_P(Neck, MatchesTheChainOfReferences) {
   EXPECT_EQ(spec->blocks, (std::vector<uint32_t>{1, 1, 1}));
   spec->x = X, spec->y = Y, spec->z = Z;
   spec->fp16_weights = fp16;
+  spec->winograd = winograd;
 
   const uint64_t cells = uint64_t(X) * Y * Z;
   auto input = test::random_floats(C * cells, 42, 0.f, 1.f);
@@ -93,6 +96,7 @@ TEST_P(Neck, MatchesTheChainOfReferences) {
   WeightStore store;
   auto neck = ImVoxelNeck::load(g, store, wt.src, *spec);
   ASSERT_TRUE(neck.has_value()) << neck.status().message();
+  EXPECT_EQ(neck->winograd_layers(), winograd ? 7u : 0u);  // every stride-1 3x3x3 layer
   auto head = OccupancyHead::load(g, store, wt.src, O, X, Y, Z, fp16);
   ASSERT_TRUE(head.has_value()) << head.status().message();
   auto tin = g.tensor("input", in4.size() * 4, vk::MemoryCategory::kState, in4.data());
@@ -139,19 +143,21 @@ TEST_P(Neck, MatchesTheChainOfReferences) {
     ops::c4_to_cxyz(c, n, v4.data(), v.data());
     return v;
   };
-  // fp32 through eight convolutions of up to 16 * 27 terms.
-  EXPECT_PARITY(read_volume(tx1, 2 * C, cells / 8), x1, 1e-10, 1e-4);
-  EXPECT_PARITY(read_volume(tup1, C, cells), up1, 1e-10, 1e-4);
-  EXPECT_PARITY(read_volume(tout, O, cells), out0, 1e-10, 1e-4);
-  EXPECT_PARITY(read_volume(tlog, K, cells), logits, 1e-10, 1e-4);
+  // fp32 through eight convolutions of up to 16 * 27 terms; with halves of the transformed
+  // weights, their rounding (2^-11 relative each) through the chain.
+  const double nmse = fp16 && winograd ? 1e-5 : 1e-10, abs_tol = fp16 && winograd ? 2e-2 : 1e-4;
+  EXPECT_PARITY(read_volume(tx1, 2 * C, cells / 8), x1, nmse, abs_tol);
+  EXPECT_PARITY(read_volume(tup1, C, cells), up1, nmse, abs_tol);
+  EXPECT_PARITY(read_volume(tout, O, cells), out0, nmse, abs_tol);
+  EXPECT_PARITY(read_volume(tlog, K, cells), logits, nmse, abs_tol);
   std::vector<uint32_t> got(cells);
   ASSERT_TRUE((*graph)->download(tlab, got.data(), cells * 4).is_ok());
   uint32_t same = 0;
   for (uint64_t i = 0; i < cells; ++i) same += got[i] == labels[i];
-  EXPECT_GE(same, cells - 2) << "argmax differs beyond near-ties";
+  EXPECT_GE(same, cells - (fp16 && winograd ? 8 : 2)) << "argmax differs beyond near-ties";
 }
 
-INSTANTIATE_TEST_SUITE_P(Nets, Neck, ::testing::Values(false, true));
+INSTANTIATE_TEST_SUITE_P(Nets, Neck, ::testing::Combine(::testing::Bool(), ::testing::Bool()));
 
 TEST(NeckPlan, PlanOnlyLoadReadsNoWeights) {
   // A source that has shapes but no data: a plan-only store must not ask for the data.

@@ -20,6 +20,23 @@ TEST(SpirvReflect, ReadsTheElementwiseInterface) {
   for (uint32_t i = 0; i < 3; ++i) EXPECT_EQ(iface->bindings[i], DescriptorKind::kStorageBuffer);
 }
 
+// samplerBuffer and usamplerBuffer bindings are texel buffers of vec4 and uvec4 texels.
+TEST(SpirvReflect, TellsFloatFromUintTexelBuffers) {
+  const ShaderBlob* b = find_shader("winograd3d_gemm_nt2_mo4_f16w");
+  ASSERT_NE(b, nullptr);
+  auto iface = reflect_spirv({b->words, b->word_count});
+  ASSERT_TRUE(iface.has_value()) << iface.status().message();
+  EXPECT_EQ(iface->binding_count, 3u);
+  EXPECT_EQ(iface->bindings[0], DescriptorKind::kUniformTexelBuffer);
+  EXPECT_EQ(iface->bindings[1], DescriptorKind::kUniformTexelBufferUint);
+  EXPECT_EQ(iface->bindings[2], DescriptorKind::kStorageBuffer);
+  const ShaderBlob* f32 = find_shader("winograd3d_gemm_nt2_mo4");
+  ASSERT_NE(f32, nullptr);
+  auto i32 = reflect_spirv({f32->words, f32->word_count});
+  ASSERT_TRUE(i32.has_value());
+  EXPECT_EQ(i32->bindings[1], DescriptorKind::kUniformTexelBuffer);
+}
+
 TEST(SpirvReflect, EveryEmbeddedShaderReflects) {
   for (const ShaderBlob* b : shaders::all_shaders()) {
     auto iface = reflect_spirv({b->words, b->word_count});

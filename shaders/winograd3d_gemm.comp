@@ -1,0 +1,102 @@
+#version 450
+// Winograd F(2x2x2, 3x3x3) element-wise stage (ops/winograd3d): for each of the 64 points,
+// M[point][oc][t] = sum over ic of U[point][oc][ic] V[point][ic][t], a batch of 64 GEMMs.
+//
+// Work split (lavapipe: an invocation is one SIMD lane, per-lane reads are gathers): an
+// invocation computes NT tiles x MO output vec4s of one point. The tiles of a workgroup's
+// lanes are consecutive (lane-contiguous texel reads); its lanes share the output block
+// (gl_WorkGroupID.x) and the point (gl_WorkGroupID.z), so each subgroup lane loads a share of
+// the weights and subgroup shuffles hand them to every lane. Workgroups of neighbouring blocks
+// follow each other and read the same transformed input while it is in cache.
+//
+//   V  [CCHUNKS][64][CC][TPAD] vec4 (texels)           see winograd3d_input.comp
+//   U  [blocks of this chunk][64][C4in][4][MO] vec4    (texels; FP16_W: uvec4 texels of 8 halves)
+//   M  [64][blocks of this chunk * MO][TPAD] vec4      this chunk's range of M
+// where U[..][ic4][ci][mo] holds output channels 4 (block * MO + mo) .. + 3 of input channel
+// 4 ic4 + ci; padded channels are zero.
+#extension GL_EXT_control_flow_attributes : require
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_shuffle : require
+#ifndef NT
+#define NT 4
+#endif
+#ifndef MO
+#define MO 2
+#endif
+#ifndef FP16_W
+#define FP16_W 0
+#endif
+
+layout(local_size_x = 64) in;
+layout(constant_id = 0) const uint SG = 8;  // subgroup size
+
+layout(binding = 0) uniform samplerBuffer v_texels;
+#if FP16_W
+layout(binding = 1) uniform usamplerBuffer u_texels;
+#else
+layout(binding = 1) uniform samplerBuffer u_texels;
+#endif
+layout(std430, binding = 2) writeonly buffer Products { vec4 m[]; };
+
+layout(push_constant) uniform Push {
+  uint c4in;
+  uint cc;     // input channel vec4s per chunk of V
+  uint tpad;
+  uint tiles;
+  uint ocv;    // output vec4s of this chunk (its blocks x MO): M's stride
+} p;
+
+const uint WC = 4 * MO;  // weight vec4s per input vec4
+
+void main() {
+  const uint lane = gl_SubgroupInvocationID;
+  const uint block = gl_WorkGroupID.x;
+  const uint point = gl_WorkGroupID.z;
+  uint t[NT];
+  [[unroll]] for (uint i = 0; i < NT; ++i) t[i] = min((gl_WorkGroupID.y * NT + i) * 64 + gl_LocalInvocationID.x, p.tiles - 1);
+
+  vec4 acc[NT][MO];
+  [[unroll]] for (uint i = 0; i < NT; ++i)
+    [[unroll]] for (uint j = 0; j < MO; ++j) acc[i][j] = vec4(0.0);
+
+  const uint w_point = (block * 64 + point) * p.c4in * WC;
+  for (uint c0 = 0; c0 < p.c4in; c0 += p.cc) {
+    const uint count = min(p.cc, p.c4in - c0);
+    const uint v_chunk = ((c0 / p.cc) * 64 + point) * p.cc * p.tpad;
+    for (uint cl = 0; cl < count; ++cl) {
+      vec4 x[NT];
+      [[unroll]] for (uint i = 0; i < NT; ++i) x[i] = texelFetch(v_texels, int(v_chunk + cl * p.tpad + t[i]));
+      const uint w_base = w_point + (c0 + cl) * WC;
+#if FP16_W
+      // A texel holds two weight vec4s: lane l of round r has weights 2 (r SG + l) and + 1.
+      vec4 mine[2 * ((WC / 2 + SG - 1) / SG)];
+      [[unroll]] for (uint r = 0; r < (WC / 2 + SG - 1) / SG; ++r) {
+        const uint idx = r * SG + lane;
+        const uvec4 h = idx < WC / 2 ? texelFetch(u_texels, int(w_base / 2 + idx)) : uvec4(0);
+        mine[2 * r] = vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y));
+        mine[2 * r + 1] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));
+      }
+#define WEIGHT(k) subgroupShuffle(mine[2 * (((k) / 2) / SG) + (k) % 2], ((k) / 2) % SG)
+#else
+      vec4 mine[(WC + SG - 1) / SG];
+      [[unroll]] for (uint r = 0; r < (WC + SG - 1) / SG; ++r) {
+        const uint idx = r * SG + lane;
+        mine[r] = idx < WC ? texelFetch(u_texels, int(w_base + idx)) : vec4(0.0);
+      }
+#define WEIGHT(k) subgroupShuffle(mine[(k) / SG], (k) % SG)
+#endif
+      [[unroll]] for (uint ci = 0; ci < 4; ++ci) {
+        [[unroll]] for (uint j = 0; j < MO; ++j) {
+          const vec4 w = WEIGHT(ci * MO + j);
+          [[unroll]] for (uint i = 0; i < NT; ++i) acc[i][j] = fma(w, vec4(x[i][ci]), acc[i][j]);
+        }
+      }
+    }
+  }
+
+  [[unroll]] for (uint i = 0; i < NT; ++i) {
+    const uint ti = (gl_WorkGroupID.y * NT + i) * 64 + gl_LocalInvocationID.x;
+    if (ti >= p.tiles) break;
+    [[unroll]] for (uint j = 0; j < MO; ++j) m[(point * p.ocv + block * MO + j) * p.tpad + ti] = acc[i][j];
+  }
+}

@@ -1,0 +1,201 @@
+// Winograd F(2x2x2, 3x3x3) against its scalar reference (the algorithm from the packed weights,
+// in double) and that reference against the direct convolution's: odd sizes and channels, every
+// GEMM tile, fp16 weight storage, both residual modes, and the transformed volumes and weights
+// split over several bindings.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/half.h"
+#include "embodied/ops/winograd3d.h"
+#include "support/parity.h"
+#include "support/vk_fixture.h"
+
+namespace ep::ops {
+namespace {
+
+using test::GuardedBuffer;
+
+Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout) {
+  Conv3dShape s;
+  s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = 3, s.stride = 1, s.pad = 1;
+  return s;
+}
+
+struct Case {
+  Conv3dShape s;
+  Activation act = Activation::kRelu;
+  Residual residual = Residual::kNone;
+  bool fp16 = false;
+  Winograd3dTile tile{};
+};
+
+struct Result {
+  std::vector<float> got, want, direct;
+  bool guards = false;
+  uint32_t dispatches = 0;
+  Winograd3dPlan plan;
+};
+
+Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
+  const Conv3dShape& s = c.s;
+  const uint64_t cells = uint64_t(s.x) * s.y * s.z;
+  auto x = test::random_floats(cells * s.cin, 31);
+  auto w = test::random_floats(uint64_t(s.cout) * s.cin * 27, 32, -0.5f, 0.5f);
+  auto b = test::random_floats(s.cout, 33);
+  auto res = test::random_floats(cells * s.cout, 34);
+  Result r;
+  auto plan = plan_winograd3d(ctx.limits(), ctx.features(), s, c.fp16, c.tile);
+  EXPECT_TRUE(plan.has_value()) << plan.status().message();
+  if (!plan) return r;
+  r.plan = *plan;
+  std::vector<float> pw(plan->packed_floats()), pb(plan->packed_bias_floats());
+  EXPECT_TRUE(pack_winograd3d_weights(*plan, w.data(), 0, plan->blocks, pw).is_ok());
+  EXPECT_TRUE(pack_winograd3d_bias(*plan, b.data(), pb).is_ok());
+  for (size_t i = 0; i < plan->chunks.size(); ++i) {  // a chunk packed alone is its span of the whole
+    std::vector<float> chunk(plan->chunks.count[i] * plan->block_floats());
+    EXPECT_TRUE(pack_winograd3d_weights(*plan, w.data(), plan->chunks.first[i], plan->chunks.count[i], chunk).is_ok());
+    EXPECT_TRUE(std::equal(chunk.begin(), chunk.end(), pw.begin() + plan->chunks.first[i] * plan->block_floats()));
+  }
+  std::vector<uint16_t> halves;
+  if (c.fp16) {  // the reference sees the weights the device stores
+    halves.resize(pw.size());
+    floats_to_halves(pw.data(), pw.size(), halves.data());
+    for (size_t i = 0; i < pw.size(); ++i) pw[i] = half_to_float(halves[i]);
+  }
+  Conv3dOptions opt;
+  opt.act = c.act;
+  opt.residual = c.residual;
+  r.want.resize(cells * s.cout);
+  r.direct.resize(cells * s.cout);
+  winograd3d_reference(*plan, opt, x.data(), pw, pb, res.data(), r.want.data());
+  conv3d_reference(s, opt, x.data(), w.data(), b.data(), res.data(), r.direct.data());
+
+  std::vector<float> x4(conv3d_input_bytes(s) / 4), r4(conv3d_output_bytes(s) / 4);
+  cxyz_to_c4(s.cin, cells, x.data(), x4.data());
+  cxyz_to_c4(s.cout, cells, res.data(), r4.data());
+  vk::GraphBuilder g(ctx, kc);
+  GuardedBuffer gx(g, "x", x4.size(), x4.data()), gb(g, "b", pb.size(), pb.data());
+  GuardedBuffer gr(g, "res", r4.size(), r4.data()), go(g, "out", r4.size());
+  std::vector<GuardedBuffer> gw;
+  std::vector<vk::View> wv;
+  const uint64_t bf = plan->block_floats();
+  for (size_t i = 0; i < plan->chunks.size(); ++i) {
+    const uint64_t first = plan->chunks.first[i] * bf, n = plan->chunks.count[i] * bf;
+    if (c.fp16) {  // halves travel as float-sized words
+      gw.emplace_back(g, "w", n / 2, reinterpret_cast<const float*>(halves.data() + first));
+    } else {
+      gw.emplace_back(g, "w", n, pw.data() + first);
+    }
+  }
+  for (auto& buf : gw) wv.push_back(buf.view());
+  EXPECT_TRUE(record_winograd3d(g, *plan, opt, gx.view(), wv, gb.view(), gr.view(), go.view()).is_ok());
+  auto graph = g.build();
+  EXPECT_TRUE(graph.has_value()) << graph.status().message();
+  if (!graph) return r;
+  EXPECT_TRUE((*graph)->run(0).is_ok());
+  r.dispatches = (*graph)->footprint().dispatches;
+  std::vector<float> got4 = go.read(**graph);
+  r.got.resize(r.want.size());
+  c4_to_cxyz(s.cout, cells, got4.data(), r.got.data());
+  for (uint32_t o = s.cout; o < c4(s.cout) * 4; ++o)  // padding channels stay zero
+    for (uint64_t p = 0; p < cells; ++p) EXPECT_EQ(got4[((o / 4) * cells + p) * 4 + o % 4], 0.f);
+  r.guards = go.guards_intact(**graph);
+  for (auto& buf : gw) r.guards = r.guards && buf.guards_intact(**graph);
+  return r;
+}
+
+class Winograd3dParity : public test::VkTest, public ::testing::WithParamInterface<Case> {};
+
+TEST_P(Winograd3dParity, MatchesReference) {
+  Result r = run_case(test::device(), test::kernels(), GetParam());
+  // fp32 arithmetic over up to 64 products of 24 channels and the transforms' sums, against
+  // the same algorithm in double.
+  EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4);
+  EXPECT_TRUE(r.guards);
+  // The algorithm is the convolution: with fp32 weights to rounding; with halves to their
+  // rounding of the transformed weights (~2^-11 relative each).
+  if (GetParam().fp16) {
+    EXPECT_PARITY(r.want, r.direct, 1e-5, 2e-2);
+  } else {
+    EXPECT_PARITY(r.want, r.direct, 1e-12, 1e-5);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, Winograd3dParity,
+    ::testing::Values(Case{shape(5, 6, 5, 7, 7)},                                        // odd sizes and channels
+                      Case{shape(8, 1, 2, 3, 4), Activation::kNone},                     // thinner than a tile
+                      Case{shape(8, 6, 6, 8, 8), Activation::kRelu, Residual::kBeforeActivation},
+                      Case{shape(8, 6, 6, 8, 8), Activation::kRelu, Residual::kAfterActivation},
+                      Case{shape(8, 6, 6, 8, 16), Activation::kRelu, Residual::kNone, true},  // fp16 weights
+                      Case{shape(12, 5, 6, 4, 24), Activation::kRelu, Residual::kNone, false, {2, 4}},  // tiles
+                      Case{shape(12, 5, 6, 4, 36), Activation::kRelu, Residual::kNone, true, {1, 8}},
+                      Case{shape(12, 5, 6, 4, 40), Activation::kNone, Residual::kNone, false, {1, 8}},
+                      Case{shape(20, 12, 10, 12, 12)}));                                 // several tile groups
+
+// A device that pretends bindings stop at 128 KiB: V goes to several chunks of input channels,
+// M and the weights to several chunks of output blocks, and the result is the same.
+TEST(Winograd3dSplit, TransformedVolumesBeyondOneBindingAreChunked) {
+  vk::ContextOptions o = vk::options_from_environment();
+  o.max_binding_bytes_override = 131072;
+  auto ctx = vk::Context::create(o);
+  ASSERT_TRUE(ctx.has_value()) << ctx.status().message();
+  auto kc = vk::KernelCache::create(**ctx);
+  ASSERT_TRUE(kc.has_value());
+  for (bool fp16 : {false, true}) {
+    Result r = run_case(**ctx, **kc, Case{shape(48, 4, 4, 6, 40), Activation::kRelu, Residual::kBeforeActivation, fp16, {2, 4}});
+    EXPECT_GE(r.plan.c_chunks, 2u);
+    EXPECT_GE(r.plan.chunks.size(), 2u);
+    EXPECT_EQ(r.dispatches, r.plan.c_chunks + r.plan.chunks.size() + 1);
+    EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4);
+    EXPECT_TRUE(r.guards);
+  }
+  EXPECT_EQ((*ctx)->validation_errors(), 0u);
+}
+
+TEST(Winograd3dPlan, RefusesWhatItCannotCompute) {
+  vk::DeviceLimits lim;
+  lim.max_storage_buffer_range = 128u << 20;
+  lim.max_texel_buffer_elements = 128u << 20;
+  lim.max_allocation_bytes = 2ull << 30;
+  vk::DeviceFeatures f;
+  f.subgroup_shuffle = true;
+  f.subgroup_size = 8;
+  f.texel_rgba32f = f.texel_rgba32ui = true;
+  const Conv3dShape s = shape(768, 40, 40, 16, 768);  // the official neck's first level
+  auto p = plan_winograd3d(lim, f, s, false);
+  ASSERT_TRUE(p.has_value()) << p.status().message();
+  EXPECT_EQ(p->tiles, 20u * 20 * 8);
+  uint64_t blocks = 0;
+  for (size_t i = 0; i < p->chunks.size(); ++i) {
+    EXPECT_LE(p->chunks.count[i] * uint64_t(64) * p->tile.mo * p->tpad * 16, lim.max_storage_buffer_range);
+    blocks += p->chunks.count[i];
+  }
+  EXPECT_EQ(blocks, p->blocks);
+  EXPECT_LE(uint64_t(64) * p->cc * p->tpad * 16, lim.max_storage_buffer_range);
+  EXPECT_GE(p->cc * p->c_chunks, 192u);
+
+  Conv3dShape strided = s;
+  strided.stride = 2;
+  EXPECT_FALSE(plan_winograd3d(lim, f, strided, false).has_value());
+  Conv3dShape one = s;
+  one.kernel = 1, one.pad = 0;
+  EXPECT_FALSE(plan_winograd3d(lim, f, one, false).has_value());
+  vk::DeviceFeatures no_shuffle = f;
+  no_shuffle.subgroup_shuffle = false;
+  EXPECT_FALSE(plan_winograd3d(lim, no_shuffle, s, false).has_value());
+  vk::DeviceFeatures no_uint = f;
+  no_uint.texel_rgba32ui = false;
+  EXPECT_TRUE(plan_winograd3d(lim, no_uint, s, false).has_value());
+  EXPECT_FALSE(plan_winograd3d(lim, no_uint, s, true).has_value());
+  vk::DeviceLimits small = lim;
+  small.max_texel_buffer_elements = 1u << 20;  // 16 MiB views: the transformed input does not fit
+  EXPECT_FALSE(plan_winograd3d(small, f, s, false).has_value());
+  EXPECT_FALSE(plan_winograd3d(lim, f, s, false, {3, 3}).has_value());  // no such GEMM tile
+}
+
+}  // namespace
+}  // namespace ep::ops

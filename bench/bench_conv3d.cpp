@@ -1,7 +1,9 @@
 // Dense 3D convolution GFLOP/s at occupancy-neck shapes (3x3x3, the official 40 x 40 x 16 grid
-// and its two coarser levels, channels reduced so that one run takes seconds), beside the
-// measured FMA peak, with the input read through a texel buffer or a storage buffer, fp32 and
-// fp16 weights, in one process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv3d
+// and its two coarser levels, the stride-2 and transposed layers; channels reduced so that one
+// run takes seconds), beside the measured FMA peak: the direct op with texel or storage-buffer
+// reads, and the Winograd path (ops/winograd3d) at the stride-1 shapes, fp32 and fp16 weights, in
+// one process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv3d (EP_BENCH_ALL_TILES=1: every
+// Winograd GEMM tile; EP_BENCH_WINOGRAD_STAGE=input|gemm|output: that stage alone).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -27,17 +29,38 @@ const Layer kLayers[] = {
     {"level2_c512_10x10x4", 512, 10, 10, 4},
 };
 
-void BM_Conv3d(benchmark::State& state, Layer l, bool texel, bool fp16) {
+// The stride-2 first convolutions of levels 1 and 2 and the up blocks' transposed ones (the
+// direct op only), at the same reduced widths.
+struct Strided {
+  const char* name;
+  ops::Conv3dShape s;
+};
+ops::Conv3dShape strided(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout) {
+  ops::Conv3dShape s;
+  s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = 3, s.stride = 2, s.pad = 1;
+  return s;
+}
+const Strided kStrided[] = {
+    {"down1_s2_c128_256_40x40x16", strided(128, 40, 40, 16, 256)},
+    {"down2_s2_c256_512_20x20x8", strided(256, 20, 20, 8, 512)},
+    {"up1_t2_c256_128_20x20x8", ops::conv_transpose3d_shape(256, 20, 20, 8, 128)},
+};
+
+ops::Conv3dShape cube(Layer l) {
   ops::Conv3dShape s;
   s.cin = s.cout = l.c;
   s.x = l.x, s.y = l.y, s.z = l.z;
   s.kernel = 3, s.stride = 1, s.pad = 1;
+  return s;
+}
+
+void BM_Conv3d(benchmark::State& state, ops::Conv3dShape s, bool texel, bool fp16) {
   ops::Conv3dOptions opt;
   opt.act = ops::Activation::kRelu;
   opt.fp16_weights = fp16;
   opt.texel = texel;
   const ops::Conv3dTile t = ops::conv3d_tile(s, opt);
-  std::vector<float> w(size_t(s.cout) * s.cin * 27, 0.01f), b(s.cout, 0.f);
+  std::vector<float> w(size_t(s.cout) * s.cin * s.taps(), 0.01f), b(s.cout, 0.f);
   std::vector<float> pw(uint64_t(ops::conv3d_blocks(s, t)) * ops::conv3d_block_floats(s, t));
   std::vector<float> pb(ops::conv3d_packed_bias_floats(s, t));
   if (!ops::pack_conv3d_weights(s, t, w.data(), b.data(), pw, pb).is_ok()) return state.SkipWithError("pack");
@@ -72,7 +95,7 @@ void BM_Conv3d(benchmark::State& state, Layer l, bool texel, bool fp16) {
     if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
   }
   report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
-  state.counters["texel"] = ops::conv3d_texel_input(device().limits(), device().features(), s, opt, 0);
+  state.counters["texel"] = ops::conv3d_texel_reads(device().limits(), device().features(), s, opt, 0);
 }
 
 // The Winograd path at the same shape: flops counted as the direct convolution's.
@@ -148,11 +171,20 @@ int register_all() {
       }
     }
   }
+  for (const Strided& l : kStrided) {
+    for (int fp16 = 0; fp16 <= 1; ++fp16) {
+      for (int texel = 1; texel >= 0; --texel) {
+        std::string name = std::string("conv3d/") + l.name + (fp16 ? "/f16w" : "/f32w") + (texel ? "/texel" : "/ssbo");
+        benchmark::RegisterBenchmark(name.c_str(), BM_Conv3d, l.s, texel == 1, fp16 == 1)
+            ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
+      }
+    }
+  }
   for (const Layer& l : kLayers) {
     for (int fp16 = 0; fp16 <= 1; ++fp16) {
       for (int texel = 1; texel >= 0; --texel) {
         std::string name = std::string("conv3d/") + l.name + (fp16 ? "/f16w" : "/f32w") + (texel ? "/texel" : "/ssbo");
-        benchmark::RegisterBenchmark(name.c_str(), BM_Conv3d, l, texel == 1, fp16 == 1)
+        benchmark::RegisterBenchmark(name.c_str(), BM_Conv3d, cube(l), texel == 1, fp16 == 1)
             ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
       }
     }

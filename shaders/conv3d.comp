@@ -12,9 +12,11 @@
 //   input  [C4in][X][Y][Z] vec4            weights [OCB][C4in][K][K][K][OCV][4] vec4 (halves: uvec2)
 //   bias   [OCB * OCV] vec4                output / residual [C4out][Xo][Yo][Zo] vec4
 // where OCB = ceil(C4out / OCV); padded weight blocks are zero. One dispatch per weight chunk
-// (whole output blocks), block_offset its first block. With TEXEL the input is read through a
-// texel buffer (texelFetch of vec4 texels), which lavapipe gathers with vector loads.
+// (whole output blocks), block_offset its first block. With TEXEL the input and the weights are
+// read through texel buffers (texelFetch of vec4 texels; halves as uvec4 texels of 8), which
+// lavapipe gathers with vector loads.
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "activation.glsl"
 #ifndef SHARED_WEIGHTS
 #define SHARED_WEIGHTS 1
@@ -46,16 +48,26 @@ layout(constant_id = 4) const uint SG = 8;        // subgroup size (SHARED_WEIGH
 #if TEXEL
 layout(binding = 0) uniform samplerBuffer x_texels;
 #define LOAD_X(i) texelFetch(x_texels, int(i))
+#if FP16_W
+layout(binding = 1) uniform usamplerBuffer w_texels;  // 8 halves (two weight vec4s) per texel
+vec4 w_at(uint i) {
+  const uvec4 h = texelFetch(w_texels, int(i / 2));
+  return (i & 1u) == 0u ? vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y)) : vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));
+}
+#else
+layout(binding = 1) uniform samplerBuffer w_texels;
+vec4 w_at(uint i) { return texelFetch(w_texels, int(i)); }
+#endif
 #else
 layout(std430, binding = 0) readonly buffer Input { vec4 x[]; };
 #define LOAD_X(i) x[i]
-#endif
 #if FP16_W
 layout(std430, binding = 1) readonly buffer Weights { uvec2 wh[]; };  // 4 halves per vec4
 vec4 w_at(uint i) { const uvec2 h = wh[i]; return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y)); }
 #else
 layout(std430, binding = 1) readonly buffer Weights { vec4 w[]; };
 vec4 w_at(uint i) { return w[i]; }
+#endif
 #endif
 layout(std430, binding = 2) readonly buffer Bias { vec4 bias[]; };
 layout(std430, binding = 3) readonly buffer Residual { vec4 res[]; };
@@ -86,8 +98,8 @@ void main() {
   const int iz0 = int(oz0 * STRIDE) - int(p.pad);
 
   vec4 acc[PZ][OCV];
-  for (uint i = 0; i < PZ; ++i)
-    for (uint j = 0; j < OCV; ++j) acc[i][j] = vec4(0.0);
+  [[unroll]] for (uint i = 0; i < PZ; ++i)
+    [[unroll]] for (uint j = 0; j < OCV; ++j) acc[i][j] = vec4(0.0);
 
   const uint volume = p.xi * p.yi * p.zi;
   for (uint c = 0; c < p.c4in; ++c) {
@@ -99,31 +111,40 @@ void main() {
         const bool col_ok = ix >= 0 && ix < int(p.xi) && iy >= 0 && iy < int(p.yi);
         const uint col = in_c + (col_ok ? (uint(ix) * p.yi + uint(iy)) * p.zi : 0u);
         vec4 row[SPAN];
-        for (uint s = 0; s < SPAN; ++s) {
+        [[unroll]] for (uint s = 0; s < SPAN; ++s) {
           const int iz = iz0 + int(s);
           row[s] = (col_ok && iz >= 0 && iz < int(p.zi)) ? LOAD_X(col + uint(iz)) : vec4(0.0);
         }
         const uint w_base = ((((block * p.c4in + c) * K + kx) * K + ky) * K) * OCV * 4;
-#if SHARED_WEIGHTS
+#if SHARED_WEIGHTS && TEXEL && FP16_W
+        // A texel holds two weight vec4s: lane l of round r has weights 2 (r SG + l) and + 1.
+        const uint WTEXELS = K * OCV * 2;
+        vec4 mine[2 * ((K * OCV * 2 + SG - 1) / SG)];
+        [[unroll]] for (uint r = 0; r < (WTEXELS + SG - 1) / SG; ++r) {
+          const uint idx = r * SG + lane;
+          const uvec4 h = idx < WTEXELS ? texelFetch(w_texels, int(w_base / 2 + idx)) : uvec4(0);
+          mine[2 * r] = vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y));
+          mine[2 * r + 1] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));
+        }
+#define WEIGHT(k) subgroupShuffle(mine[2 * (((k) / 2) / SG) + (k) % 2], ((k) / 2) % SG)
+#elif SHARED_WEIGHTS
         const uint WCOUNT = K * OCV * 4;
         vec4 mine[(K * OCV * 4 + SG - 1) / SG];
-        for (uint r = 0; r < (WCOUNT + SG - 1) / SG; ++r) {
+        [[unroll]] for (uint r = 0; r < (WCOUNT + SG - 1) / SG; ++r) {
           const uint idx = r * SG + lane;
           mine[r] = idx < WCOUNT ? w_at(w_base + idx) : vec4(0.0);
         }
+#define WEIGHT(k) subgroupShuffle(mine[(k) / SG], (k) % SG)
 #endif
-        for (uint kz = 0; kz < K; ++kz) {
-          for (uint j = 0; j < OCV; ++j) {
+        [[unroll]] for (uint kz = 0; kz < K; ++kz) {
+          [[unroll]] for (uint j = 0; j < OCV; ++j) {
             const uint k = (kz * OCV + j) * 4;
 #if SHARED_WEIGHTS
-            const vec4 w0 = subgroupShuffle(mine[k / SG], k % SG);
-            const vec4 w1 = subgroupShuffle(mine[(k + 1) / SG], (k + 1) % SG);
-            const vec4 w2 = subgroupShuffle(mine[(k + 2) / SG], (k + 2) % SG);
-            const vec4 w3 = subgroupShuffle(mine[(k + 3) / SG], (k + 3) % SG);
+            const vec4 w0 = WEIGHT(k), w1 = WEIGHT(k + 1), w2 = WEIGHT(k + 2), w3 = WEIGHT(k + 3);
 #else
             const vec4 w0 = w_at(w_base + k), w1 = w_at(w_base + k + 1), w2 = w_at(w_base + k + 2), w3 = w_at(w_base + k + 3);
 #endif
-            for (uint i = 0; i < PZ; ++i) {
+            [[unroll]] for (uint i = 0; i < PZ; ++i) {
               const vec4 v = row[i * STRIDE + kz];
               acc[i][j] += w0 * v.x + w1 * v.y + w2 * v.z + w3 * v.w;
             }
@@ -134,12 +155,12 @@ void main() {
   }
 
   if (!in_range) return;
-  for (uint j = 0; j < OCV; ++j) {
+  [[unroll]] for (uint j = 0; j < OCV; ++j) {
     const uint oc4 = (p.block_offset + block) * OCV + j;
     if (oc4 >= p.c4out) break;
     const vec4 b = bias[oc4];
     const uint out_base = ((oc4 * p.xo + ox) * p.yo + oy) * p.zo;
-    for (uint i = 0; i < PZ; ++i) {
+    [[unroll]] for (uint i = 0; i < PZ; ++i) {
       const uint oz = oz0 + i;
       if (oz >= p.zo) break;
       vec4 v = acc[i][j] + b;

@@ -55,6 +55,10 @@ mutations=(
   "shaders/conv3d.comp|s/      if (RESIDUAL == 2) v += res\[out_base + oz\];/      if (RESIDUAL == 2) v += res[out_base];/|*Conv3d*"
   "shaders/conv3d.comp|s/return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y));/return vec4(unpackHalf2x16(h.y), unpackHalf2x16(h.x));/|*Conv3d*"
   "shaders/conv3d.comp|s/const uint oc4 = (p.block_offset + block) \* OCV + j;/const uint oc4 = block * OCV + j;/|*Conv3d*"
+  "shaders/conv3d.comp|s/          mine\[2 \* r + 1\] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));/          mine[2 * r + 1] = vec4(unpackHalf2x16(h.w), unpackHalf2x16(h.z));/|Texel/Conv3dParity.*"
+  "shaders/conv3d.comp|s/vec4 w_at(uint i) { return texelFetch(w_texels, int(i)); }/vec4 w_at(uint i) { return texelFetch(w_texels, int(i ^ 1u)); }/|Texel/Conv3dParity.*"
+  "shaders/conv_transpose3d.comp|s/#define LOAD_X(i) texelFetch(x_texels, int(i))/#define LOAD_X(i) texelFetch(x_texels, int(i) + 1)/|Texel/Conv3dParity.*"
+  "shaders/conv_transpose3d.comp|s/      mine\[2 \* r + 1\] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));/      mine[2 * r + 1] = vec4(unpackHalf2x16(h.w), unpackHalf2x16(h.z));/|Texel/Conv3dParity.*"
   "shaders/conv_transpose3d.comp|s/const uint a = tap >> 2, b = (tap >> 1) \& 1u, cz = tap \& 1u;/const uint a = tap \& 1u, b = (tap >> 1) \& 1u, cz = tap >> 2;/|*Conv3d*"
   "shaders/conv_transpose3d.comp|s/const uint o = out_base + 2 \* (iz0 + i);/const uint o = out_base + 2 * iz0 + i;/|*Conv3d*"
   "shaders/dense_grid.comp|s/    if (v > best) {/    if (v >= best) {/|*DenseGrid*"
@@ -80,7 +84,7 @@ for m in "${mutations[@]}"; do
   sed -i "$expr" "$file"
   if cmp -s "$file" "$file.orig"; then
     echo "MUTATION DID NOT APPLY: $file: $expr"; status=1
-  elif ! cmake --build "$build" > /dev/null 2>&1; then
+  elif ! cmake --build "$build" --target test_ops > /dev/null 2>&1; then  # the only binary it runs
     echo "build failed for mutation (counts as caught): $file: $expr"
   else
     test_bin=$(find "$build/tests" -name test_ops -type f | head -n 1)

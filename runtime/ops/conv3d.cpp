@@ -50,17 +50,20 @@ Conv3dShape conv_transpose3d_shape(uint32_t cin, uint32_t x, uint32_t y, uint32_
 Conv3dTile conv3d_tile(const Conv3dShape& s, const Conv3dOptions& opt) {
   if (opt.tile.pz && opt.tile.ocv) return opt.tile;
   if (s.transposed || !opt.shared_weights) return {4, 2};
-  // From bench_conv3d on lavapipe (neck shapes): 4 x 2 for the 3x3x3 convolutions; one output
-  // column per lane over more channels when z is short or the kernel is 1.
+  // From bench_conv3d on lavapipe (neck shapes): 4 x 2 for the stride-1 3x3x3 convolutions, 2 x 4
+  // for the stride-2 ones; one output column per lane over more channels when the kernel is 1.
   if (s.kernel == 1) return {1, 4};
-  if (s.out_z() < 4) return {2, 4};
+  if (s.out_z() < 4 || s.stride == 2) return {2, 4};
   return {4, 2};
 }
 
-bool conv3d_texel_input(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv3dShape& s,
-                        const Conv3dOptions& opt, uint64_t input_offset) {
-  if (!opt.texel || s.transposed || !f.texel_rgba32f) return false;
+bool conv3d_texel_reads(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv3dShape& s,
+                        const Conv3dOptions& opt, uint64_t input_offset, std::span<const vk::View> weights) {
+  if (!opt.texel || !f.texel_rgba32f || (opt.fp16_weights && !f.texel_rgba32ui)) return false;
   const uint64_t align = std::max<uint64_t>(lim.min_texel_offset_alignment, 16);
+  for (const vk::View& w : weights) {
+    if (w.offset % align) return false;
+  }
   return conv3d_input_bytes(s) <= lim.max_texel_buffer_elements * 16 && input_offset % align == 0;
 }
 
@@ -151,7 +154,7 @@ Status record_conv3d(vk::GraphBuilder& g, const Conv3dShape& s, const Conv3dOpti
   if (!shared && !(t.pz == 4 && t.ocv == 2)) {
     return Status(StatusCode::kUnsupported, "conv3d: the plain (no subgroup shuffle) variant has the 4 x 2 tile only");
   }
-  const bool texel = conv3d_texel_input(g.context().limits(), f, s, opt, input.offset);
+  const bool texel = conv3d_texel_reads(g.context().limits(), f, s, opt, input.offset, weights);
   char shader[64];
   std::snprintf(shader, sizeof(shader), "%s_pz%u_oc%u%s%s%s", s.transposed ? "conv_transpose3d" : "conv3d", t.pz, t.ocv,
                 opt.fp16_weights ? "_f16w" : "", texel ? "_texel" : "", shared ? "" : "_plain");

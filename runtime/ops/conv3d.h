@@ -53,17 +53,18 @@ struct Conv3dOptions {
   bool fp16_weights = false;
   Conv3dTile tile;
   bool shared_weights = true;  // false: the variant without subgroup shuffles
-  bool texel = true;           // read the input through a texel buffer when it fits
+  bool texel = true;           // read the input and weights through texel buffers when they fit
   bool winograd = true;        // nets: stride-1 3x3x3 layers take ops/winograd3d where it applies
 };
 
 Conv3dTile conv3d_tile(const Conv3dShape& s, const Conv3dOptions& opt);
 
-// Whether record_conv3d reads the input through a texel buffer (faster on lavapipe): opt.texel,
-// not transposed, RGBA32F uniform texel buffers on the device, the input within
-// maxTexelBufferElements at a texel-aligned offset. A storage buffer otherwise.
-bool conv3d_texel_input(const vk::DeviceLimits& limits, const vk::DeviceFeatures& features, const Conv3dShape& s,
-                        const Conv3dOptions& opt, uint64_t input_offset);
+// Whether record_conv3d reads the input and the weights through texel buffers (faster on
+// lavapipe): opt.texel, RGBA32F uniform texel buffers on the device (RGBA32UI too for fp16
+// weights), the input within maxTexelBufferElements and every view at a texel-aligned offset.
+// Storage buffers otherwise.
+bool conv3d_texel_reads(const vk::DeviceLimits& limits, const vk::DeviceFeatures& features, const Conv3dShape& s,
+                        const Conv3dOptions& opt, uint64_t input_offset, std::span<const vk::View> weights = {});
 
 uint64_t conv3d_volume_bytes(uint32_t channels, uint32_t x, uint32_t y, uint32_t z);  // C4 volume
 uint64_t conv3d_input_bytes(const Conv3dShape& s);

@@ -1,6 +1,7 @@
 // Dense 3D convolution and the k2 s2 transposed convolution on the C4 volume layout against the
 // scalar reference: batch norm folded, activations, both residual modes, tile variants, fp16
-// weight storage, and weights split over several bindings (one tensor per chunk).
+// weight storage, texel and storage-buffer reads, and weights split over several bindings (one
+// tensor per chunk).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -107,9 +108,9 @@ Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
   }
   for (auto& d : chunk_data) gw.emplace_back(g, "w", d.size(), d.data());
   for (auto& b : gw) wv.push_back(b.view());
-  // The input read the case asks for is the one that runs (the texel one fits every case here).
-  EXPECT_EQ(conv3d_texel_input(ctx.limits(), ctx.features(), s, opt, gx.view().offset),
-            c.texel && !s.transposed && ctx.features().texel_rgba32f);
+  // The reads the case asks for are the ones that run (the texel ones fit every case here).
+  EXPECT_EQ(conv3d_texel_reads(ctx.limits(), ctx.features(), s, opt, gx.view().offset, wv),
+            c.texel && ctx.features().texel_rgba32f && (!c.fp16 || ctx.features().texel_rgba32ui));
   EXPECT_TRUE(record_conv3d(g, s, opt, *chunks, gx.view(), wv, gb.view(), gr.view(), go.view()).is_ok());
   auto graph = g.build();
   EXPECT_TRUE(graph.has_value()) << graph.status().message();
@@ -169,29 +170,39 @@ std::vector<Case> cases(bool texel) {
 INSTANTIATE_TEST_SUITE_P(Texel, Conv3dParity, ::testing::ValuesIn(cases(true)));
 INSTANTIATE_TEST_SUITE_P(Storage, Conv3dParity, ::testing::ValuesIn(cases(false)));
 
-// The texel input is taken only where it fits; everything else reads a storage buffer.
-TEST(Conv3dTexelInput, FallsBackWhereTheViewDoesNotFit) {
+// The texel reads are taken only where they fit; everything else reads storage buffers.
+TEST(Conv3dTexelReads, FallBackWhereTheViewsDoNotFit) {
   vk::DeviceLimits lim;
   lim.max_texel_buffer_elements = 1u << 20;
   lim.min_texel_offset_alignment = 64;
   vk::DeviceFeatures f;
-  f.texel_rgba32f = true;
+  f.texel_rgba32f = f.texel_rgba32ui = true;
   const Conv3dShape s = shape(16, 16, 16, 16, 16, 3, 1, 1);  // 4 x 4096 input texels
   Conv3dOptions opt;
-  EXPECT_TRUE(conv3d_texel_input(lim, f, s, opt, 256));
+  EXPECT_TRUE(conv3d_texel_reads(lim, f, s, opt, 256));
   Conv3dOptions off = opt;
   off.texel = false;
-  EXPECT_FALSE(conv3d_texel_input(lim, f, s, off, 256));
+  EXPECT_FALSE(conv3d_texel_reads(lim, f, s, off, 256));
   vk::DeviceFeatures no_texels = f;
   no_texels.texel_rgba32f = false;
-  EXPECT_FALSE(conv3d_texel_input(lim, no_texels, s, opt, 256));
-  EXPECT_FALSE(conv3d_texel_input(lim, f, s, opt, 16));  // misaligned input
-  EXPECT_FALSE(conv3d_texel_input(lim, f, conv_transpose3d_shape(16, 4, 4, 4, 16), opt, 0));  // own shader
+  EXPECT_FALSE(conv3d_texel_reads(lim, no_texels, s, opt, 256));
+  vk::DeviceFeatures no_uint = f;
+  no_uint.texel_rgba32ui = false;  // halves are read as uvec4 texels
+  EXPECT_TRUE(conv3d_texel_reads(lim, no_uint, s, opt, 256));
+  Conv3dOptions halves = opt;
+  halves.fp16_weights = true;
+  EXPECT_TRUE(conv3d_texel_reads(lim, f, s, halves, 256));
+  EXPECT_FALSE(conv3d_texel_reads(lim, no_uint, s, halves, 256));
+  EXPECT_FALSE(conv3d_texel_reads(lim, f, s, opt, 16));  // misaligned input
+  const vk::View aligned[] = {vk::View(0, 0), vk::View(1, 128)}, misaligned[] = {vk::View(0, 0), vk::View(1, 32)};
+  EXPECT_TRUE(conv3d_texel_reads(lim, f, s, opt, 0, aligned));
+  EXPECT_FALSE(conv3d_texel_reads(lim, f, s, opt, 0, misaligned));  // a misaligned weight chunk
+  EXPECT_TRUE(conv3d_texel_reads(lim, f, conv_transpose3d_shape(16, 4, 4, 4, 16), opt, 0));
   vk::DeviceLimits small = lim;
   small.max_texel_buffer_elements = 4 * 4096 - 1;  // the input does not fit
-  EXPECT_FALSE(conv3d_texel_input(small, f, s, opt, 0));
+  EXPECT_FALSE(conv3d_texel_reads(small, f, s, opt, 0));
   small.max_texel_buffer_elements = 4 * 4096;
-  EXPECT_TRUE(conv3d_texel_input(small, f, s, opt, 0));
+  EXPECT_TRUE(conv3d_texel_reads(small, f, s, opt, 0));
 }
 
 // A device that pretends bindings stop at 16 KiB: the weights go to several chunks, one

@@ -82,6 +82,10 @@ mutations=(
   "shaders/conv3d.comp|s/      if (RESIDUAL == 2) v += res\[out_base + oz\];/      if (RESIDUAL == 2) v += res[out_base];/|*Conv3d*"
   "shaders/conv3d.comp|s/return vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y));/return vec4(unpackHalf2x16(h.y), unpackHalf2x16(h.x));/|*Conv3d*"
   "shaders/conv3d.comp|s/const uint oc4 = (p.block_offset + block) \* OCV + j;/const uint oc4 = block * OCV + j;/|*Conv3d*"
+  "shaders/conv3d.comp|s/          mine\[2 \* r + 1\] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));/          mine[2 * r + 1] = vec4(unpackHalf2x16(h.w), unpackHalf2x16(h.z));/|Texel/Conv3dParity.*"
+  "shaders/conv3d.comp|s/vec4 w_at(uint i) { return texelFetch(w_texels, int(i)); }/vec4 w_at(uint i) { return texelFetch(w_texels, int(i ^ 1u)); }/|Texel/Conv3dParity.*"
+  "shaders/conv_transpose3d.comp|s/#define LOAD_X(i) texelFetch(x_texels, int(i))/#define LOAD_X(i) texelFetch(x_texels, int(i) + 1)/|Texel/Conv3dParity.*"
+  "shaders/conv_transpose3d.comp|s/      mine\[2 \* r + 1\] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));/      mine[2 * r + 1] = vec4(unpackHalf2x16(h.w), unpackHalf2x16(h.z));/|Texel/Conv3dParity.*"
   "shaders/conv_transpose3d.comp|s/const uint a = tap >> 2, b = (tap >> 1) \& 1u, cz = tap \& 1u;/const uint a = tap \& 1u, b = (tap >> 1) \& 1u, cz = tap >> 2;/|*Conv3d*"
   "shaders/conv_transpose3d.comp|s/const uint o = out_base + 2 \* (iz0 + i);/const uint o = out_base + 2 * iz0 + i;/|*Conv3d*"
   "shaders/dense_grid.comp|s/    if (v > best) {/    if (v >= best) {/|*DenseGrid*"
@@ -98,6 +102,16 @@ mutations=(
   "shaders/voxel_evict.comp|s/points\[i\].w = within_radius(points\[i\].xyz) ? 0.0 : 1.0;/points[i].w = 0.0;/|*VoxelEvict*"
   "shaders/voxel_hash.comp|s/if (points\[i\].w != 0.0) {/if (false) {/|*VoxelEvict*"
   "shaders/include/voxel_hash.glsl|s/  return uint(h) \& mask;/  return uint((key * 0x9E3779B97F4A7C15ul) >> 32) \& mask;/|*LongStructured*"
+  "shaders/winograd3d_input.comp|s/const vec4 a = d0 - d2, b = d1 + d2/const vec4 a = d0 + d2, b = d1 + d2/|*Winograd3d*"
+  "shaders/winograd3d_input.comp|s/(col_ok \&\& iz >= 0 \&\& iz < int(p.zi))/(col_ok \&\& iz >= 0 \&\& iz <= int(p.zi))/|*Winograd3d*"
+  "shaders/winograd3d_input.comp|s/const uint base = (p.c_first + cl)/const uint base = (cl)/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/acc\[i\]\[j\] = fma(w, vec4(x\[i\]\[ci\]), acc\[i\]\[j\]);/acc[i][j] = fma(w, vec4(x[i][0]), acc[i][j]);/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/const uint v_chunk = ((c0 \/ p.cc) \* 64 + point)/const uint v_chunk = (point)/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/mine\[2 \* r + 1\] = vec4(unpackHalf2x16(h.z), unpackHalf2x16(h.w));/mine[2 * r + 1] = vec4(unpackHalf2x16(h.w), unpackHalf2x16(h.z));/|*Winograd3d*"
+  "shaders/winograd3d_gemm.comp|s/m\[(point \* p.ocv + block \* MO + j) \* p.tpad + ti\]/m[(point * p.ocv + j) * p.tpad + ti]/|*Winograd3d*"
+  "shaders/winograd3d_output.comp|s/b = m1 - m2 - m3;/b = m1 - m2 + m3;/|*Winograd3d*"
+  "shaders/winograd3d_output.comp|s/        if (RESIDUAL == 1) v += res\[o\];/        if (RESIDUAL == 1) v += res[o + 1];/|*Winograd3d*"
+  "shaders/winograd3d_output.comp|s/const uint chunk_base = (oc4 \/ p.occ) \* 64/const uint chunk_base = (oc4 \/ p.occ) * 32/|*Winograd3d*"
 )
 status=0
 for m in "${mutations[@]}"; do
@@ -107,7 +121,7 @@ for m in "${mutations[@]}"; do
   sed -i "$expr" "$file"
   if cmp -s "$file" "$file.orig"; then
     echo "MUTATION DID NOT APPLY: $file: $expr"; status=1
-  elif ! cmake --build "$build" --target test_ops > /dev/null 2>&1; then
+  elif ! cmake --build "$build" --target test_ops > /dev/null 2>&1; then  # the only binary it runs
     echo "build failed for mutation (counts as caught): $file: $expr"
   else
     test_bin=$(find "$build/tests" -name test_ops -type f | head -n 1)

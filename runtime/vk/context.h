@@ -67,6 +67,7 @@ struct DeviceFeatures {
   bool float16 = false;              // shaderFloat16 (enabled when supported)
   bool storage16 = false;            // 16-bit storage-buffer access (enabled when supported)
   bool cooperative_matrix = false;   // VK_KHR_cooperative_matrix is offered
+  bool texel_rgba32ui = false;    // and of R32G32B32A32_UINT (packed halves, ops/winograd3d)
 };
 
 struct CreationCounts {

@@ -63,11 +63,11 @@ struct DeviceFeatures {
   bool subgroup_shuffle = false;  // required by the shared-weight conv shaders
   uint32_t subgroup_size = 0;
   bool texel_rgba32f = false;     // uniform texel buffers of R32G32B32A32_SFLOAT (ops/conv2d)
+  bool texel_rgba32ui = false;    // and of R32G32B32A32_UINT (packed halves, ops/winograd3d)
   bool subgroup_arithmetic = false;  // subgroupAdd / subgroupMax in compute shaders
   bool float16 = false;              // shaderFloat16 (enabled when supported)
   bool storage16 = false;            // 16-bit storage-buffer access (enabled when supported)
   bool cooperative_matrix = false;   // VK_KHR_cooperative_matrix is offered
-  bool texel_rgba32ui = false;    // and of R32G32B32A32_UINT (packed halves, ops/winograd3d)
 };
 
 struct CreationCounts {

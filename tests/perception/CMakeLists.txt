@@ -32,9 +32,9 @@ ep_test_environment(test_detector_frames EP_VK_DEVICE=llvmpipe EP_VK_VALIDATION=
 # The incremental pipeline against the same pipeline recomputing every row, frame by frame over
 # a walk through rendered rooms at tiny widths (window wrap-around, eviction, binding pruning):
 # the detector's answers and fused levels, the grounder's fused levels and visual tokens.
-add_executable(test_incremental_exactness test_incremental_exactness.cpp ${CMAKE_SOURCE_DIR}/tools/embodied/frame_input.cpp)
+add_executable(test_incremental_exactness test_incremental_exactness.cpp)
 target_include_directories(test_incremental_exactness PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(test_incremental_exactness PRIVATE ep_test_support ep_drivers ep_alloc_accounting GTest::gtest_main)
+target_link_libraries(test_incremental_exactness PRIVATE ep_test_support ep_session ep_drivers ep_alloc_accounting GTest::gtest_main)
 target_compile_definitions(test_incremental_exactness PRIVATE EP_TINY_MODEL_DIR="${CMAKE_BINARY_DIR}/tests/model/tiny")
 gtest_discover_tests(test_incremental_exactness DISCOVERY_TIMEOUT 60 TEST_LIST test_incremental_exactness_TESTS
   PROPERTIES FIXTURES_REQUIRED ep_tiny_models TIMEOUT 900)

@@ -43,7 +43,7 @@ class Walk {
   }
   Expected<FrameInput> next() {
     EP_RETURN_IF_ERROR(source_.next(frame_, std::chrono::milliseconds(1000)));
-    return cli::to_frame_input(frame_);
+    return session::to_frame_input(frame_);
   }
 
  private:

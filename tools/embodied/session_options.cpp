@@ -1,5 +1,7 @@
 #include "tools/embodied/session_options.h"
 
+#include <cmath>
+
 #include "embodied/drivers/source_registry.h"
 
 namespace ep::cli {
@@ -47,6 +49,26 @@ void add_options(CommandLine& cl, PipelineArgs& a) {
       ->type_name("N")
       ->default_str("")
       ->group("Pipeline");
+  app.add_option("--map-radius", a.map_radius,
+                 "continuous: the rolling map keeps the voxels within R metres of the camera "
+                 "(default 0: no distance rule, the oldest voxels go when the set could not take another frame)")
+      ->check(CLI::NonNegativeNumber)
+      ->type_name("R")
+      ->default_str("")
+      ->group("Pipeline");
+  app.add_flag("--full-recompute", a.full_recompute,
+               "continuous: recompute every row each frame (the incremental path's exactness reference)")
+      ->group("Pipeline");
+}
+
+Status check_pipeline_args(const PipelineArgs& a) {
+  if (a.multiview() && (a.map_radius > 0.f || a.full_recompute)) {
+    return Status(StatusCode::kInvalidArgument, "--map-radius and --full-recompute are for --mode continuous");
+  }
+  if (!std::isfinite(a.map_radius)) {
+    return Status(StatusCode::kInvalidArgument, "--map-radius: not a distance in metres");
+  }
+  return Status::ok();
 }
 
 }  // namespace ep::cli

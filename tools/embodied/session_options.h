@@ -26,8 +26,12 @@ struct PipelineArgs {
   uint32_t window = 50;
   uint32_t voxels = 0;              // 0 = the mode's default
   bool window_given = false;        // --window was given (tasks differ in the default)
+  float map_radius = 0.f;           // continuous: the rolling map's radius in metres (0 = the model's default)
+  bool full_recompute = false;      // continuous: every row recomputed each frame (the exactness reference)
   bool multiview() const { return mode == "multiview"; }
 };
 void add_options(CommandLine& cl, PipelineArgs& a);
+// The combinations the pipeline options refuse (the rolling map is continuous only).
+Status check_pipeline_args(const PipelineArgs& a);
 
 }  // namespace ep::cli

@@ -1,9 +1,11 @@
 #include "tools/embodied/bench/bench_loop.h"
 
 #include <chrono>
+#include <cstring>
 
 #include "embodied/core/process_memory.h"
 #include "embodied/drivers/capture/capture_thread.h"
+#include "embodied/perception/answer_compare.h"
 #include "embodied/session/frame_input.h"
 
 namespace ep::cli {
@@ -18,7 +20,8 @@ bool refused(const Status& s) {
 
 }  // namespace
 
-Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det, const BenchOptions& o) {
+Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det, const BenchOptions& o,
+                                    perception::Detector* full) {
   const bool multiview = o.pipeline.multiview();
   drivers::FrameQueue& queue = *session.queue;
   vk::Context& ctx = *session.ctx;
@@ -31,6 +34,7 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
   r.totals.reserve(o.frames);
   r.rss.reserve(size_t(o.frames) + 1);
   r.rows.resize(o.per_frame.empty() ? 0 : o.frames);
+  if (full) r.full_totals.reserve(o.frames);
   ctx.seal();
   if (Status s = capture.start(); !s.is_ok()) {
     ctx.unseal_for_teardown();
@@ -53,6 +57,16 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
     const auto t0 = Clock::now();
     Status s = det.push_frame(session::to_frame_input(*f));
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    double full_ms = -1;
+    bool same = true;
+    if (full && s.is_ok()) {
+      const auto t1 = Clock::now();
+      s = full->push_frame(session::to_frame_input(*f));
+      full_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
+      same = perception::compare_detections(det.answer(), full->answer()).same;
+      r.answers_differ += same ? 0 : 1;
+      if (r.frames > 0) r.full_totals.push_back(full_ms);
+    }
     queue.end_read();
     if (!s.is_ok()) {
       if (refused(s)) {
@@ -71,9 +85,15 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
       row->voxels = a.voxels;
       row->boxes = static_cast<uint32_t>(a.boxes.size());
       row->head_rows = a.head_rows;
+      row->rows_recomputed = a.rows_recomputed;
+      row->rows_total = a.rows_total;
+      row->voxels_evicted = det.counters().voxels_evicted;
+      row->full_ms = full_ms;
+      row->same_answer = same;
     }
     for (const perception::StageTime& t : det.answer().latency) {
       if (multiview) break;
+      if (!std::strcmp(t.name, "total")) continue;  // the loop's own total includes it
       const size_t i = r.frames == 0 ? r.stages.index(t.name) : r.stages.add(t.name, t.ms);
       if (row && i < StageSamples::kMaxStages) row->stage_ms[i] = t.ms, row->has_stage[i] = true;
     }
@@ -94,7 +114,9 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
     loop_status = det.finish();
     r.totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     if (loop_status.is_ok()) {
-      for (const perception::StageTime& t : det.answer().latency) r.stages.add(t.name, t.ms);
+      for (const perception::StageTime& t : det.answer().latency) {
+        if (std::strcmp(t.name, "total")) r.stages.add(t.name, t.ms);
+      }
     }
   }
   r.heap = alloc::difference(alloc::snapshot(), heap_before);

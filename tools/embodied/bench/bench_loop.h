@@ -29,9 +29,14 @@ struct LoopRecord {
   size_t row_count = 0;
   alloc::Counts heap;              // after start-up
   uint64_t vulkan_created = 0;     // objects, allocations and refused requests after start-up
+  std::vector<double> full_totals;  // --against-full-recompute: its push per frame after the first
+  uint64_t answers_differ = 0;      // --against-full-recompute: frames whose boxes differ
 };
 
 // Runs o.frames frames (multiview: then the answer); fails when the source delivered none.
-Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det, const BenchOptions& o);
+// `full` (--against-full-recompute): the same detector recomputing every row, pushed each frame
+// after `det`; its latency and whether its answer equals det's are recorded.
+Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det, const BenchOptions& o,
+                                    perception::Detector* full = nullptr);
 
 }  // namespace ep::cli

@@ -70,6 +70,10 @@ void add_options(CommandLine& cl, BenchOptions& o) {
   app.add_option("--per-frame", o.per_frame, "one JSON line per frame (latency by stage, points, voxels)")
       ->type_name("FILE.jsonl")
       ->group("Report");
+  app.add_flag("--against-full-recompute", o.against_full_recompute,
+               "continuous: a second detector recomputing every row runs on the same frames, each frame pushed to "
+               "both in turn: both latencies, their ratio, and whether the answers agree")
+      ->group("Pipeline");
   app.add_flag("--json", o.json, "one JSON object on stdout")->group("Report");
   app.footer(sources_help() +
              "\nRuns the loop without output writers: latency per stage (median, p95), host RSS (peak, steady),\n"
@@ -84,6 +88,13 @@ Status check_bench_options(const BenchOptions& o) {
     return Status::error(StatusCode::kInvalidArgument,
                          "--reference: the reference samples %u points per view; --points %u would compare different inputs",
                          official, o.points);
+  }
+  EP_RETURN_IF_ERROR(check_pipeline_args(o.pipeline));
+  if (o.against_full_recompute && o.pipeline.full_recompute) {
+    return Status(StatusCode::kInvalidArgument, "--full-recompute and --against-full-recompute: give one");
+  }
+  if (o.against_full_recompute && o.pipeline.multiview()) {
+    return Status(StatusCode::kInvalidArgument, "--against-full-recompute is for --mode continuous");
   }
   if (o.reference && !o.source.poses.empty()) {
     return Status(StatusCode::kInvalidArgument, "--reference reads the source's own poses: --poses would compare different inputs");

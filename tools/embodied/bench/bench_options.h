@@ -26,6 +26,7 @@ struct BenchOptions {
   std::vector<uint32_t> recompute_at;  // frame counts at which to emulate recompute-everything
   bool json = false;
   bool reference = false;
+  bool against_full_recompute = false;  // continuous: a second detector with --full-recompute on the same frames
 };
 void add_options(CommandLine& cl, BenchOptions& o);
 // The combinations the options refuse.

@@ -137,6 +137,20 @@ Status write_json_report(const BenchReport& r) {
   j.key("boxes_last_answer"), j.unsigned_integer(r.last_boxes);
   j.key("voxels"), j.unsigned_integer(r.voxels);
   j.key("voxel_overflow"), j.unsigned_integer(r.voxel_overflow);
+  j.key("voxels_evicted"), j.unsigned_integer(r.voxels_evicted);
+  j.key("full_recomputes"), j.unsigned_integer(r.full_recomputes);
+  if (r.full_recompute_total) {
+    const Summary* ours = nullptr;
+    for (const auto& [name, s] : r.latency) if (name == "total") ours = &s;
+    j.key("against_full_recompute");
+    j.begin_object();
+    j.key("total_median_ms"), j.number(r.full_recompute_total->median);
+    j.key("total_p95_ms"), j.number(r.full_recompute_total->p95);
+    j.key("ratio_of_medians"),
+        j.number(ours && r.full_recompute_total->median > 0 ? ours->median / r.full_recompute_total->median : 0.0);
+    j.key("answers_differ"), j.unsigned_integer(r.answers_differ);
+    j.end_object();
+  }
   j.key("wall_s"), j.number(r.wall_s);
   if (!r.recompute.empty()) write_recompute(j, r.recompute);
   if (r.reference) write_reference(j, *r.reference);
@@ -161,6 +175,16 @@ void print_report(const BenchReport& r) {
                   rr.total_ms > 0 ? rr.ours_ms / rr.total_ms : 0.0);
     }
   }
+  if (r.full_recompute_total) {
+    double ours = 0;
+    for (const auto& [name, s] : r.latency) if (name == "total") ours = s.median;
+    std::printf("\nagainst the full recompute on the same frames: total median %.2f ms (ours %.2f), p95 %.2f; ratio of "
+                "medians %.3f; answers differing: %" PRIu64 "\n",
+                r.full_recompute_total->median, ours, r.full_recompute_total->p95,
+                r.full_recompute_total->median > 0 ? ours / r.full_recompute_total->median : 0.0, r.answers_differ);
+  }
+  std::printf("rolling map: %" PRIu64 " voxels evicted; %" PRIu64 " full recomputes; voxel overflow %" PRIu64 "\n",
+              r.voxels_evicted, r.full_recomputes, r.voxel_overflow);
   std::printf("\nhost RSS: peak %.1f MiB, steady %.1f MiB (after the first frame %.1f MiB); host arena %.1f MiB\n",
               mib(r.peak_rss), mib(r.steady_rss), mib(r.rss_after_first), mib(r.host_arena));
   std::printf("device bytes:");
@@ -192,6 +216,13 @@ Status write_per_frame(const std::string& path, const std::vector<FrameRow>& row
     j.begin_array();
     for (uint32_t n : row.head_rows) j.unsigned_integer(n);
     j.end_array();
+    j.key("rows_recomputed"), j.unsigned_integer(row.rows_recomputed);
+    j.key("rows_total"), j.unsigned_integer(row.rows_total);
+    j.key("voxels_evicted"), j.unsigned_integer(row.voxels_evicted);
+    if (row.full_ms >= 0) {
+      j.key("full_recompute_total_ms"), j.number(row.full_ms);
+      j.key("same_answer"), j.raw(row.same_answer ? "true" : "false");
+    }
     j.key("latency_ms");
     j.begin_object();
     for (size_t i = 0; i < names.size() && i < StageSamples::kMaxStages; ++i) {

@@ -32,6 +32,9 @@ struct BenchReport {
   size_t last_boxes = 0;
   uint32_t voxels = 0;
   uint64_t voxel_overflow = 0;
+  uint64_t voxels_evicted = 0, full_recomputes = 0;    // the rolling map (cumulative)
+  std::optional<Summary> full_recompute_total;         // --against-full-recompute
+  uint64_t answers_differ = 0;
   double wall_s = 0;
   std::vector<RecomputeRow> recompute;
   std::optional<ReferenceRun> reference;

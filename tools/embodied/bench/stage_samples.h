@@ -36,6 +36,9 @@ struct FrameRow {
   uint32_t points = 0, voxels = 0, boxes = 0;
   std::array<uint32_t, 4> head_rows{};
   uint64_t rss_bytes = 0;  // after this frame
+  uint64_t rows_recomputed = 0, rows_total = 0, voxels_evicted = 0;  // the rolling map's work
+  double full_ms = -1;      // --against-full-recompute: the full recompute's push of this frame
+  bool same_answer = true;  // --against-full-recompute: the same boxes (label, box, score within 1e-4)
 };
 
 struct Summary {

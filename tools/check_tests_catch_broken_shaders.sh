@@ -114,9 +114,15 @@ mutations=(
   "shaders/winograd3d_output.comp|s/const uint chunk_base = (oc4 \/ p.occ) \* 64/const uint chunk_base = (oc4 \/ p.occ) * 32/|*Winograd3d*"
 )
 status=0
+# An interrupted run must not leave a mutated shader behind.
+current=""
+restore() { if [[ -n "$current" && -f "$current.orig" ]]; then mv "$current.orig" "$current"; touch "$current"; fi; }
+trap 'restore; exit 130' INT TERM
+trap restore EXIT
 for m in "${mutations[@]}"; do
   IFS='|' read -r file expr filter <<< "$m"
   [[ -n "$only" && "$file" != *"$only"* ]] && continue
+  current="$file"
   cp "$file" "$file.orig"
   sed -i "$expr" "$file"
   if cmp -s "$file" "$file.orig"; then
@@ -133,6 +139,7 @@ for m in "${mutations[@]}"; do
   fi
   mv "$file.orig" "$file"
   touch "$file"  # newer than the outputs built from the mutated copy
+  current=""
 done
 cmake --build "$build" --target test_ops > /dev/null 2>&1
 exit $status

@@ -16,10 +16,11 @@ import threading
 
 FRAMES = 24
 SOURCE = f"synthetic:?frames={FRAMES}&width=160&height=120"
+BOXES = ["--max-boxes", "40"]  # lines of a few kB, whatever the random model finds
 
 
 def start(embodied, model, out):
-    cmd = [embodied, "run", "--model", model, "--source", SOURCE, "--out", out]
+    cmd = [embodied, "run", "--model", model, "--source", SOURCE, "--out", out] + BOXES
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -93,7 +94,7 @@ def main():
     embodied, model = sys.argv[1], sys.argv[2]
     with tempfile.TemporaryDirectory(prefix="ep_stream_") as tmp:
         ref = os.path.join(tmp, "answers.jsonl")
-        subprocess.run([embodied, "run", "--model", model, "--source", SOURCE, "--out", ref, "--quiet"], check=True)
+        subprocess.run([embodied, "run", "--model", model, "--source", SOURCE, "--out", ref, "--quiet"] + BOXES, check=True)
         want = [json.loads(l) for l in open(ref)]
         # A ring and kernel buffers smaller than what the answers add up to force the stalled
         # client's cut-off (each line is a few kB; 24 of them).

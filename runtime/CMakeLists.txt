@@ -23,7 +23,7 @@ ep_layer(model DEPS ep_core PRIVATE_DEPS ZLIB::ZLIB nlohmann_json::nlohmann_json
 ep_layer(ops DEPS ep_vk PRIVATE_DEPS OpenCV::core OpenCV::imgproc)
 ep_layer(nets DEPS ep_ops)
 ep_layer(text DEPS ep_core)
-ep_layer(eval DEPS ep_core)
+ep_layer(eval DEPS ep_core Eigen3::Eigen)
 ep_layer(perception DEPS ep_nets ep_model ep_io PRIVATE_DEPS ep_text Eigen3::Eigen)
 ep_layer(session DEPS ep_perception ep_drivers)
 

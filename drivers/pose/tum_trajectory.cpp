@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "embodied/drivers/recorded/text_numbers.h"
 
@@ -66,6 +67,15 @@ Eigen::Matrix4d tum_to_matrix(const TumPose& p) {
   m.topLeftCorner<3, 3>() = p.rotation.toRotationMatrix();
   m.topRightCorner<3, 1>() = p.position;
   return m;
+}
+
+size_t format_tum_line(double timestamp, const Eigen::Matrix4d& m, std::span<char> out) {
+  Eigen::Quaterniond q(Eigen::Matrix3d(m.topLeftCorner<3, 3>()));
+  q.normalize();
+  if (q.w() < 0) q.coeffs() *= -1;  // the same rotation; one sign for every line
+  const int n = std::snprintf(out.data(), out.size(), "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", timestamp, m(0, 3),
+                              m(1, 3), m(2, 3), q.x(), q.y(), q.z(), q.w());
+  return n > 0 && size_t(n) < out.size() ? size_t(n) : 0;
 }
 
 TumPose interpolate_pair(const TumPose& a, const TumPose& b, double t) {

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <span>
 #include <string_view>
 #include <vector>
 
@@ -37,6 +38,10 @@ Expected<Eigen::Matrix4d> interpolate_tum(const std::vector<TumPose>& trajectory
                                           double tolerance_s = 1e-6, double max_gap_s = 0);
 
 Eigen::Matrix4d tum_to_matrix(const TumPose& p);
+
+// "timestamp tx ty tz qx qy qz qw\n" for a camera-to-world pose (quaternion with qw >= 0),
+// into `out` with a NUL after it; the length, or 0 when it does not fit. No heap.
+size_t format_tum_line(double timestamp, const Eigen::Matrix4d& cam2world, std::span<char> out);
 TumPose interpolate_pair(const TumPose& a, const TumPose& b, double t);
 
 }  // namespace ep::drivers

@@ -4,10 +4,14 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 
+#include "drivers/drivers_test_support.h"
 #include "embodied/drivers/align/axis_alignment.h"
 #include "embodied/drivers/pose/matrix_list_pose_source.h"
 #include "embodied/drivers/pose/pose_validation.h"
+#include "embodied/drivers/pose/trajectory_writer.h"
 #include "embodied/drivers/pose/tum_trajectory.h"
 #include "embodied/drivers/recorded/layouts.h"
 #include "embodied/drivers/recorded/manifest.h"
@@ -77,6 +81,50 @@ TEST(TumTrajectory, RejectsMalformedLines) {
   TumParseOptions demo;
   demo.skip_first_line = true;
   EXPECT_TRUE(parse_tum_trajectory("timestamp x y z qx qy qz qw\n0 0 0 0 0 0 0 1\n", "poses", demo).has_value());
+}
+
+// A written line reads back as the same pose: what --trajectory-out writes, the TUM parser and
+// the evaluator read.
+TEST(TumTrajectory, WrittenLinesReadBack) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = Eigen::AngleAxisd(2.5, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  m.topRightCorner<3, 1>() = Eigen::Vector3d(-1.25, 0.5, 3.0);
+  char line[160];
+  const size_t n = format_tum_line(1305031102.175304, m, line);
+  ASSERT_GT(n, 0u);
+  EXPECT_EQ(line[n - 1], '\n');
+  TumPose p;
+  ASSERT_TRUE(parse_tum_line(std::string_view(line, n - 1), "line", 1, &p).is_ok());
+  EXPECT_NEAR(p.timestamp, 1305031102.175304, 1e-6);
+  EXPECT_TRUE(tum_to_matrix(p).isApprox(m, 1e-8));
+  EXPECT_GE(p.rotation.w(), 0.0);
+  char small[16];
+  EXPECT_EQ(format_tum_line(0, m, small), 0u);
+}
+
+TEST(TrajectoryWriter, WritesPosesAndCommentsForFramesWithout) {
+  test::TempDir dir("trajectory");
+  TrajectoryWriter w;
+  ASSERT_TRUE(w.open(dir / "t.txt").is_ok());
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  for (int i = 0; i < 3; ++i) {
+    m(0, 3) = 0.1 * i;
+    if (i == 1) {
+      ASSERT_TRUE(w.write_missing(1, 1 / 30.0, "tracking lost:\nno depth").is_ok());
+    } else {
+      ASSERT_TRUE(w.write_pose(i / 30.0, m).is_ok());
+    }
+  }
+  EXPECT_EQ(w.poses(), 2u);
+  ASSERT_TRUE(w.close().is_ok());
+  std::ifstream f(dir / "t.txt");
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  auto poses = parse_tum_trajectory(text, "t.txt");
+  ASSERT_TRUE(poses.has_value()) << poses.status().message();
+  ASSERT_EQ(poses->size(), 2u);
+  EXPECT_NEAR((*poses)[1].position.x(), 0.2, 1e-9);
+  EXPECT_NE(text.find("# frame 1 at 0.033333: no pose (tracking lost: no depth)\n"), std::string::npos);
+  EXPECT_FALSE(w.open(dir / "missing-dir/t.txt").is_ok());
 }
 
 TEST(PoseValidation, AcceptsRigidRejectsOthers) {

@@ -10,6 +10,7 @@
 #   text        tokenizer
 #   eval        metrics
 #   perception  pipelines: frames in, answers out
+#   odometry    camera poses from depth alone (on-device ICP), the up direction
 #   session     a captured frame (drivers/) as a pipeline's input
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
@@ -25,14 +26,15 @@ ep_layer(nets DEPS ep_ops)
 ep_layer(text DEPS ep_core)
 ep_layer(eval DEPS ep_core Eigen3::Eigen)
 ep_layer(perception DEPS ep_nets ep_model ep_io PRIVATE_DEPS ep_text Eigen3::Eigen)
-ep_layer(session DEPS ep_perception ep_drivers)
+ep_layer(odometry DEPS ep_ops Eigen3::Eigen)
+ep_layer(session DEPS ep_perception ep_drivers ep_odometry)
 
 # ops/depth_points.cpp: its float64 reference keeps NOTES.md's operation order, nothing fused.
 set_source_files_properties(ops/depth_points.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # Every layer at once, for the tools, tests and benchmarks (not for the layers themselves).
 add_library(ep_runtime INTERFACE)
-target_link_libraries(ep_runtime INTERFACE ep_perception ep_text ep_eval ep_io ep_model ep_nets ep_ops ep_vk ep_plan ep_core)
+target_link_libraries(ep_runtime INTERFACE ep_perception ep_odometry ep_text ep_eval ep_io ep_model ep_nets ep_ops ep_vk ep_plan ep_core)
 
 # Interposers for malloc / operator new; linked only into binaries that report allocations.
 add_library(ep_alloc_hooks OBJECT core/alloc_hooks.cpp)

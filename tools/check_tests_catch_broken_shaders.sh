@@ -61,6 +61,12 @@ mutations=(
   "shaders/dense_grid.comp|s/volume\[(p.c4_offset + ch) \* cells + idx\]/volume[ch * cells + idx]/|*DenseGrid*"
   "shaders/view_fusion.comp|s/fused\[ch \* p.capacity + r\] = n > 0u ? sums\[r \* p.c4 + ch\] \/ float(n)/fused[ch * p.capacity + r] = n > 0u ? sums[r * p.c4 + ch] \/ float(n + 1u)/|*GridFusion*"
   "shaders/view_fusion.comp|s/CENTRES != 0 ? intBitsToFloat(c) :/CENTRES != 0 ? intBitsToFloat(c) + vec3(0.02) :/|*GridFusion*"
+  "shaders/depth_pyramid.comp|s/return raw != 0u \&\& d >= cam.min_depth \&\& d <= cam.max_depth ? d : 0.0;/return raw != 0u \&\& d >= cam.min_depth ? d : 0.0;/|*DepthPyramid*"
+  "shaders/depth_pyramid.comp|s/- dz \* dz \* cam.depth);/);/|*DepthPyramid*"
+  "shaders/depth_pyramid.comp|s/const float limit = m + (cam.downsample_abs + cam.downsample_rel \* m);/const float limit = m + 1.0;/|*DepthPyramid*"
+  "shaders/depth_pyramid.comp|s/src\[base + wi\], src\[base + wi + 1u\]/src[base + wo], src[base + wo + 1u]/|*DepthPyramid*"
+  "shaders/depth_pyramid.comp|s/const vec3 dx = point(u + 1, v, r) - point(u - 1, v, l);/const vec3 dx = point(u + 1, v, r) - point(u, v, z);/|*DepthPyramid*"
+  "shaders/depth_pyramid.comp|s/cx_l = (cam.cx + 0.5) \* s - 0.5;/cx_l = cam.cx * s;/|*DepthPyramid*"
 )
 status=0
 for m in "${mutations[@]}"; do

@@ -67,6 +67,14 @@ mutations=(
   "shaders/depth_pyramid.comp|s/src\[base + wi\], src\[base + wi + 1u\]/src[base + wo], src[base + wo + 1u]/|*DepthPyramid*"
   "shaders/depth_pyramid.comp|s/const vec3 dx = point(u + 1, v, r) - point(u - 1, v, l);/const vec3 dx = point(u + 1, v, r) - point(u, v, z);/|*DepthPyramid*"
   "shaders/depth_pyramid.comp|s/cx_l = (cam.cx + 0.5) \* s - 0.5;/cx_l = cam.cx * s;/|*DepthPyramid*"
+  "shaders/icp_reduce.comp|s/      acc\[21 + a\] += wa \* res;/      acc[21 + a] += wa;/|*IcpReduce*"
+  "shaders/icp_reduce.comp|s/const float wt = abs(res) <= st.huber ? 1.0 : st.huber \/ abs(res);/const float wt = 1.0;/|*IcpReduce*"
+  "shaders/icp_reduce.comp|s/if (cosine < st.min_normal_cos) continue;/if (cosine < -2.0) continue;/|*IcpReduce*"
+  "shaders/icp_reduce.comp|s/if (d2 > st.max_distance2) continue;/if (d2 > 4.0 * st.max_distance2) continue;/|*IcpReduce*"
+  "shaders/icp_reduce.comp|s/const uint j = uint(fv) \* w + uint(fu);/const uint j = uint(fv) * w + uint(fu) + 1u;/|*IcpReduce*"
+  "shaders/icp_reduce.comp|s/else if (e < -0.5 \* qz) m -= 1.0;/else if (e < -0.9 * qz) m -= 1.0;/|*IcpReduce*"
+  "shaders/icp_reduce.comp|s/group_sums\[t\]\[k\] += group_sums\[t + half_size\]\[k\];/group_sums[t][k] = group_sums[t + half_size][k];/|*IcpReduce*"
+  "shaders/icp_reduce.comp|s/const vec3 qxn = cross(q, nm.xyz);/const vec3 qxn = cross(nm.xyz, q);/|*IcpReduce*"
 )
 status=0
 for m in "${mutations[@]}"; do

@@ -75,6 +75,14 @@ mutations=(
   "shaders/icp_reduce.comp|s/else if (e < -0.5 \* qz) m -= 1.0;/else if (e < -0.9 * qz) m -= 1.0;/|*IcpReduce*"
   "shaders/icp_reduce.comp|s/group_sums\[t\]\[k\] += group_sums\[t + half_size\]\[k\];/group_sums[t][k] = group_sums[t + half_size][k];/|*IcpReduce*"
   "shaders/icp_reduce.comp|s/const vec3 qxn = cross(q, nm.xyz);/const vec3 qxn = cross(nm.xyz, q);/|*IcpReduce*"
+  "shaders/tsdf_volume.comp|s/for (int k = -1; k <= 1; ++k) {/for (int k = 0; k <= 1; ++k) {/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/const bool clear = prev == 0u || tags\[slot\].xyz != b;/const bool clear = prev == 0u;/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/if (tags\[slot\].xyz != b) atomicAdd(counts\[1\], 1u);/if (false) atomicAdd(counts[1], 1u);/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/\&\& diff >= -fr.trunc) {/\&\& diff >= -2.0 * fr.trunc) {/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/word = (min(wt + 1u, fr.max_weight) << 16)/word = ((wt + 1u) << 16)/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/precise float f = min(1.0, diff \* fr.inv_trunc);/precise float f = diff * fr.inv_trunc;/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/result = prev_z + (z - prev_z) \* (prev \/ (prev - value));/result = z;/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/if (tag.w == 0 || tag.xyz != b) return false;/if (tag.w == 0) return false;/|*TsdfVolume*"
 )
 status=0
 for m in "${mutations[@]}"; do

@@ -11,6 +11,7 @@
 
 #include "embodied/ops/depth_pyramid.h"
 #include "embodied/ops/icp_reduce.h"
+#include "ops/odometry_scene.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 
@@ -19,31 +20,7 @@ namespace {
 
 using test::GuardedBuffer;
 
-// Depth of a room corner (floor, two walls) and a box, seen from a camera moved by `motion`.
-std::vector<float> corner_view(uint32_t w, uint32_t h, float f, const Eigen::Isometry3f& motion, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> noise(0.f, 0.001f);
-  const Eigen::Vector4f planes[] = {{0, -1, 0, 1.2f}, {1, 0, 0, 1.5f}, {0, 0, -1, 3.0f}, {0, 0, -1, 1.6f}};
-  std::vector<float> d(size_t(w) * h, 0.f);
-  for (uint32_t v = 0; v < h; ++v) {
-    for (uint32_t u = 0; u < w; ++u) {
-      const Eigen::Vector3f ray((u - (w - 1) / 2.f) / f, (v - (h - 1) / 2.f) / f, 1.f);
-      const Eigen::Vector3f o = motion.translation(), dir = motion.linear() * ray;
-      float best = 1e9f;
-      for (int k = 0; k < 4; ++k) {
-        const float den = planes[k].head<3>().dot(dir);
-        if (std::abs(den) < 1e-6f) continue;
-        const float t = -(planes[k].head<3>().dot(o) + planes[k].w()) / den;
-        if (t <= 0) continue;
-        const Eigen::Vector3f p = o + t * dir;
-        if (k == 3 && !(p.x() > -0.3f && p.x() < 0.4f && p.y() > -0.2f && p.y() < 0.6f)) continue;  // the box face
-        best = std::min(best, t);
-      }
-      d[size_t(v) * w + u] = best < 8.f && (u * 7 + v * 13) % 23 ? best + noise(rng) : 0.f;  // depth along z: ray.z = 1
-    }
-  }
-  return d;
-}
+using scene::corner_view;
 
 struct Case {
   uint32_t cap_w, cap_h, w, h;

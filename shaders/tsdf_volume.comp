@@ -3,7 +3,7 @@
 //   0 mark       per sampled pixel: the blocks at d - trunc, d, d + trunc claim their slots
 //   1 check      per sampled pixel: count the blocks that lost their slot to another block
 //   2 integrate  one workgroup per listed block: project each voxel, fuse the frame's depth
-//   3 raycast    per pixel: the fused surface near the frame's own measurement
+//   3 raycast    per pixel of a level: the fused surface near the frame's own measurement
 // Decisions use multiplies and adds only, under `precise`.
 #ifndef STAGE
 #define STAGE 0
@@ -27,7 +27,7 @@ layout(std430, binding = 1) readonly buffer Frame {
   vec4 c2w[3];  // rows of [R | t], camera -> world
   vec4 w2c[3];
   float voxel, inv_voxel, trunc, inv_trunc;
-  float max_depth, step, inv_fx, inv_fy;
+  float max_depth, unused, inv_fx, inv_fy;
   float inv_scale;
   uint frame, blocks, max_weight, samples;
   uint reserved[3];
@@ -54,13 +54,15 @@ layout(std430, binding = 5) writeonly buffer Model { float model[]; };
 layout(push_constant) uniform Push {
   uint stride;   // mark / check: every stride-th pixel
   uint items;    // invocations that do work (the capacity's sampled pixels, or its pixels)
+  uint level;    // raycast: the pyramid level of the seed depth and of the model written
 } pc;
 
 uint item() { return gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x; }
 
+// blocks is a power of two: b & (blocks - 1) is b mod blocks, negative b included.
 uint slot_of(ivec3 b) {
   const int n = int(fr.blocks);
-  const ivec3 m = ((b % n) + n) % n;
+  const ivec3 m = b & (n - 1);
   return uint((m.x * n + m.y) * n + m.z);
 }
 
@@ -150,54 +152,80 @@ void main() {
 #endif
 
 #if STAGE == 3
-// The trilinear tsdf at world point p; false where a corner voxel is not held or has no weight.
+uint voxel_word(ivec3 vc, out bool held) {
+  const ivec3 b = vc >> 3;
+  const uint slot = slot_of(b);
+  const ivec4 tag = tags[slot];
+  held = tag.w != 0 && tag.xyz == b;
+  const ivec3 l = vc & 7;
+  return held ? voxels[slot * 512u + uint((l.z * 8 + l.y) * 8 + l.x)] : 0u;
+}
+
+// The trilinear tsdf at world point p over the corner voxels that hold a value (held by their
+// slot, weight > 0), renormalised; false when those carry under half the interpolation weight
+// (next to depth edges some voxels were never seen).
 bool sample_at(vec3 p, out float value) {
   precise vec3 g = p * fr.inv_voxel - 0.5;
   const vec3 g0 = floor(g);
   precise vec3 t = g - g0;
   const ivec3 i0 = ivec3(g0);
-  precise float sum = 0.0;
-  for (int c = 0; c < 8; ++c) {
-    const ivec3 o = ivec3(c & 1, (c >> 1) & 1, c >> 2);
-    const ivec3 vc = i0 + o;
-    const ivec3 b = vc >> 3;
+  // The 8 corners are in one block unless i0 is on a block's last layer: one tag then.
+  const bool one_block = all(lessThan(i0 & 7, ivec3(7)));
+  uint base = 0u;
+  if (one_block) {
+    const ivec3 b = i0 >> 3;
     const uint slot = slot_of(b);
     const ivec4 tag = tags[slot];
     if (tag.w == 0 || tag.xyz != b) return false;
-    const ivec3 l = vc & 7;
-    const uint word = voxels[slot * 512u + uint((l.z * 8 + l.y) * 8 + l.x)];
-    if ((word >> 16) == 0u) return false;
+    const ivec3 l = i0 & 7;
+    base = slot * 512u + uint((l.z * 8 + l.y) * 8 + l.x);
+  }
+  precise float sum = 0.0, held = 0.0;
+  for (int c = 0; c < 8; ++c) {
+    const ivec3 o = ivec3(c & 1, (c >> 1) & 1, c >> 2);
+    bool in_slot = true;
+    const uint word = one_block ? voxels[base + uint((o.z * 8 + o.y) * 8 + o.x)] : voxel_word(i0 + o, in_slot);
+    if (!in_slot || (word >> 16) == 0u) continue;
     precise float wgt = ((o.x == 1 ? t.x : 1.0 - t.x) * (o.y == 1 ? t.y : 1.0 - t.y)) * (o.z == 1 ? t.z : 1.0 - t.z);
     sum += wgt * tsdf_value(word);
+    held += wgt;
   }
-  value = sum;
+  if (!(held >= 0.5)) return false;
+  value = sum / held;
   return true;
 }
 
 void main() {
-  const uint w = cam.width, h = cam.height;
+  const uint w = cam.width >> pc.level, h = cam.height >> pc.level;
   const uint i = item();
   if (i >= min(w * h, pc.items)) return;
   const uint u = i % w, v = i / w;
+  const float s = exp2(float(pc.level));
+  precise float cx = (cam.cx + 0.5) / s - 0.5;
+  precise float cy = (cam.cy + 0.5) / s - 0.5;
   const float d = metres[i];
   float result = 0.0;
   if (d > 0.0 && d <= fr.max_depth) {
-    precise vec3 ray = vec3((float(u) - cam.cx) * fr.inv_fx, (float(v) - cam.cy) * fr.inv_fy, 1.0);
-    precise float z0 = d - fr.trunc;
-    float prev = 0.0, prev_z = 0.0;
-    bool have_prev = false;
-    for (uint k = 0u; k < fr.samples; ++k) {
-      precise float z = z0 + float(k) * fr.step;
-      float value;
-      const bool ok = sample_at(transform(fr.c2w, ray * z), value);
-      if (ok && have_prev && prev > 0.0 && value <= 0.0) {
-        result = prev_z + (z - prev_z) * (prev / (prev - value));
-        break;
-      }
-      have_prev = ok;
-      prev = value;
-      prev_z = z;
+    precise vec3 ray = vec3((float(u) - cx) * (fr.inv_fx * s), (float(v) - cy) * (fr.inv_fy * s), 1.0);
+    // From the measurement, steps of tsdf x trunc (the fused z-distance to the surface) and half a
+    // voxel more, until two samples bracket the zero.
+    precise float za = d;
+    float fa;
+    bool ok = sample_at(transform(fr.c2w, ray * za), fa);
+    precise float zb = za;
+    float fb = fa;
+    for (uint k = 1u; ok && k < fr.samples; ++k) {
+      // Half a voxel past the estimate, so that a linear tsdf is bracketed, not approached.
+      precise float zn = clamp(zb + fb * fr.trunc + (fb > 0.0 ? 0.5 : -0.5) * fr.voxel, d - fr.trunc, d + fr.trunc);
+      za = zb;
+      fa = fb;
+      zb = zn;
+      ok = sample_at(transform(fr.c2w, ray * zb), fb);
+      if (ok && (fa > 0.0) != (fb > 0.0)) break;
     }
+    // A front face: positive on the camera's side of the crossing.
+    if (ok && (fa > 0.0) != (fb > 0.0) && ((za < zb) == (fa > 0.0)))
+      result = za + (zb - za) * (fa / (fa - fb));
   }
   model[i] = result;
 }

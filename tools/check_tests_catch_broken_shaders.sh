@@ -81,8 +81,10 @@ mutations=(
   "shaders/tsdf_volume.comp|s/\&\& diff >= -fr.trunc) {/\&\& diff >= -2.0 * fr.trunc) {/|*TsdfVolume*"
   "shaders/tsdf_volume.comp|s/word = (min(wt + 1u, fr.max_weight) << 16)/word = ((wt + 1u) << 16)/|*TsdfVolume*"
   "shaders/tsdf_volume.comp|s/precise float f = min(1.0, diff \* fr.inv_trunc);/precise float f = diff * fr.inv_trunc;/|*TsdfVolume*"
-  "shaders/tsdf_volume.comp|s/result = prev_z + (z - prev_z) \* (prev \/ (prev - value));/result = z;/|*TsdfVolume*"
-  "shaders/tsdf_volume.comp|s/if (tag.w == 0 || tag.xyz != b) return false;/if (tag.w == 0) return false;/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/result = za + (zb - za) \* (fa \/ (fa - fb));/result = zb;/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/(fb > 0.0 ? 0.5 : -0.5) \* fr.voxel/(fb > 0.0 ? 0.0 : -0.5) * fr.voxel/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/\&\& ((za < zb) == (fa > 0.0)))/)/|*TsdfVolume*"
+  "shaders/tsdf_volume.comp|s/held = tag.w != 0 \&\& tag.xyz == b;/held = tag.w != 0;/|*TsdfVolume*"
 )
 status=0
 for m in "${mutations[@]}"; do

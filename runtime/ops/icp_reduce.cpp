@@ -9,15 +9,16 @@ namespace {
 constexpr uint32_t kLocal = 128;
 
 struct Push {
-  uint32_t level;
-  uint32_t total_threads;  // groups x kLocal: the grid-stride
+  uint32_t level, model_level;
+  uint32_t rows_per_group;
 };
 
 }  // namespace
 
-uint32_t icp_groups(uint64_t pixels) {
-  const uint64_t g = (pixels + kLocal * 16 - 1) / (kLocal * 16);  // about 16 pixels per invocation
-  return uint32_t(std::clamp<uint64_t>(g, 1, kIcpMaxGroups));
+uint32_t icp_rows_per_group(uint32_t rows) { return std::max<uint32_t>(1, (rows + kIcpTargetGroups - 1) / kIcpTargetGroups); }
+uint32_t icp_groups(uint32_t rows) {
+  const uint32_t r = icp_rows_per_group(rows);
+  return std::max<uint32_t>(1, (rows + r - 1) / r);
 }
 
 Status encode_icp_step(const DepthCameraBlock& camera, const IcpStep& s, IcpStepBlock* out) {
@@ -37,29 +38,32 @@ Status encode_icp_step(const DepthCameraBlock& camera, const IcpStep& s, IcpStep
   return Status::ok();
 }
 
-Status record_icp_reduce(vk::GraphBuilder& g, const DepthPyramidConfig& c, uint32_t level, vk::View camera,
-                         vk::View step, vk::View source_depth, vk::View source_normals, vk::View model_depth,
-                         vk::View model_normals, vk::View partials) {
+Status record_icp_reduce(vk::GraphBuilder& g, const DepthPyramidConfig& c, uint32_t level, uint32_t model_level,
+                         vk::View camera, vk::View step, vk::View source_depth, vk::View source_normals,
+                         vk::View model_depth, vk::View model_normals, vk::View partials) {
   EP_RETURN_IF_ERROR(check_depth_pyramid_config(c));
-  if (level >= c.levels) return Status(StatusCode::kInvalidArgument, "icp: no such level");
-  const uint64_t pixels = depth_level_bytes(c, level) / 4;
-  const uint32_t groups = icp_groups(pixels);
-  const Push push{level, groups * kLocal};
+  if (level >= c.levels || model_level >= c.levels || model_level < level)
+    return Status(StatusCode::kInvalidArgument, "icp: no such level (or a model finer than the source)");
+  const uint32_t rows = c.max_height >> level;
+  const uint32_t groups = icp_groups(rows);
+  const Push push{level, model_level, icp_rows_per_group(rows)};
   const vk::Arg args[] = {vk::in(camera, depth_camera_bytes()),        vk::in(step, icp_step_bytes()),
                           vk::in(source_depth, depth_level_bytes(c, level)), vk::in(source_normals, depth_normal_bytes(c, level)),
-                          vk::in(model_depth, depth_level_bytes(c, level)),  vk::in(model_normals, depth_normal_bytes(c, level)),
-                          vk::out(partials, icp_partial_bytes(pixels))};
+                          vk::in(model_depth, depth_level_bytes(c, model_level)),
+                          vk::in(model_normals, depth_normal_bytes(c, model_level)),
+                          vk::out(partials, icp_partial_bytes(rows))};
   return g.dispatch("icp_reduce", {}, args, &push, sizeof(push), {groups, 1, 1});
 }
 
 std::array<double, kIcpSums> icp_reduce_reference(const DepthCameraBlock& camera, const IcpStepBlock& s,
-                                                  uint32_t level, const float* sd, const float* sn, const float* md,
-                                                  const float* mn) {
+                                                  uint32_t level, uint32_t model_level, const float* sd,
+                                                  const float* sn, const float* md, const float* mn) {
   std::array<double, kIcpSums> sums{};
-  const LevelCamera c = level_camera(camera, level);
-  const float scale = std::ldexp(1.0f, int(level));
+  const LevelCamera c = level_camera(camera, level), cm = level_camera(camera, model_level);
+  const float scale = std::ldexp(1.0f, int(level)), scale_m = std::ldexp(1.0f, int(model_level));
   const float inv_fx = s.inv_fx0 * scale, inv_fy = s.inv_fy0 * scale;
-  const int w = int(c.width), h = int(c.height);
+  const float inv_fxm = s.inv_fx0 * scale_m, inv_fym = s.inv_fy0 * scale_m;
+  const int w = int(c.width), h = int(c.height), wm = int(cm.width), hm = int(cm.height);
   const float* rt = s.rt;
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
@@ -81,12 +85,12 @@ std::array<double, kIcpSums> icp_reduce_reference(const DepthCameraBlock& camera
         }
         return m;
       };
-      const float fu = nearest(c.fx, c.cx, q[0]), fv = nearest(c.fy, c.cy, q[1]);
-      if (!(fu >= 0.f && fv >= 0.f && fu < float(w) && fv < float(h))) continue;
-      const size_t j = size_t(fv) * w + size_t(fu);
+      const float fu = nearest(cm.fx, cm.cx, q[0]), fv = nearest(cm.fy, cm.cy, q[1]);
+      if (!(fu >= 0.f && fv >= 0.f && fu < float(wm) && fv < float(hm))) continue;
+      const size_t j = size_t(fv) * wm + size_t(fu);
       const float zm = md[j];
       if (!(zm > 0.f) || mn[j * 4 + 3] != 1.f) continue;
-      const float m[3] = {(fu - c.cx) * zm * inv_fx, (fv - c.cy) * zm * inv_fy, zm};
+      const float m[3] = {(fu - cm.cx) * zm * inv_fxm, (fv - cm.cy) * zm * inv_fym, zm};
       const float d[3] = {q[0] - m[0], q[1] - m[1], q[2] - m[2]};
       if ((d[0] * d[0] + d[1] * d[1]) + d[2] * d[2] > s.max_distance2) continue;
       const float* nm = mn + j * 4;

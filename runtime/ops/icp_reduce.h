@@ -3,9 +3,11 @@
 // contribution to the 6x6 normal equations summed, per workgroup; the host adds the groups'
 // partial sums in float64 and solves (odometry/icp_solver.h).
 //
-// For source pixel (u, v) with depth z > 0 and a normal n_s (w = 1), at level l:
+// For source pixel (u, v) with depth z > 0 and a normal n_s (w = 1), at level l, against the
+// model's level lm >= l (the model may be kept coarser than the finest source level):
 //   p = ((u - cx) z inv_fx, (v - cy) z inv_fy, z);  q = R p + t   (source -> model camera)
-//   the model pixel: (mu, mv) = the pixel whose centre is nearest to fx q.x / q.z + cx (and y),
+//   the model pixel: (mu, mv) = the pixel whose centre is nearest to fx q.x / q.z + cx (and y;
+//     level lm's intrinsics),
 //     decided by multiplications only: mu = floor(x + 0.5) from the division, then moved by one
 //     while fx q.x - (mu - cx) q.z lies outside [-q.z / 2, q.z / 2) (likewise mv), so the
 //     device and the reference agree on every association;
@@ -58,20 +60,21 @@ static_assert(sizeof(IcpStepBlock) == 80);
 Status encode_icp_step(const DepthCameraBlock& camera, const IcpStep& s, IcpStepBlock* out);
 inline uint64_t icp_step_bytes() { return sizeof(IcpStepBlock); }
 
-// Workgroups (of 128 invocations, each summing a grid-stride of pixels) for a level of
-// `pixels`: at most kIcpMaxGroups.
-inline constexpr uint32_t kIcpMaxGroups = 96;
-uint32_t icp_groups(uint64_t pixels);
-inline uint64_t icp_partial_bytes(uint64_t pixels) { return uint64_t(icp_groups(pixels)) * kIcpSums * 4; }
+// Workgroups of 128 invocations, each group summing a band of rows of the level (each
+// invocation every 128th pixel of a row): about kIcpTargetGroups bands for a level of `rows`.
+inline constexpr uint32_t kIcpTargetGroups = 60;
+uint32_t icp_rows_per_group(uint32_t rows);
+uint32_t icp_groups(uint32_t rows);
+inline uint64_t icp_partial_bytes(uint32_t rows) { return uint64_t(icp_groups(rows)) * kIcpSums * 4; }
 
-// Sums of level `level` of the source (depth, normals) against the model's same level.
-Status record_icp_reduce(vk::GraphBuilder& g, const DepthPyramidConfig& c, uint32_t level, vk::View camera,
-                         vk::View step, vk::View source_depth, vk::View source_normals, vk::View model_depth,
-                         vk::View model_normals, vk::View partials);
+// Sums of level `level` of the source (depth, normals) against level `model_level` of the model.
+Status record_icp_reduce(vk::GraphBuilder& g, const DepthPyramidConfig& c, uint32_t level, uint32_t model_level,
+                         vk::View camera, vk::View step, vk::View source_depth, vk::View source_normals,
+                         vk::View model_depth, vk::View model_normals, vk::View partials);
 
 // CPU reference: the same decisions; the sums in float64 (all kIcpSums values).
 std::array<double, kIcpSums> icp_reduce_reference(const DepthCameraBlock& camera, const IcpStepBlock& step,
-                                                  uint32_t level, const float* source_depth,
+                                                  uint32_t level, uint32_t model_level, const float* source_depth,
                                                   const float* source_normals, const float* model_depth,
                                                   const float* model_normals);
 

@@ -10,11 +10,13 @@ namespace ep::ops {
 namespace {
 
 constexpr uint32_t kLocal = 64;
+constexpr float kMinHeld = 0.5f;  // of the trilinear weight on voxels that hold a value
 constexpr uint32_t kArgsOffset = 16;  // counts[4..6]: the integration's dispatch (binding offsets align to 16)
 
 struct Push {
   uint32_t stride;
   uint32_t items;
+  uint32_t level;
 };
 
 uint32_t sampled_pixels(const TsdfConfig& c, const DepthPyramidConfig& d) {
@@ -47,7 +49,7 @@ float nearest(float f, float c, float qa, float qz) {
 int floor_div8(int v) { return v >> 3; }  // arithmetic shift: floor for negatives too
 
 uint32_t slot_of(int bx, int by, int bz, int n) {
-  auto m = [n](int b) { return ((b % n) + n) % n; };
+  auto m = [n](int b) { return b & (n - 1); };  // n a power of two
   return uint32_t((m(bx) * n + m(by)) * n + m(bz));
 }
 
@@ -60,11 +62,11 @@ uint64_t tsdf_tag_bytes(const TsdfConfig& c) { return uint64_t(c.slots()) * 16; 
 uint64_t tsdf_list_bytes(const TsdfConfig& c) { return uint64_t(c.slots()) * 4; }
 
 Status check_tsdf_config(const TsdfConfig& c) {
-  if (c.blocks_per_axis < 2 || c.blocks_per_axis > 128)
-    return Status(StatusCode::kInvalidArgument, "tsdf: blocks per axis must be within 2..128");
+  if (c.blocks_per_axis < 2 || c.blocks_per_axis > 128 || (c.blocks_per_axis & (c.blocks_per_axis - 1)))
+    return Status(StatusCode::kInvalidArgument, "tsdf: blocks per axis must be a power of two within 2..128");
   if (!(c.voxel_m > 0) || !std::isfinite(c.voxel_m)) return Status(StatusCode::kInvalidArgument, "tsdf: voxel size must be positive");
   if (c.mark_stride == 0 || c.mark_stride > 8) return Status(StatusCode::kInvalidArgument, "tsdf: mark stride within 1..8");
-  if (c.raycast_samples < 2 || c.raycast_samples > 64) return Status(StatusCode::kInvalidArgument, "tsdf: 2..64 raycast samples");
+  if (c.raycast_samples < 2 || c.raycast_samples > 16) return Status(StatusCode::kInvalidArgument, "tsdf: 2..16 raycast samples");
   return Status::ok();
 }
 
@@ -95,7 +97,7 @@ Status encode_tsdf_frame(const TsdfConfig& c, const DepthCameraBlock& camera, co
   b.trunc = float(f.trunc_m);
   b.inv_trunc = float(1.0 / f.trunc_m);
   b.max_depth = float(f.max_depth_m);
-  b.step = float(2.0 * f.trunc_m / double(c.raycast_samples - 1));
+
   b.inv_fx0 = float(1.0 / camera.fx);
   b.inv_fy0 = float(1.0 / camera.fy);
   b.inv_scale = float(1.0 / 32767.0);
@@ -114,7 +116,7 @@ Status record_tsdf_integrate(vk::GraphBuilder& g, const TsdfConfig& c, const Dep
   EP_RETURN_IF_ERROR(check_tsdf_config(c));
   EP_RETURN_IF_ERROR(check_depth_pyramid_config(d));
   const uint32_t items = sampled_pixels(c, d);
-  const Push push{c.mark_stride, items};
+  const Push push{c.mark_stride, items, 0};
   const uint64_t mb = depth_level_bytes(d, 0);
   const vk::Arg mark[] = {vk::in(camera, depth_camera_bytes()), vk::in(frame, tsdf_frame_bytes()), vk::in(metres, mb),
                           vk::inout(tags, tsdf_tag_bytes(c)),   vk::out(list, tsdf_list_bytes(c)),
@@ -130,15 +132,17 @@ Status record_tsdf_integrate(vk::GraphBuilder& g, const TsdfConfig& c, const Dep
   return g.dispatch_indirect("tsdf_integrate", {}, integ, &push, sizeof(push), counts.tensor, counts.offset + kArgsOffset);
 }
 
-Status record_tsdf_raycast(vk::GraphBuilder& g, const TsdfConfig& c, const DepthPyramidConfig& d, vk::View camera,
-                           vk::View frame, vk::View metres, vk::View voxels, vk::View tags, vk::View model) {
+Status record_tsdf_raycast(vk::GraphBuilder& g, const TsdfConfig& c, const DepthPyramidConfig& d, uint32_t level,
+                           vk::View camera, vk::View frame, vk::View seed, vk::View voxels, vk::View tags,
+                           vk::View model) {
   EP_RETURN_IF_ERROR(check_tsdf_config(c));
   EP_RETURN_IF_ERROR(check_depth_pyramid_config(d));
-  const uint32_t items = uint32_t(depth_level_bytes(d, 0) / 4);
-  const Push push{1, items};
+  if (level >= d.levels) return Status(StatusCode::kInvalidArgument, "tsdf: no such level");
+  const uint32_t items = uint32_t(depth_level_bytes(d, level) / 4);
+  const Push push{1, items, level};
   const vk::Arg args[] = {vk::in(camera, depth_camera_bytes()), vk::in(frame, tsdf_frame_bytes()),
-                          vk::in(metres, depth_level_bytes(d, 0)), vk::in(tags, tsdf_tag_bytes(c)),
-                          vk::in(voxels, tsdf_voxel_bytes(c)), vk::out(model, depth_level_bytes(d, 0))};
+                          vk::in(seed, depth_level_bytes(d, level)), vk::in(tags, tsdf_tag_bytes(c)),
+                          vk::in(voxels, tsdf_voxel_bytes(c)), vk::out(model, depth_level_bytes(d, level))};
   return g.dispatch("tsdf_raycast", {}, args, &push, sizeof(push), grid_1d(items, kLocal));
 }
 
@@ -210,7 +214,7 @@ void tsdf_integrate_reference(const TsdfConfig& c, const DepthCameraBlock& cam, 
   }
 }
 
-void tsdf_raycast_reference(const TsdfConfig& c, const DepthCameraBlock& cam, const TsdfFrameBlock& f,
+void tsdf_raycast_reference(const TsdfConfig& c, const DepthCameraBlock& cam, const TsdfFrameBlock& f, uint32_t level,
                             const float* metres, const uint32_t* voxels, const int32_t* tags, float* model) {
   const int n = int(c.blocks_per_axis);
   auto sample = [&](Vec3 p, float* value) {
@@ -218,44 +222,46 @@ void tsdf_raycast_reference(const TsdfConfig& c, const DepthCameraBlock& cam, co
     float g0[3], t[3];
     int i0[3];
     for (int k = 0; k < 3; ++k) g0[k] = std::floor(g[k]), t[k] = g[k] - g0[k], i0[k] = int(g0[k]);
-    float sum = 0.f;
+    float sum = 0.f, held = 0.f;
     for (int cn = 0; cn < 8; ++cn) {
       const int o[3] = {cn & 1, (cn >> 1) & 1, cn >> 2};
       const int vc[3] = {i0[0] + o[0], i0[1] + o[1], i0[2] + o[2]};
       const int b[3] = {floor_div8(vc[0]), floor_div8(vc[1]), floor_div8(vc[2])};
       const uint32_t slot = slot_of(b[0], b[1], b[2], n);
       const int32_t* tag = tags + size_t(slot) * 4;
-      if (tag[3] == 0 || tag[0] != b[0] || tag[1] != b[1] || tag[2] != b[2]) return false;
+      if (tag[3] == 0 || tag[0] != b[0] || tag[1] != b[1] || tag[2] != b[2]) continue;
       const uint32_t word = voxels[size_t(slot) * 512 + ((vc[2] & 7) * 8 + (vc[1] & 7)) * 8 + (vc[0] & 7)];
-      if ((word >> 16) == 0u) return false;
+      if ((word >> 16) == 0u) continue;
       const float wgt = ((o[0] ? t[0] : 1.f - t[0]) * (o[1] ? t[1] : 1.f - t[1])) * (o[2] ? t[2] : 1.f - t[2]);
       sum += wgt * tsdf_value(word, f.inv_scale);
+      held += wgt;
     }
-    *value = sum;
+    if (!(held >= kMinHeld)) return false;
+    *value = sum / held;
     return true;
   };
-  const uint32_t w = cam.width, h = cam.height;
+  const LevelCamera lc = level_camera(cam, level);
+  const float s = std::ldexp(1.0f, int(level));
+  const uint32_t w = lc.width, h = lc.height;
   for (uint32_t v = 0; v < h; ++v) {
     for (uint32_t u = 0; u < w; ++u) {
       const float d = metres[v * w + u];
       float result = 0.f;
       if (d > 0.f && d <= f.max_depth) {
-        const Vec3 ray{(float(u) - cam.cx) * f.inv_fx0, (float(v) - cam.cy) * f.inv_fy0, 1.f};
-        const float z0 = d - f.trunc;
-        float prev = 0.f, prev_z = 0.f;
-        bool have_prev = false;
-        for (uint32_t k = 0; k < f.samples; ++k) {
-          const float z = z0 + float(k) * f.step;
-          float value = 0.f;
-          const bool ok = sample(transform(f.cam_to_world, Vec3{ray.x * z, ray.y * z, ray.z * z}), &value);
-          if (ok && have_prev && prev > 0.f && value <= 0.f) {
-            result = prev_z + (z - prev_z) * (prev / (prev - value));
-            break;
-          }
-          have_prev = ok;
-          prev = value;
-          prev_z = z;
+        const Vec3 ray{(float(u) - lc.cx) * (f.inv_fx0 * s), (float(v) - lc.cy) * (f.inv_fy0 * s), 1.f};
+        auto at = [&](float z, float* value) { return sample(transform(f.cam_to_world, Vec3{ray.x * z, ray.y * z, ray.z * z}), value); };
+        float za = d, fa = 0.f;
+        bool ok = at(za, &fa);
+        float zb = za, fb = fa;
+        for (uint32_t k = 1; ok && k < f.samples; ++k) {
+          const float zn = std::clamp(zb + fb * f.trunc + (fb > 0.f ? 0.5f : -0.5f) * f.voxel, d - f.trunc, d + f.trunc);
+          za = zb;
+          fa = fb;
+          zb = zn;
+          ok = at(zb, &fb);
+          if (ok && (fa > 0.f) != (fb > 0.f)) break;
         }
+        if (ok && (fa > 0.f) != (fb > 0.f) && ((za < zb) == (fa > 0.f))) result = za + (zb - za) * (fa / (fa - fb));
       }
       model[v * w + u] = result;
     }

@@ -2,7 +2,7 @@
 // odometry's model of the surfaces seen so far, fused from every tracked frame (KinectFusion's
 // model), in fixed memory however far the camera goes.
 //
-// The volume is B^3 slots of 8^3 voxels (voxel_m each). World block b = floor(p / (8 voxel_m))
+// The volume is B^3 slots of 8^3 voxels (voxel_m each), B a power of two. World block b = floor(p / (8 voxel_m))
 // lives in slot b mod B (per axis, non-negative): a block that comes into view takes its slot
 // from whatever block held it before (further than B blocks away), so the memory rolls with
 // the camera. A slot's tag (bx, by, bz, last frame) says which block it holds; frame 0 means
@@ -17,15 +17,21 @@
 //              when 0 < d <= max_depth and d - q.z >= -trunc: f = min(1, (d - q.z) / trunc),
 //              tsdf = (tsdf w + f) / (w + 1), w = min(w + 1, max_weight). A voxel is one uint32:
 //              weight << 16 | int16(round(tsdf 32767)).
-//   raycast    per pixel with measured depth d: samples at z = d - trunc + k step (k = 0..n,
-//              n step >= 2 trunc) along its ray, trilinear in the voxels (all 8 held with weight
-//              > 0, else no sample); the first + to - crossing of consecutive samples gives the
-//              model depth by linear interpolation; 0 where none. The search starts at the
-//              frame's own measurement, so it costs n samples per pixel, not a march through
-//              the volume: the model is the fused surface where this frame sees one.
+//   raycast    per pixel of a pyramid level (its intrinsics) with measured depth d: the tsdf
+//              along its ray, trilinear over the corner voxels that hold a value (held by their
+//              slot, weight > 0) renormalised, no sample when those carry under half the
+//              interpolation weight (voxels behind a depth edge are never seen); first at z = d,
+//              then at z + tsdf trunc +- voxel / 2 (the fused z-distance to the surface, a little
+//              past it so that the zero is bracketed), clamped to d +- trunc, up to
+//              `raycast_samples` samples in all, until two consecutive samples change sign; a
+//              front face (positive towards the camera) gives the model depth by linear
+//              interpolation between them; 0 where none. The search starts at the frame's own
+//              measurement, so it costs 2-3 samples a pixel, not a march through the volume:
+//              the model is the fused surface where this frame sees one.
 // Everything that decides (slots, pixels, gates, crossings) is multiplies and adds under
-// `precise`; divisions only interpolate. The integration uses host-computed reciprocals
-// 1 / (w + 1): the device volume is bit-equal to the reference's.
+// `precise`, but for the renormalisation's division (correctly rounded on lavapipe, within 2.5
+// ulp elsewhere); the parity test allows for a sample moved by it. The integration uses
+// host-computed reciprocals 1 / (w + 1): the device volume is bit-equal to the reference's.
 #pragma once
 
 #include <array>
@@ -45,7 +51,7 @@ struct TsdfConfig {
   uint32_t blocks_per_axis = 32;  // B
   double voxel_m = 0.02;
   uint32_t mark_stride = 2;       // pixels
-  uint32_t raycast_samples = 13;  // n + 1 samples per ray
+  uint32_t raycast_samples = 4;   // at most, per ray (2..16)
   uint32_t slots() const { return blocks_per_axis * blocks_per_axis * blocks_per_axis; }
 };
 
@@ -67,7 +73,7 @@ struct TsdfFrame {
 struct TsdfFrameBlock {
   float cam_to_world[12], world_to_cam[12];
   float voxel, inv_voxel, trunc, inv_trunc;
-  float max_depth, step, inv_fx0, inv_fy0;
+  float max_depth, unused, inv_fx0, inv_fy0;
   float inv_scale;   // 1 / 32767: the stored tsdf's unit
   uint32_t frame, blocks, max_weight, samples;
   uint32_t reserved[3];
@@ -84,9 +90,11 @@ inline uint64_t tsdf_frame_bytes() { return sizeof(TsdfFrameBlock); }
 Status record_tsdf_integrate(vk::GraphBuilder& g, const TsdfConfig& c, const DepthPyramidConfig& d, vk::View camera,
                              vk::View frame, vk::View metres, vk::View voxels, vk::View tags, vk::View list,
                              vk::View counts);
-// The model depth at the frame's pose into `model` (level 0 of a depth pyramid).
-Status record_tsdf_raycast(vk::GraphBuilder& g, const TsdfConfig& c, const DepthPyramidConfig& d, vk::View camera,
-                           vk::View frame, vk::View metres, vk::View voxels, vk::View tags, vk::View model);
+// The model depth at the frame's pose into `model`, at pyramid level `level`, seeded by the
+// frame's depth of that level (`seed`: ops/depth_pyramid's metres at level 0, a level below).
+Status record_tsdf_raycast(vk::GraphBuilder& g, const TsdfConfig& c, const DepthPyramidConfig& d, uint32_t level,
+                           vk::View camera, vk::View frame, vk::View seed, vk::View voxels, vk::View tags,
+                           vk::View model);
 
 // CPU references on host copies of the tensors (voxels: slots * 512, tags: slots * 4).
 // `listed`: the list entries in claim order (the device's order differs); `lost`: counts[1].
@@ -94,6 +102,7 @@ void tsdf_integrate_reference(const TsdfConfig& c, const DepthCameraBlock& camer
                               const float* metres, uint32_t* voxels, int32_t* tags, std::vector<uint32_t>* listed,
                               uint32_t* lost);
 void tsdf_raycast_reference(const TsdfConfig& c, const DepthCameraBlock& camera, const TsdfFrameBlock& f,
-                            const float* metres, const uint32_t* voxels, const int32_t* tags, float* model);
+                            uint32_t level, const float* seed, const uint32_t* voxels, const int32_t* tags,
+                            float* model);
 
 }  // namespace ep::ops

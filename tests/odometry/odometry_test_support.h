@@ -14,7 +14,7 @@
 #include "embodied/drivers/source_factory.h"
 #include "embodied/odometry/depth_view.h"
 
-namespace ep::odometry::test {
+namespace ep::odometry::support {
 
 inline DepthView depth_view(const drivers::Frame& f) {
   DepthView d;
@@ -56,4 +56,4 @@ inline OpenedSource open_source(const std::string& uri) {
   return o;
 }
 
-}  // namespace ep::odometry::test
+}  // namespace ep::odometry::support

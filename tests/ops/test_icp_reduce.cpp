@@ -91,20 +91,22 @@ TEST_P(IcpReduceParity, MatchesReference) {
     put(md[l], depth_level_bytes(cfg, l));
     put(mn[l], depth_normal_bytes(cfg, l));
   }
+  // Each level against the model's same level, and levels 0 and 1 against the model a level up.
+  const std::pair<uint32_t, uint32_t> pairs[] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {1, 2}};
   std::vector<GuardedBuffer> partials;
-  for (uint32_t l = 0; l < 3; ++l) {
-    const uint64_t cap_px = depth_level_bytes(cfg, l) / 4;
-    partials.emplace_back(g, "partials", icp_partial_bytes(cap_px) / 4);
-    ASSERT_TRUE(record_icp_reduce(g, cfg, l, cam_t, step_t, ts[4 * l], ts[4 * l + 1], ts[4 * l + 2], ts[4 * l + 3],
-                                  partials[l].view())
+  for (const auto& [l, ml] : pairs) {
+    partials.emplace_back(g, "partials", icp_partial_bytes(c.cap_h >> l) / 4);
+    ASSERT_TRUE(record_icp_reduce(g, cfg, l, ml, cam_t, step_t, ts[4 * l], ts[4 * l + 1], ts[4 * ml + 2],
+                                  ts[4 * ml + 3], partials.back().view())
                     .is_ok());
   }
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
   ASSERT_TRUE((*graph)->run(0).is_ok());
-  for (uint32_t l = 0; l < 3; ++l) {
-    const auto want = icp_reduce_reference(block, sb, l, sd[l].data(), sn[l].data(), md[l].data(), mn[l].data());
-    const auto rows = partials[l].read(**graph);
+  for (size_t pi = 0; pi < 5; ++pi) {
+    const auto [l, ml] = pairs[pi];
+    const auto want = icp_reduce_reference(block, sb, l, ml, sd[l].data(), sn[l].data(), md[ml].data(), mn[ml].data());
+    const auto rows = partials[pi].read(**graph);
     std::array<double, kIcpSums> got{};
     size_t non_finite = 0;
     for (size_t i = 0; i < rows.size(); ++i) {
@@ -112,7 +114,7 @@ TEST_P(IcpReduceParity, MatchesReference) {
       got[i % kIcpSums] += rows[i];
     }
     EXPECT_EQ(non_finite, 0u);
-    EXPECT_TRUE(partials[l].guards_intact(**graph)) << "level " << l;
+    EXPECT_TRUE(partials[pi].guards_intact(**graph)) << "level " << l;
     // Counts: the same decisions.
     EXPECT_EQ(got[kIcpValidSource], want[kIcpValidSource]) << "level " << l;
     EXPECT_EQ(got[kIcpInliers], want[kIcpInliers]) << "level " << l;

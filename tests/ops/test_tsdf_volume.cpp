@@ -40,8 +40,8 @@ class TsdfVolumeParity : public test::VkTest, public ::testing::WithParamInterfa
 
 TEST_P(TsdfVolumeParity, SequenceMatchesReference) {
   const Case c = GetParam();
-  const DepthPyramidConfig dcfg{c.cap_w, c.cap_h, 1, 0};
-  const TsdfConfig tcfg{c.blocks, c.voxel_m, c.stride, 13};
+  const DepthPyramidConfig dcfg{c.cap_w, c.cap_h, 2, 0};
+  const TsdfConfig tcfg{c.blocks, c.voxel_m, c.stride, 4};
   DepthCamera cam;
   cam.width = c.w;
   cam.height = c.h;
@@ -59,10 +59,12 @@ TEST_P(TsdfVolumeParity, SequenceMatchesReference) {
   const auto tags_t = g.tensor("tags", tsdf_tag_bytes(tcfg), vk::MemoryCategory::kState);
   const auto list_t = g.tensor("list", tsdf_list_bytes(tcfg), vk::MemoryCategory::kState);
   const auto counts_t = g.tensor("counts", kTsdfCountsBytes, vk::MemoryCategory::kState);
-  GuardedBuffer model(g, "model", depth_level_bytes(dcfg, 0) / 4);
+  const auto seed1_t = g.tensor("seed1", depth_level_bytes(dcfg, 1), vk::MemoryCategory::kStaging);
+  GuardedBuffer model(g, "model", depth_level_bytes(dcfg, 0) / 4), model1(g, "model1", depth_level_bytes(dcfg, 1) / 4);
   g.fill(counts_t, 0, kTsdfCountsBytes, 0);
   ASSERT_TRUE(record_tsdf_integrate(g, tcfg, dcfg, cam_t, frame_t, metres_t, voxels_t, tags_t, list_t, counts_t).is_ok());
-  ASSERT_TRUE(record_tsdf_raycast(g, tcfg, dcfg, cam_t, frame_t, metres_t, voxels_t, tags_t, model.view()).is_ok());
+  ASSERT_TRUE(record_tsdf_raycast(g, tcfg, dcfg, 0, cam_t, frame_t, metres_t, voxels_t, tags_t, model.view()).is_ok());
+  ASSERT_TRUE(record_tsdf_raycast(g, tcfg, dcfg, 1, cam_t, frame_t, seed1_t, voxels_t, tags_t, model1.view()).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
 
@@ -88,6 +90,9 @@ TEST_P(TsdfVolumeParity, SequenceMatchesReference) {
     ASSERT_TRUE(encode_tsdf_frame(tcfg, cb, f, &fb).is_ok());
     ASSERT_TRUE((*graph)->write(frame_t, &fb, sizeof(fb)).is_ok());
     ASSERT_TRUE((*graph)->write(metres_t, metres.data(), metres.size() * 4).is_ok());
+    std::vector<float> seed1(depth_level_bytes(dcfg, 1) / 4, 0.f);
+    depth_downsample_reference(cb, 0, metres.data(), seed1.data());
+    ASSERT_TRUE((*graph)->write(seed1_t, seed1.data(), seed1.size() * 4).is_ok());
     ASSERT_TRUE((*graph)->run(0).is_ok());
 
     std::vector<uint32_t> listed;
@@ -111,32 +116,36 @@ TEST_P(TsdfVolumeParity, SequenceMatchesReference) {
     for (size_t i = 0; i < voxels.size(); ++i) differ += got_voxels[i] != voxels[i];
     EXPECT_EQ(differ, 0u) << "frame " << k << ": voxels differ";
 
-    std::vector<float> want(metres.size(), 0.f);
-    tsdf_raycast_reference(tcfg, cb, fb, metres.data(), voxels.data(), tags.data(), want.data());
-    const auto got_all = model.read(**graph);
-    const size_t px = size_t(c.w) * c.h;
-    const std::vector<float> got(got_all.begin(), got_all.begin() + px), want_px(want.begin(), want.begin() + px);
-    for (size_t i = 0; i < px; ++i) ASSERT_EQ(got[i] == 0.f, want_px[i] == 0.f) << "frame " << k << " pixel " << i;
-    // The crossing's interpolation divides: 1e-6 m.
-    EXPECT_PARITY(got, want_px, 1e-12, 1e-6) << "frame " << k;
-    for (size_t i = 0; i < px; ++i) valid_model += want_px[i] > 0.f;
-    EXPECT_TRUE(model.guards_intact(**graph));
+    for (uint32_t level = 0; level < 2; ++level) {
+      std::vector<float> want(metres.size(), 0.f);
+      tsdf_raycast_reference(tcfg, cb, fb, level, level ? seed1.data() : metres.data(), voxels.data(), tags.data(),
+                             want.data());
+      const auto got_all = (level ? model1 : model).read(**graph);
+      const size_t px = size_t(c.w >> level) * (c.h >> level);
+      const std::vector<float> got(got_all.begin(), got_all.begin() + px), want_px(want.begin(), want.begin() + px);
+      for (size_t i = 0; i < px; ++i)
+        ASSERT_EQ(got[i] == 0.f, want_px[i] == 0.f) << "frame " << k << " level " << level << " pixel " << i;
+      // The crossing's interpolation divides: 1e-6 m.
+      EXPECT_PARITY(got, want_px, 1e-12, 1e-6) << "frame " << k << " level " << level;
+      for (size_t i = 0; i < px; ++i) valid_model += want_px[i] > 0.f;
+      EXPECT_TRUE((level ? model1 : model).guards_intact(**graph));
+    }
   }
   EXPECT_GT(valid_model, size_t(c.w) * c.h) << "the raycast must find surfaces to compare";
   EXPECT_GT(reused, 0u) << "the sequence must move blocks into slots other blocks held";
 }
 
 INSTANTIATE_TEST_SUITE_P(Ops, TsdfVolumeParity,
-                         ::testing::Values(Case{64, 48, 64, 48, 16, 0.04, 2}, Case{100, 80, 97, 71, 12, 0.05, 1},
-                                           Case{160, 120, 160, 120, 24, 0.03, 3}));
+                         ::testing::Values(Case{64, 48, 64, 48, 16, 0.04, 2}, Case{100, 80, 97, 71, 8, 0.08, 1},
+                                           Case{160, 120, 160, 120, 32, 0.02, 3}));
 
 // A volume smaller than the view: blocks of one frame compete for slots. Which one wins is up
 // to the device's scheduling, but every slot named is listed once, and the losers are counted.
 class TsdfVolumeOverflow : public test::VkTest {};
 
 TEST_F(TsdfVolumeOverflow, CountsLostClaims) {
-  const DepthPyramidConfig dcfg{64, 48, 1, 0};
-  const TsdfConfig tcfg{2, 0.04, 1, 13};  // 0.64 m across
+  const DepthPyramidConfig dcfg{64, 48, 2, 0};
+  const TsdfConfig tcfg{2, 0.04, 1, 4};  // 0.64 m across
   DepthCamera cam;
   cam.width = 64;
   cam.height = 48;
@@ -197,8 +206,9 @@ TEST(TsdfVolume, RefusesBadFrames) {
   f = TsdfFrame{};
   f.camera_to_world[7] = INFINITY;
   EXPECT_FALSE(encode_tsdf_frame(c, cb, f, &b).is_ok());
-  EXPECT_FALSE(check_tsdf_config({1, 0.02, 2, 13}).is_ok());
-  EXPECT_FALSE(check_tsdf_config({32, 0.0, 2, 13}).is_ok());
+  EXPECT_FALSE(check_tsdf_config({1, 0.02, 2, 4}).is_ok());
+  EXPECT_FALSE(check_tsdf_config({32, 0.0, 2, 4}).is_ok());
+  EXPECT_FALSE(check_tsdf_config({24, 0.02, 2, 4}).is_ok());
 }
 
 }  // namespace

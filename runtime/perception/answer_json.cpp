@@ -57,4 +57,11 @@ bool finish_answer_line(io::JsonWriter& w, std::span<char> out) {
   return true;
 }
 
+void write_answer_members(io::JsonWriter& w, std::span<const JsonMember> members) {
+  for (const JsonMember& m : members) {
+    w.key(m.key);
+    w.raw(m.json);
+  }
+}
+
 }  // namespace ep::perception

@@ -50,6 +50,9 @@ void write_answer_head(io::JsonWriter& w, const AnswerCommon& a);
 void write_answer_tail(io::JsonWriter& w, const AnswerCommon& a, std::span<const NamedCounter> task_counters,
                        std::span<const NamedCounter> extra_counters);
 
+// `members` as key: raw JSON pairs, in order (the caller's top-level additions, e.g. "world").
+void write_answer_members(io::JsonWriter& w, std::span<const JsonMember> members);
+
 // Closes the line with '\n' and a NUL after it (not counted; `out` is the writer's buffer with
 // one byte more); false when the line did not fit.
 bool finish_answer_line(io::JsonWriter& w, std::span<char> out);

@@ -74,10 +74,7 @@ Expected<size_t> write_detection_json_line(const DetectionAnswer& a, std::span<c
   w.key("boxes");
   write_boxes(w, a);
   write_answer_tail(w, common, own, a.extra_counters);
-  for (const JsonMember& m : a.extra_members) {
-    w.key(m.key);
-    w.raw(m.json);
-  }
+  write_answer_members(w, a.extra_members);
   w.end_object();
   if (!finish_answer_line(w, out)) {
     return Status::error(StatusCode::kCapacityExceeded,

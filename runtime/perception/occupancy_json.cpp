@@ -52,6 +52,7 @@ Expected<size_t> write_occupancy_json_line(const OccupancyAnswerJson& a, std::sp
   w.end_array();
   w.end_object();
   write_answer_tail(w, common, {}, a.extra_counters);
+  write_answer_members(w, a.extra_members);
   w.end_object();
   if (!finish_answer_line(w, out)) {
     return Status::error(StatusCode::kCapacityExceeded, "occupancy json: frame %lld does not fit in %zu bytes",

@@ -36,6 +36,7 @@ struct OccupancyAnswerJson {
   uint64_t host_bytes = 0, device_bytes = 0;
   uint64_t dropped_frames = 0, refused_frames = 0, voxel_overflow = 0;
   std::span<const NamedCounter> extra_counters;
+  std::span<const JsonMember> extra_members;  // after "counters", in this order
 };
 
 // Bytes one line can need (for sizing the buffer at start-up).

@@ -25,6 +25,7 @@
 #include "tools/embodied/box_outputs.h"
 #include "tools/embodied/command.h"
 #include "embodied/session/frame_input.h"
+#include "embodied/session/pose_stage.h"
 #include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"
 #include "embodied/vk/context.h"
@@ -51,7 +52,7 @@ class AnswerWriter {
     scores_.reserve(max_boxes);
     return Status::ok();
   }
-  Status write(const perception::Detector& det, uint64_t dropped_frames) {
+  Status write(const perception::Detector& det, uint64_t dropped_frames, const AnswerExtras& x) {
     if (!file_) return Status::ok();
     const perception::DetectionResult& a = det.answer();
     boxes_.clear();
@@ -62,15 +63,19 @@ class AnswerWriter {
       labels_.push_back(b.label);
       scores_.push_back(b.score);
     }
-    perception::StageLatency lat[16];
+    perception::StageLatency lat[20];
     size_t nl = 0;
+    for (const perception::StageLatency& t : x.latency) lat[nl++] = t;
     for (const perception::StageTime& t : a.latency) {
-      if (nl < 16) lat[nl++] = {t.name, t.ms};
+      if (nl < 20) lat[nl++] = {t.name, t.ms};
     }
     const perception::DetectorCounters& c = det.counters();
-    const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
-                                              {"points", a.points},
-                                              {"voxels", a.voxels}};
+    perception::NamedCounter extra[8] = {{"frames_without_depth", c.frames_without_depth},
+                                         {"points", a.points},
+                                         {"voxels", a.voxels}};
+    size_t ne = 3;
+    for (const perception::NamedCounter& n : x.counters)
+      if (ne < 8) extra[ne++] = n;
     perception::DetectionAnswer j;
     j.frame = a.frame;
     if (a.has_timestamp) j.timestamp = a.timestamp;
@@ -85,7 +90,8 @@ class AnswerWriter {
     j.refused_frames = c.refused_frames;
     j.voxel_overflow = c.voxel_overflow;
     j.dropped_boxes = a.dropped_boxes;
-    j.extra_counters = extra;
+    j.extra_counters = std::span<const perception::NamedCounter>(extra, ne);
+    j.extra_members = x.members;
     EP_ASSIGN_OR_RETURN(size_t n, perception::write_detection_json_line(j, buffer_));
     if (std::fwrite(buffer_.data(), 1, n, file_) != n || std::fflush(file_) != 0) {
       return Status(StatusCode::kIoError, "writing the answer failed");
@@ -124,7 +130,7 @@ class DetectTask : public Task {
   }
   Status push(const perception::FrameInput& f) override { return det_->push_frame(f); }
   Status finish() override { return det_->finish(); }
-  Status write(uint64_t dropped) override { return writer_.write(*det_, dropped); }
+  Status write(uint64_t dropped, const AnswerExtras& x) override { return writer_.write(*det_, dropped, x); }
   Status dump(const std::string& dir) override { return det_->write_dump(dir); }
   void describe_answer(std::span<char> out) const override {
     std::snprintf(out.data(), out.size(), "%zu boxes, %u voxels", det_->answer().boxes.size(), det_->answer().voxels);
@@ -170,7 +176,7 @@ class GroundTask : public Task {
   }
   Status push(const perception::FrameInput& f) override { return gr_->push_frame(f); }
   Status finish() override { return gr_->finish(); }
-  Status write(uint64_t dropped) override {
+  Status write(uint64_t dropped, const AnswerExtras& x) override {
     // Every prompt on the current scene state: an error answers that prompt only.
     for (size_t i = 0; i < prompts_.size(); ++i) {
       answers_[i].prompt = prompts_[i];
@@ -187,17 +193,24 @@ class GroundTask : public Task {
     }
     if (!file_) return Status::ok();
     EP_ASSIGN_OR_RETURN(size_t n, perception::write_grounding_json(answers_, scratch_, member_));
-    const perception::JsonMember members[] = {{"grounding", std::string_view(member_.data(), n)}};
+    perception::JsonMember members[4] = {{"grounding", std::string_view(member_.data(), n)}};
+    size_t nm = 1;
+    for (const perception::JsonMember& m : x.members)
+      if (nm < 4) members[nm++] = m;
     perception::StageLatency lat[24];
     size_t nl = 0;
+    for (const perception::StageLatency& t : x.latency) lat[nl++] = t;
     for (const perception::StageTime& t : gr_->scene_latency()) {
       if (nl < 24) lat[nl++] = {t.name, t.ms};
     }
     const perception::DetectorCounters& c = gr_->counters();
-    const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
-                                              {"points", gr_->scene_points()},
-                                              {"voxels", gr_->scene_voxels()},
-                                              {"visual_tokens", gr_->visual_tokens()}};
+    perception::NamedCounter extra[8] = {{"frames_without_depth", c.frames_without_depth},
+                                         {"points", gr_->scene_points()},
+                                         {"voxels", gr_->scene_voxels()},
+                                         {"visual_tokens", gr_->visual_tokens()}};
+    size_t ne = 4;
+    for (const perception::NamedCounter& k : x.counters)
+      if (ne < 8) extra[ne++] = k;
     perception::DetectionAnswer j;
     j.frame = gr_->scene_frame();
     if (gr_->scene_has_timestamp()) j.timestamp = gr_->scene_timestamp();
@@ -207,8 +220,8 @@ class GroundTask : public Task {
     j.dropped_frames = dropped;
     j.refused_frames = c.refused_frames;
     j.voxel_overflow = c.voxel_overflow;
-    j.extra_counters = extra;
-    j.extra_members = members;
+    j.extra_counters = std::span<const perception::NamedCounter>(extra, ne);
+    j.extra_members = std::span<const perception::JsonMember>(members, nm);
     EP_ASSIGN_OR_RETURN(size_t len, perception::write_detection_json_line(j, line_));
     if (std::fwrite(line_.data(), 1, len, file_) != len || std::fflush(file_) != 0) {
       return Status(StatusCode::kIoError, "writing the answer failed");
@@ -271,15 +284,8 @@ int cmd_run(int argc, char** argv) {
   drivers::SourceOptions so;
   // A recording plays no more than the loop takes; the synthetic room is made that long.
   if (o.max_frames > 0) so.max_frames = o.max_frames * int64_t(o.every);
-  if (!o.axis_align.empty()) {
-    auto a = drivers::parse_axis_align_option(o.axis_align);
-    if (!a) return fail("--axis-align", a.status());
-    so.axis_align = *a;
-  } else if (!o.up.empty()) {
-    auto a = drivers::parse_up_option(o.up);
-    if (!a) return fail("--up", a.status());
-    so.axis_align = *a;
-  }
+  session::PoseStageOptions pso;
+  if (Status s = pose_stage_options(o, &pso, &so); !s.is_ok()) return fail("--poses/--up/--axis-align", s);
   auto source = drivers::make_frame_source(o.source, so);
   if (!source) return fail("source", source.status());
   if (Status s = (*source)->open(drivers::FrameCapacities{1920, 1080, 1920, 1080, 200000}); !s.is_ok()) {
@@ -293,6 +299,9 @@ int cmd_run(int argc, char** argv) {
   if (!ctx) return fail("Vulkan", ctx.status());
   auto kernels = vk::KernelCache::create(**ctx);
   if (!kernels) return fail("Vulkan", kernels.status());
+  auto pose_stage = session::PoseStage::create(**ctx, **kernels, pso, info);
+  if (!pose_stage) return fail("poses", pose_stage.status());
+  PoseStageExtras extras;
   const bool multiview = o.mode == "multiview";
   perception::DetectorCapacities cap;
   cap.window_views = o.window;
@@ -362,8 +371,19 @@ int cmd_run(int argc, char** argv) {
     }
     ++frames;
     const auto t_frame = std::chrono::steady_clock::now();
+    if (Status p = (*pose_stage)->apply(*f); !p.is_ok()) {
+      (*queue)->end_read();
+      exit_code = fail("poses", p);
+      break;
+    }
+    if (!o.quiet) print_world_fix(**pose_stage, "run");
     const perception::FrameInput input = session::to_frame_input(*f);
     Status s = task->push(input);
+    if (Status t = (*pose_stage)->used(*f, s.is_ok(), s.is_ok() ? nullptr : s.message()); !t.is_ok()) {
+      (*queue)->end_read();
+      exit_code = fail("--trajectory-out", t);
+      break;
+    }
     const int64_t index = static_cast<int64_t>(f->index);
     if (s.is_ok() && !multiview) {
       if (Status b = task->write_outputs(&input); !b.is_ok()) {
@@ -382,7 +402,7 @@ int cmd_run(int argc, char** argv) {
       break;
     }
     if (!multiview) {
-      if (Status w = task->write((*queue)->stats().dropped); !w.is_ok()) {
+      if (Status w = task->write((*queue)->stats().dropped, extras.make(**pose_stage)); !w.is_ok()) {
         exit_code = fail("output", w);
         break;
       }
@@ -414,7 +434,7 @@ int cmd_run(int argc, char** argv) {
   if (exit_code == 0 && multiview && frames > task->refused_frames()) {
     if (Status s = task->finish(); !s.is_ok()) {
       exit_code = fail("multi-view answer", s);
-    } else if (Status w = task->write((*queue)->stats().dropped); !w.is_ok()) {
+    } else if (Status w = task->write((*queue)->stats().dropped, extras.make(**pose_stage)); !w.is_ok()) {
       exit_code = fail("output", w);
     } else {
       ++answers;
@@ -435,6 +455,13 @@ int cmd_run(int argc, char** argv) {
                  " dropped, %.1f s; device memory %.1f MiB, host arena %.1f MiB\n",
                  frames, answers, task->refused_frames(), (*queue)->stats().dropped, secs,
                  double(task->device_bytes()) / (1 << 20), double(task->host_bytes()) / (1 << 20));
+    if (const odometry::Tracker* t = (*pose_stage)->tracker()) {
+      const odometry::TrackerCounters& c = t->counters();
+      std::fprintf(stderr,
+                   "embodied run: odometry: %" PRIu64 " frames tracked, %" PRIu64 " lost, %" PRIu64
+                   " model restarts; device memory %.1f MiB\n",
+                   c.tracked, c.lost, c.resets, double((*pose_stage)->device_bytes()) / (1 << 20));
+    }
   }
   return exit_code;
 }

@@ -174,22 +174,26 @@ class OccupancyTask : public Task {
   }
   Status push(const perception::FrameInput& f) override { return occ_->push_frame(f); }
   Status finish() override { return occ_->finish(); }
-  Status write(uint64_t dropped) override {
+  Status write(uint64_t dropped, const AnswerExtras& x) override {
     const perception::OccupancyResult& a = occ_->answer();
     const perception::OccupancyGrid& g = occ_->grid();
     if (out_) {
-      perception::StageLatency lat[20];
+      perception::StageLatency lat[24];
       size_t nl = 0;
+      for (const perception::StageLatency& t : x.latency) lat[nl++] = t;
       for (const perception::StageTime& t : a.latency) {
-        if (nl < 20) lat[nl++] = {t.name, t.ms};
+        if (nl < 24) lat[nl++] = {t.name, t.ms};
       }
       const perception::OccupancyCounters& c = occ_->counters();
-      const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
-                                                {"points", a.points},
-                                                {"voxels", a.voxels},
-                                                {"occupied_cells", a.occupied},
-                                                {"range_fallback", a.range_fallback ? 1u : 0u},
-                                                {"dropped_points", c.dropped_points}};
+      perception::NamedCounter extra[10] = {{"frames_without_depth", c.frames_without_depth},
+                                            {"points", a.points},
+                                            {"voxels", a.voxels},
+                                            {"occupied_cells", a.occupied},
+                                            {"range_fallback", a.range_fallback ? 1u : 0u},
+                                            {"dropped_points", c.dropped_points}};
+      size_t ne = 6;
+      for (const perception::NamedCounter& k : x.counters)
+        if (ne < 10) extra[ne++] = k;
       perception::OccupancyAnswerJson j;
       j.frame = a.frame;
       if (a.has_timestamp) j.timestamp = a.timestamp;
@@ -204,7 +208,8 @@ class OccupancyTask : public Task {
       j.dropped_frames = dropped;
       j.refused_frames = c.refused_frames;
       j.voxel_overflow = c.voxel_overflow;
-      j.extra_counters = extra;
+      j.extra_counters = std::span<const perception::NamedCounter>(extra, ne);
+      j.extra_members = x.members;
       EP_ASSIGN_OR_RETURN(size_t n, perception::write_occupancy_json_line(j, line_));
       if (std::fwrite(line_.data(), 1, n, out_) != n || std::fflush(out_) != 0) {
         return Status(StatusCode::kIoError, "writing the answer failed");

@@ -9,14 +9,25 @@
 
 #include "embodied/core/status.h"
 #include "embodied/model/model_file.h"
+#include "embodied/perception/answer_json.h"
 #include "embodied/perception/detector.h"
 #include "embodied/drivers/frame_source.h"
 #include "embodied/drivers/pose_source.h"
+#include "embodied/drivers/source_factory.h"
+#include "embodied/session/pose_stage.h"
 #include "tools/embodied/run_options.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
 
 namespace ep::cli {
+
+// What the loop adds to every answer line besides the pipeline's own: the pose stage's
+// latency, counters and members (session/pose_stage.h).
+struct AnswerExtras {
+  std::span<const perception::StageLatency> latency;
+  std::span<const perception::NamedCounter> counters;
+  std::span<const perception::JsonMember> members;
+};
 
 // What the loop runs: one pipeline with its answer writer.
 class Task {
@@ -24,7 +35,7 @@ class Task {
   virtual ~Task() = default;
   virtual Status push(const perception::FrameInput& f) = 0;
   virtual Status finish() = 0;
-  virtual Status write(uint64_t dropped_frames) = 0;  // the current answer as one line
+  virtual Status write(uint64_t dropped_frames, const AnswerExtras& extras) = 0;  // the current answer as one line
   virtual Status dump(const std::string& dir) = 0;
   // Optional pictures of the answer (overlay PNG, PLY); `colour` is the answer's frame, if any.
   virtual Status write_outputs(const perception::FrameInput* colour) {
@@ -50,9 +61,31 @@ void print_status_line(const Task& task, const StatusLine& line);
 
 // The pose source of a run: `--poses` when given (opened); for a source with no poses of its
 // own (a camera) and no --poses, a fixed identity pose, said once on stderr by `command`: the
-// camera is taken as fixed at the world origin. Otherwise none (the source's own poses).
+// camera is taken as fixed at the world origin. Otherwise none (the source's own poses, or
+// --poses odometry: the pose stage's).
 Expected<std::unique_ptr<drivers::PoseSource>> open_pose_source(const std::string& poses, const drivers::SourceInfo& info,
                                                                 const char* command);
+
+// The pose stage of a run (session/pose_stage.h) from --poses odometry, --up, --axis-align and
+// --trajectory-out; `so` gets the alignment the source itself should apply (none with odometry
+// or --up auto).
+Status pose_stage_options(const RunOptions& o, session::PoseStageOptions* stage, drivers::SourceOptions* so);
+
+// The pose stage's share of an answer line: the "odometry" latency, its counters and the
+// "world" member, in storage owned by this object.
+class PoseStageExtras {
+ public:
+  const AnswerExtras& make(const session::PoseStage& stage);
+
+ private:
+  perception::StageLatency latency_[1];
+  perception::NamedCounter counters_[3];
+  perception::JsonMember members_[1];
+  AnswerExtras extras_;
+};
+
+// One line on stderr the first time the run's world is fixed (the up direction it rests on).
+void print_world_fix(const session::PoseStage& stage, const char* command);
 
 // DUMP/frame_XXXXXX: where a continuous answer's dump goes.
 std::string frame_dir(const std::string& dump, int64_t frame);

@@ -21,7 +21,8 @@ void print_run_usage(const char* command) {
   std::fprintf(stderr,
                "usage: embodied %s --model FILE [--source SOURCE] [--task detect|ground|occupancy] [--mode continuous|multiview]\n"
                "                    [--out FILE.jsonl|-] [--dump DIR] [--max-frames N] [--every K]\n"
-               "                    [--poses POSES] [--axis-align source|identity|FILE|16 numbers] [--up +z|-y|x,y,z]\n"
+               "                    [--poses POSES|odometry] [--axis-align source|identity|FILE|16 numbers]\n"
+               "                    [--up auto|+z|-y|x,y,z] [--trajectory-out FILE]\n"
                "                    [--window N] [--voxels N] [--max-boxes N] [--keep-pitch-roll] [--quiet]\n"
                "                    [--overlay DIR] [--ply DIR] (detect: boxes over the image, voxel points and boxes)\n"
                "  SOURCE: manifest:PATH, frames:DIR, scannet:DIR, tum:DIR, demo:DIR, v4l2:/dev/videoN[?depth=...],\n"
@@ -30,6 +31,10 @@ void print_run_usage(const char* command) {
                "  occupancy: [--fp16-weights] [--png DIR] [--ply DIR] [--recompute-volume] [--plan]\n"
                "             (--plan prints the memory plan without allocating; --model may then be\n"
                "              definition:models/occupancy.json[:variant], default variant official)\n"
+               "  --poses odometry: poses from the depth frames alone (on the device), the source's own ignored;\n"
+               "  --up auto: the up direction from the first frame's floor and other horizontal planes (the\n"
+               "  default with odometry); --trajectory-out: the pose of every answer, camera to the answers'\n"
+               "  world, one TUM line per frame (timestamp tx ty tz qx qy qz qw).\n"
                "  Writes one JSON object per answer (continuous: per frame; multiview: one for the source).\n",
                command);
 }
@@ -73,6 +78,7 @@ Status parse_run_options(int argc, char** argv, RunOptions* o, bool* help) {
       else if (!std::strcmp(a, "--poses")) o->poses = v;
       else if (!std::strcmp(a, "--axis-align")) o->axis_align = v;
       else if (!std::strcmp(a, "--up")) o->up = v;
+      else if (!std::strcmp(a, "--trajectory-out")) o->trajectory_out = v;
       else if (!std::strcmp(a, "--prompt")) o->prompts.push_back(v);
       else if (!std::strcmp(a, "--png")) o->png = v;
       else if (!std::strcmp(a, "--max-frames")) {

@@ -19,9 +19,10 @@ struct RunOptions {
   std::string overlay;              // directory for overlay PNGs (boxes projected into the image)
   std::string ply;                  // directory for PLY files (detect: voxel points and box wireframes;
                                     // occupancy: occupied cells)
-  std::string poses;                // a pose source URI (tum:FILE, tum:-, matrices:FILE, fixed:...)
+  std::string poses;                // a pose source URI (tum:FILE, tum:-, matrices:FILE, fixed:...) or odometry
   std::string axis_align;           // source | identity | FILE | 16 numbers
-  std::string up;                   // +z | -y | x,y,z (builds an axis alignment from an up vector)
+  std::string up;                   // auto | +z | -y | x,y,z (builds an axis alignment from an up vector)
+  std::string trajectory_out;       // the poses used, TUM lines ('-' = stdout)
   int64_t max_frames = -1;
   uint32_t every = 1;
   uint32_t window = 50;

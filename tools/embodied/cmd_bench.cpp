@@ -39,6 +39,7 @@
 #include "embodied/drivers/source_factory.h"
 #include "tools/embodied/command.h"
 #include "embodied/session/frame_input.h"
+#include "embodied/session/pose_stage.h"
 #include "tools/embodied/run_common.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
@@ -64,6 +65,7 @@ struct BenchOptions {
   uint32_t prune_budget = 0;  // 0 = the model's budget for the mode
   uint32_t reference_threads = 0;  // 0 = one per core
   std::string per_frame;            // JSON lines, one per frame: latency by stage, points, voxels
+  std::string poses;                // "odometry": the pose stage tracks every frame (its latency beside the others)
   std::vector<uint32_t> recompute_at;  // frame counts at which to emulate recompute-everything
   bool json = false;
   bool reference = false;
@@ -74,7 +76,7 @@ void usage() {
                "usage: embodied bench [--model FILE] [--source SOURCE] [--frames N] [--json] [--reference]\n"
                "                      [--checkpoint X.pth] [--mode continuous|multiview] [--window N] [--points N]\n"
                "                      [--voxels N] [--cache-dir DIR] [--reference-threads N] [--per-frame FILE.jsonl]\n"
-               "                      [--recompute-at K1,K2,...] [--prune-budget N]\n"
+               "                      [--recompute-at K1,K2,...] [--prune-budget N] [--poses odometry]\n"
                "  Runs the loop without output writers: latency per stage (median, p95), host RSS (peak, steady),\n"
                "  device bytes per category, binary size, allocations after start-up, driver allocations per frame.\n"
                "  Without --model, a seeded random tiny detection model is generated into the cache directory\n"
@@ -86,6 +88,7 @@ void usage() {
                "  these frame counts (a multi-view answer over frames 0..k-1: every image re-encoded, all points,\n"
                "  the continuous pruning budget) and report its cost beside ours at frame k.\n"
                "  --prune-budget: the head's pruning budget instead of the model's (soak runs at tiny widths).\n"
+               "  --poses odometry: poses from the depth frames (on the device), its latency as stage \"odometry\".\n"
                "  --json: one JSON object on stdout.\n");
 }
 
@@ -121,6 +124,7 @@ Status parse(int argc, char** argv, BenchOptions* o, bool* help) {
     else if (!std::strcmp(a, "--cache-dir")) o->cache_dir = v;
     else if (!std::strcmp(a, "--mode")) o->mode = v;
     else if (!std::strcmp(a, "--per-frame")) o->per_frame = v;
+    else if (!std::strcmp(a, "--poses")) o->poses = v;
     else if (!std::strcmp(a, "--recompute-at")) {
       for (const char* p = v; *p;) {
         char* end = nullptr;
@@ -148,6 +152,9 @@ Status parse(int argc, char** argv, BenchOptions* o, bool* help) {
   }
   if (o->mode != "continuous" && o->mode != "multiview") {
     return Status::error(StatusCode::kInvalidArgument, "--mode must be continuous or multiview, not '%s'", o->mode.c_str());
+  }
+  if (!o->poses.empty() && o->poses != "odometry") {
+    return Status::error(StatusCode::kInvalidArgument, "--poses: only 'odometry' is benchmarked, not '%s'", o->poses.c_str());
   }
   return Status::ok();
 }
@@ -499,11 +506,16 @@ int cmd_bench(int argc, char** argv) {
                                           cap, dopt);
   if (!det) return fail("detector", det.status());
   const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
+  session::PoseStageOptions pso;
+  pso.odometry = o.poses == "odometry";
+  if (pso.odometry) pso.up = session::PoseStageOptions::Up::kAuto;
+  auto pose_stage = session::PoseStage::create(**ctx, **kernels, pso, info);
+  if (!pose_stage) return fail("--poses", pose_stage.status());
   auto queue = drivers::FrameQueue::create(4, info.capacities(), drivers::QueuePolicy::kWait);
   if (!queue) return fail("queue", queue.status());
   drivers::CaptureOptions copt;
   copt.max_frames = o.frames;
-  auto poses = open_pose_source("", (*source)->info(), "bench");
+  auto poses = open_pose_source(o.poses, (*source)->info(), "bench");
   if (!poses) return fail("poses", poses.status());
   drivers::CaptureThread capture(**source, **queue, poses->get(), copt);
 
@@ -535,9 +547,16 @@ int cmd_bench(int argc, char** argv) {
       vk_before = (*ctx)->creation_counts();
     }
     const auto t0 = Clock::now();
-    Status s = (*det)->push_frame(session::to_frame_input(*f));
+    Status s = (*pose_stage)->apply(*f);
+    const double odometry_ms = (*pose_stage)->last_odometry_ms();
+    if (s.is_ok()) s = (*det)->push_frame(session::to_frame_input(*f));
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     (*queue)->end_read();
+    if (pso.odometry) {
+      const size_t i = frames == 0 ? stages.index("odometry") : stages.add("odometry", odometry_ms);
+      if (!multiview && row_count < rows.size() && i < StageSamples::kMaxStages)
+        rows[row_count].stage_ms[i] = odometry_ms, rows[row_count].has_stage[i] = true;
+    }
     if (!s.is_ok()) {
       if (s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kCapacityExceeded) {
         ++refused;

@@ -56,3 +56,22 @@ add_test(NAME cli_run_pose_sources
                  ${EP_DATA}/7scenes-redkitchen ${EP_LAYOUTS}/tum)
 set_tests_properties(cli_run_pose_sources PROPERTIES FIXTURES_REQUIRED "tiny_model;layouts" TIMEOUT 600
                      SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# --poses odometry on the consecutive redkitchen frames: the pose stage's latency, counters and
+# world member in every answer, the trajectory against the sequence's own poses, and bench's
+# "odometry" stage; the refusals of the pose options.
+foreach(command run bench)
+  add_test(NAME cli_${command}_odometry
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_odometry.py ${command} $<TARGET_FILE:embodied>
+                   ${EP_TINY_MODEL} ${EP_DATA}/7scenes-redkitchen-seq)
+  set_tests_properties(cli_${command}_odometry PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600 SKIP_RETURN_CODE 77
+                       ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+endforeach()
+add_test(NAME cli_run_refuses_odometry_with_source_alignment
+         COMMAND embodied run --model ${EP_TINY_MODEL} --source synthetic: --poses odometry --axis-align source)
+set_tests_properties(cli_run_refuses_odometry_with_source_alignment PROPERTIES FIXTURES_REQUIRED tiny_model
+                     PASS_REGULAR_EXPRESSION "the odometry's world is the first camera's")
+add_test(NAME cli_run_refuses_trajectory_and_answers_on_stdout
+         COMMAND embodied run --model ${EP_TINY_MODEL} --source synthetic: --trajectory-out -)
+set_tests_properties(cli_run_refuses_trajectory_and_answers_on_stdout PROPERTIES FIXTURES_REQUIRED tiny_model
+                     PASS_REGULAR_EXPRESSION "would both go to stdout")

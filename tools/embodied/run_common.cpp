@@ -3,8 +3,6 @@
 #include <cinttypes>
 #include <cstdio>
 
-#include "embodied/drivers/source_factory.h"
-
 namespace ep::cli {
 
 void print_status_line(const Task& task, const StatusLine& l) {
@@ -15,57 +13,6 @@ void print_status_line(const Task& task, const StatusLine& l) {
                " refused; device %.1f MiB, RSS %.1f MiB\n",
                l.frame, answer, l.latency_ms, l.frames, l.dropped, l.refused, double(l.device_bytes) / (1 << 20),
                double(l.rss_bytes) / (1 << 20));
-}
-
-Expected<std::unique_ptr<drivers::PoseSource>> open_pose_source(const std::string& poses, const drivers::SourceInfo& info,
-                                                                const char* command) {
-  std::string uri = poses;
-  if (uri == "odometry") return std::unique_ptr<drivers::PoseSource>();  // the pose stage's
-  if (uri.empty()) {
-    if (info.provides_pose) return std::unique_ptr<drivers::PoseSource>();
-    std::fprintf(stderr,
-                 "embodied %s: %s gives no camera poses and no --poses was given: the camera is taken as fixed at "
-                 "the world origin (give --poses for a moving camera)\n",
-                 command, info.uri.c_str());
-    uri = "fixed:";
-  }
-  EP_ASSIGN_OR_RETURN(std::unique_ptr<drivers::PoseSource> p, drivers::make_pose_source(uri));
-  if (Status s = p->open(); !s.is_ok()) return s.with_context("opening the pose source");
-  return p;
-}
-
-Status pose_stage_options(const RunOptions& o, session::PoseStageOptions* stage, drivers::SourceOptions* so) {
-  using Up = session::PoseStageOptions::Up;
-  stage->odometry = o.poses == "odometry";
-  stage->trajectory_out = o.trajectory_out;
-  if (o.up == "auto" || (stage->odometry && o.up.empty() && o.axis_align.empty())) {
-    stage->up = Up::kAuto;  // the odometry's world is the first camera's: z up only from its depth
-    return Status::ok();
-  }
-  if (!o.axis_align.empty()) {
-    EP_ASSIGN_OR_RETURN(drivers::AxisAlignOption a, drivers::parse_axis_align_option(o.axis_align));
-    if (!stage->odometry) {
-      so->axis_align = a;
-      return Status::ok();
-    }
-    if (a.mode == drivers::AxisAlignOption::Mode::kFromSource)
-      return Status(StatusCode::kInvalidArgument,
-                    "--axis-align source with --poses odometry: the odometry's world is the first camera's, not the "
-                    "source's; give a matrix, identity, or --up");
-    stage->up = Up::kMatrix;
-    stage->axis_align = a.mode == drivers::AxisAlignOption::Mode::kMatrix ? a.matrix : Eigen::Matrix4d::Identity();
-    return Status::ok();
-  }
-  if (!o.up.empty()) {
-    EP_ASSIGN_OR_RETURN(drivers::AxisAlignOption a, drivers::parse_up_option(o.up));
-    if (!stage->odometry) {
-      so->axis_align = a;
-      return Status::ok();
-    }
-    stage->up = Up::kVector;  // in the first camera's axes
-    stage->up_vector = a.up;
-  }
-  return Status::ok();
 }
 
 const AnswerExtras& PoseStageExtras::make(const session::PoseStage& stage) {

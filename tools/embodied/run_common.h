@@ -11,10 +11,8 @@
 #include "embodied/model/model_file.h"
 #include "embodied/perception/answer_json.h"
 #include "embodied/perception/detector.h"
-#include "embodied/drivers/frame_source.h"
-#include "embodied/drivers/pose_source.h"
-#include "embodied/drivers/source_factory.h"
 #include "embodied/session/pose_stage.h"
+#include "embodied/drivers/frame_source.h"
 #include "tools/embodied/run_options.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
@@ -58,18 +56,6 @@ struct StatusLine {
   uint64_t device_bytes = 0, rss_bytes = 0;
 };
 void print_status_line(const Task& task, const StatusLine& line);
-
-// The pose source of a run: `--poses` when given (opened); for a source with no poses of its
-// own (a camera) and no --poses, a fixed identity pose, said once on stderr by `command`: the
-// camera is taken as fixed at the world origin. Otherwise none (the source's own poses, or
-// --poses odometry: the pose stage's).
-Expected<std::unique_ptr<drivers::PoseSource>> open_pose_source(const std::string& poses, const drivers::SourceInfo& info,
-                                                                const char* command);
-
-// The pose stage of a run (session/pose_stage.h) from --poses odometry, --up, --axis-align and
-// --trajectory-out; `so` gets the alignment the source itself should apply (none with odometry
-// or --up auto).
-Status pose_stage_options(const RunOptions& o, session::PoseStageOptions* stage, drivers::SourceOptions* so);
 
 // The pose stage's share of an answer line: the "odometry" latency, its counters and the
 // "world" member, in storage owned by this object.

@@ -30,7 +30,11 @@
 
 #include "embodied/core/status.h"
 #include "embodied/model/model_file.h"
-#include "embodied/perception/detector.h"
+#include "embodied/perception/frame_capacities.h"
+#include "embodied/perception/frame_counters.h"
+#include "embodied/perception/frame_input.h"
+#include "embodied/perception/latency_log.h"
+#include "embodied/perception/pipeline_mode.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/graph.h"
 #include "embodied/vk/kernel_cache.h"
@@ -38,7 +42,7 @@
 namespace ep::perception {
 
 struct GrounderCapacities {
-  DetectorCapacities scene;   // views, images, points and voxels of the scene front end
+  FrameCapacities scene;      // views, images, points and voxels of the scene front end
   uint32_t neck_rows = 200000;  // cap on the neck's generated and united rows per level
   uint32_t top_k = 10;          // boxes kept per prompt: the answer and the next top_k - 1
 };

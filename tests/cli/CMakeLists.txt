@@ -87,3 +87,22 @@ add_test(NAME cli_run_streams_to_clients
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_stream.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL})
 set_tests_properties(cli_run_streams_to_clients PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600
                      ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+# --poses odometry on the consecutive redkitchen frames: the pose stage's latency, counters and
+# world member in every answer, the trajectory against the sequence's own poses, and bench's
+# "odometry" stage; the refusals of the pose options.
+foreach(command run bench)
+  add_test(NAME cli_${command}_odometry
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_odometry.py ${command} $<TARGET_FILE:embodied>
+                   ${EP_TINY_MODEL} ${EP_DATA}/7scenes-redkitchen-seq)
+  set_tests_properties(cli_${command}_odometry PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 600 SKIP_RETURN_CODE 77
+                       ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+endforeach()
+ep_cli_refusal(run_refuses_odometry_with_source_alignment 1
+               "^embodied run: --axis-align source with --poses odometry: the odometry's world is the first camera's"
+               run --model ${EP_TINY_MODEL} --source synthetic: --poses odometry --axis-align source)
+ep_cli_refusal(run_refuses_trajectory_and_answers_on_stdout 2
+               "^embodied run: --trajectory-out - and the answers would both go to stdout: give --out FILE$"
+               run --model ${EP_TINY_MODEL} --source synthetic: --trajectory-out -)
+ep_cli_refusal(bench_refuses_recompute_with_odometry 2
+               "^embodied bench: --recompute-at reads the source's own poses: --poses odometry would compare"
+               bench --poses odometry --recompute-at 3)

@@ -111,6 +111,7 @@ int cmd_bench(int argc, char** argv) {
   request.source_frames = o.frames;
   request.points_per_frame = o.points;
   request.drop_when_live = false;  // every frame is measured
+  request.trajectory = o.trajectory;
   auto session = open_session(request);
   if (!session) return fail(nullptr, session.status());
   perception::DetectorOptions dopt;

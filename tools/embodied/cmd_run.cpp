@@ -51,7 +51,7 @@ class AnswerWriter {
     scores_.reserve(max_boxes);
     return Status::ok();
   }
-  Status write(const perception::Detector& det, uint64_t dropped_frames) {
+  Status write(const perception::Detector& det, uint64_t dropped_frames, const AnswerExtras& x) {
     if (!sink_.enabled()) return Status::ok();
     const perception::DetectionResult& a = det.answer();
     boxes_.clear();
@@ -62,19 +62,23 @@ class AnswerWriter {
       labels_.push_back(b.label);
       scores_.push_back(b.score);
     }
-    perception::StageLatency lat[16];
+    perception::StageLatency lat[20];
     size_t nl = 0;
+    for (const perception::StageLatency& t : x.latency) lat[nl++] = t;
     for (const perception::StageTime& t : a.latency) {
-      if (nl < 16) lat[nl++] = {t.name, t.ms};
+      if (nl < 20) lat[nl++] = {t.name, t.ms};
     }
     const perception::DetectorCounters& c = det.counters();
-    const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
-                                              {"points", a.points},
-                                              {"voxels", a.voxels},
-                                              {"rows_recomputed", a.rows_recomputed},
-                                              {"rows_total", a.rows_total},
-                                              {"voxels_evicted", c.voxels_evicted},
-                                              {"full_recomputes", c.full_recomputes}};
+    perception::NamedCounter extra[16] = {{"frames_without_depth", c.frames_without_depth},
+                                          {"points", a.points},
+                                          {"voxels", a.voxels},
+                                          {"rows_recomputed", a.rows_recomputed},
+                                          {"rows_total", a.rows_total},
+                                          {"voxels_evicted", c.voxels_evicted},
+                                          {"full_recomputes", c.full_recomputes}};
+    size_t ne = 7;
+    for (const perception::NamedCounter& n : x.counters)
+      if (ne < 16) extra[ne++] = n;
     perception::DetectionAnswer j;
     j.frame = a.frame;
     if (a.has_timestamp) j.timestamp = a.timestamp;
@@ -89,7 +93,8 @@ class AnswerWriter {
     j.refused_frames = c.refused_frames;
     j.voxel_overflow = c.voxel_overflow;
     j.dropped_boxes = a.dropped_boxes;
-    j.extra_counters = extra;
+    j.extra_counters = std::span<const perception::NamedCounter>(extra, ne);
+    j.extra_members = x.members;
     EP_ASSIGN_OR_RETURN(size_t n, perception::write_detection_json_line(j, buffer_));
     return sink_.write(std::string_view(buffer_.data(), n));
   }
@@ -121,7 +126,7 @@ class DetectTask : public Task {
   }
   Status push(const perception::FrameInput& f) override { return det_->push_frame(f); }
   Status finish() override { return det_->finish(); }
-  Status write(uint64_t dropped) override { return writer_.write(*det_, dropped); }
+  Status write(uint64_t dropped, const AnswerExtras& x) override { return writer_.write(*det_, dropped, x); }
   Status dump(const std::string& dir) override { return det_->write_dump(dir); }
   void describe_answer(std::span<char> out) const override {
     std::snprintf(out.data(), out.size(), "%zu boxes, %u voxels", det_->answer().boxes.size(), det_->answer().voxels);
@@ -158,7 +163,7 @@ class GroundTask : public Task {
   Status open(const std::string& path) { return sink_.open(path); }
   Status push(const perception::FrameInput& f) override { return gr_->push_frame(f); }
   Status finish() override { return gr_->finish(); }
-  Status write(uint64_t dropped) override {
+  Status write(uint64_t dropped, const AnswerExtras& x) override {
     // Every prompt on the current scene state: an error answers that prompt only.
     for (size_t i = 0; i < prompts_.size(); ++i) {
       answers_[i].prompt = prompts_[i];
@@ -175,21 +180,28 @@ class GroundTask : public Task {
     }
     if (!sink_.enabled()) return Status::ok();
     EP_ASSIGN_OR_RETURN(size_t n, perception::write_grounding_json(answers_, scratch_, member_));
-    const perception::JsonMember members[] = {{"grounding", std::string_view(member_.data(), n)}};
+    perception::JsonMember members[4] = {{"grounding", std::string_view(member_.data(), n)}};
+    size_t nm = 1;
+    for (const perception::JsonMember& m : x.members)
+      if (nm < 4) members[nm++] = m;
     perception::StageLatency lat[24];
     size_t nl = 0;
+    for (const perception::StageLatency& t : x.latency) lat[nl++] = t;
     for (const perception::StageTime& t : gr_->scene_latency()) {
       if (nl < 24) lat[nl++] = {t.name, t.ms};
     }
     const perception::DetectorCounters& c = gr_->counters();
-    const perception::NamedCounter extra[] = {{"frames_without_depth", c.frames_without_depth},
-                                              {"points", gr_->scene_points()},
-                                              {"voxels", gr_->scene_voxels()},
-                                              {"visual_tokens", gr_->visual_tokens()},
-                                              {"rows_recomputed", gr_->scene_rows_recomputed()},
-                                              {"rows_total", gr_->scene_rows_total()},
-                                              {"voxels_evicted", c.voxels_evicted},
-                                              {"full_recomputes", c.full_recomputes}};
+    perception::NamedCounter extra[16] = {{"frames_without_depth", c.frames_without_depth},
+                                          {"points", gr_->scene_points()},
+                                          {"voxels", gr_->scene_voxels()},
+                                          {"visual_tokens", gr_->visual_tokens()},
+                                          {"rows_recomputed", gr_->scene_rows_recomputed()},
+                                          {"rows_total", gr_->scene_rows_total()},
+                                          {"voxels_evicted", c.voxels_evicted},
+                                          {"full_recomputes", c.full_recomputes}};
+    size_t ne = 8;
+    for (const perception::NamedCounter& k : x.counters)
+      if (ne < 16) extra[ne++] = k;
     perception::DetectionAnswer j;
     j.frame = gr_->scene_frame();
     if (gr_->scene_has_timestamp()) j.timestamp = gr_->scene_timestamp();
@@ -199,8 +211,8 @@ class GroundTask : public Task {
     j.dropped_frames = dropped;
     j.refused_frames = c.refused_frames;
     j.voxel_overflow = c.voxel_overflow;
-    j.extra_counters = extra;
-    j.extra_members = members;
+    j.extra_counters = std::span<const perception::NamedCounter>(extra, ne);
+    j.extra_members = std::span<const perception::JsonMember>(members, nm);
     EP_ASSIGN_OR_RETURN(size_t len, perception::write_detection_json_line(j, line_));
     return sink_.write(std::string_view(line_.data(), len));
   }
@@ -257,11 +269,14 @@ int cmd_run(int argc, char** argv) {
   request.max_boxes = o.task.max_boxes;
   // A recording plays no more than the loop takes; the synthetic room is made that long.
   if (o.loop.max_frames > 0) request.source_frames = o.loop.max_frames * int64_t(o.loop.every);
+  request.trajectory = o.trajectory;
   auto session = open_session(request);
   if (!session) return fail(nullptr, session.status());
   vk::Context& ctx = *session->ctx;
   vk::KernelCache& kernels = *session->kernels;
   drivers::FrameQueue& queue = *session->queue;
+  ep::session::PoseStage& pose_stage = *session->pose_stage;
+  PoseStageExtras extras;
   const drivers::SourceInfo& info = session->info();
   const perception::DetectorCapacities& cap = session->capacities;
   const bool multiview = o.pipeline.multiview();
@@ -328,8 +343,19 @@ int cmd_run(int argc, char** argv) {
     }
     ++frames;
     const auto t_frame = std::chrono::steady_clock::now();
+    if (Status p = pose_stage.apply(*f); !p.is_ok()) {
+      queue.end_read();
+      exit_code = fail("poses", p);
+      break;
+    }
+    if (!o.output.quiet) print_world_fix(pose_stage, "run");
     const perception::FrameInput input = session::to_frame_input(*f);
     Status s = task->push(input);
+    if (Status tr = pose_stage.used(*f, s.is_ok(), s.is_ok() ? nullptr : s.message()); !tr.is_ok()) {
+      queue.end_read();
+      exit_code = fail("--trajectory-out", tr);
+      break;
+    }
     const int64_t index = static_cast<int64_t>(f->index);
     if (s.is_ok() && !multiview) {
       if (Status b = task->write_outputs(&input); !b.is_ok()) {
@@ -348,7 +374,7 @@ int cmd_run(int argc, char** argv) {
       break;
     }
     if (!multiview) {
-      if (Status w = task->write(queue.stats().dropped); !w.is_ok()) {
+      if (Status w = task->write(queue.stats().dropped, extras.make(pose_stage)); !w.is_ok()) {
         exit_code = fail("output", w);
         break;
       }
@@ -382,7 +408,7 @@ int cmd_run(int argc, char** argv) {
   if (exit_code == 0 && multiview && frames > task->refused_frames()) {
     if (Status s = task->finish(); !s.is_ok()) {
       exit_code = fail("multi-view answer", s);
-    } else if (Status w = task->write(queue.stats().dropped); !w.is_ok()) {
+    } else if (Status w = task->write(queue.stats().dropped, extras.make(pose_stage)); !w.is_ok()) {
       exit_code = fail("output", w);
     } else {
       ++answers;
@@ -403,6 +429,13 @@ int cmd_run(int argc, char** argv) {
                  " dropped, %" PRIu64 " unreadable, %.1f s; device memory %.1f MiB, host arena %.1f MiB\n",
                  frames, answers, task->refused_frames(), queue.stats().dropped, capture.stats().corrupt, secs,
                  double(task->device_bytes()) / (1 << 20), double(task->host_bytes()) / (1 << 20));
+    if (const odometry::Tracker* tr = pose_stage.tracker()) {
+      const odometry::TrackerCounters& c = tr->counters();
+      std::fprintf(stderr,
+                   "embodied run: odometry: %" PRIu64 " frames tracked, %" PRIu64 " lost, %" PRIu64
+                   " model restarts; device memory %.1f MiB\n",
+                   c.tracked, c.lost, c.resets, double(pose_stage.device_bytes()) / (1 << 20));
+    }
   }
   return exit_code;
 }

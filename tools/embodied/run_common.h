@@ -9,7 +9,9 @@
 
 #include "embodied/core/status.h"
 #include "embodied/model/model_file.h"
+#include "embodied/perception/answer_json.h"
 #include "embodied/perception/frame_input.h"
+#include "embodied/session/pose_stage.h"
 #include "embodied/drivers/frame_source.h"
 #include "tools/embodied/run_options.h"
 #include "embodied/vk/context.h"
@@ -17,13 +19,21 @@
 
 namespace ep::cli {
 
+// What the loop adds to every answer line besides the pipeline's own: the pose stage's
+// latency, counters and members (session/pose_stage.h).
+struct AnswerExtras {
+  std::span<const perception::StageLatency> latency;
+  std::span<const perception::NamedCounter> counters;
+  std::span<const perception::JsonMember> members;
+};
+
 // What the loop runs: one pipeline with its answer writer.
 class Task {
  public:
   virtual ~Task() = default;
   virtual Status push(const perception::FrameInput& f) = 0;
   virtual Status finish() = 0;
-  virtual Status write(uint64_t dropped_frames) = 0;  // the current answer as one line
+  virtual Status write(uint64_t dropped_frames, const AnswerExtras& extras) = 0;  // the current answer as one line
   virtual Status dump(const std::string& dir) = 0;
   // Optional pictures of the answer (overlay PNG, PLY); `colour` is the answer's frame, if any.
   virtual Status write_outputs(const perception::FrameInput* colour) {
@@ -48,6 +58,22 @@ struct StatusLine {
   uint64_t device_bytes = 0, rss_bytes = 0;
 };
 void print_status_line(const Task& task, const StatusLine& line);
+
+// The pose stage's share of an answer line: the "odometry" latency, its counters and the
+// "world" member, in storage owned by this object.
+class PoseStageExtras {
+ public:
+  const AnswerExtras& make(const session::PoseStage& stage);
+
+ private:
+  perception::StageLatency latency_[1];
+  perception::NamedCounter counters_[3];
+  perception::JsonMember members_[1];
+  AnswerExtras extras_;
+};
+
+// One line on stderr the first time the run's world is fixed (the up direction it rests on).
+void print_world_fix(const session::PoseStage& stage, const char* command);
 
 // DUMP/frame_XXXXXX: where a continuous answer's dump goes.
 std::string frame_dir(const std::string& dump, int64_t frame);

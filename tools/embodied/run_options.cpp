@@ -79,6 +79,7 @@ void add_options(CommandLine& cl, RunOptions& o) {
   add_options(cl, o.pipeline);
   add_options(cl, o.task);
   add_options(cl, o.output);
+  add_options(cl, o.trajectory);
   cl.allow_config_file();
   app.footer(sources_help() + "\nWrites one JSON object per answer (continuous: per frame; multiview: one for the source).");
 }
@@ -93,6 +94,9 @@ Status check_run_options(const RunOptions& o) {
   }
   if (t.task != "detect" && !o.output.overlay.empty()) {
     return Status(StatusCode::kInvalidArgument, "--overlay is for --task detect (occupancy: --png)");
+  }
+  if (o.trajectory.trajectory_out == "-" && o.output.out == "-") {
+    return Status(StatusCode::kInvalidArgument, "--trajectory-out - and the answers would both go to stdout: give --out FILE");
   }
   if (t.task == "ground" && t.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--task ground needs --prompt TEXT");
   if (t.task != "ground" && !t.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--prompt is for --task ground");

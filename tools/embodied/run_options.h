@@ -55,6 +55,7 @@ struct RunOptions {
   LoopArgs loop;
   TaskArgs task;
   OutputArgs output;
+  TrajectoryArgs trajectory;
 };
 // Every option of `embodied run`, with the help's sections and footer.
 void add_options(CommandLine& cl, RunOptions& o);

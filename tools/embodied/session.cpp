@@ -2,7 +2,6 @@
 
 #include <cstdio>
 
-
 namespace ep::cli {
 namespace {
 
@@ -12,6 +11,7 @@ namespace {
 Expected<std::unique_ptr<drivers::PoseSource>> open_pose_source(const std::string& poses, const drivers::SourceInfo& info,
                                                                 const char* command) {
   std::string uri = poses;
+  if (uri == "odometry") return std::unique_ptr<drivers::PoseSource>();  // the pose stage's
   if (uri.empty()) {
     if (info.provides_pose) return std::unique_ptr<drivers::PoseSource>();
     std::fprintf(stderr,
@@ -25,20 +25,53 @@ Expected<std::unique_ptr<drivers::PoseSource>> open_pose_source(const std::strin
   return p;
 }
 
+// The pose stage's options from --poses, --up and --axis-align, and the alignment the source
+// applies itself (`so`): none with odometry or --up auto, whose world the pose stage fixes.
+Status pose_stage_options(const SourceArgs& args, session::PoseStageOptions* stage, drivers::SourceOptions* so) {
+  using Up = session::PoseStageOptions::Up;
+  stage->odometry = args.poses == "odometry";
+  if (args.up == "auto" || (stage->odometry && args.up.empty() && args.axis_align.empty())) {
+    stage->up = Up::kAuto;  // the odometry's world is the first camera's: z up only from its depth
+    return Status::ok();
+  }
+  if (!args.axis_align.empty()) {
+    auto parsed = drivers::parse_axis_align_option(args.axis_align);
+    if (!parsed) return parsed.status().with_context("--axis-align");
+    const drivers::AxisAlignOption& a = *parsed;
+    if (!stage->odometry) {
+      so->axis_align = a;
+      return Status::ok();
+    }
+    if (a.mode == drivers::AxisAlignOption::Mode::kFromSource) {
+      return Status(StatusCode::kInvalidArgument,
+                    "--axis-align source with --poses odometry: the odometry's world is the first camera's, not the "
+                    "source's; give a matrix, identity, or --up");
+    }
+    stage->up = Up::kMatrix;
+    stage->axis_align = a.mode == drivers::AxisAlignOption::Mode::kMatrix ? a.matrix : Eigen::Matrix4d::Identity();
+    return Status::ok();
+  }
+  if (!args.up.empty()) {
+    auto parsed = drivers::parse_up_option(args.up);
+    if (!parsed) return parsed.status().with_context("--up");
+    const drivers::AxisAlignOption& a = *parsed;
+    if (!stage->odometry) {
+      so->axis_align = a;
+      return Status::ok();
+    }
+    stage->up = Up::kVector;  // in the first camera's axes
+    stage->up_vector = a.up;
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 Expected<drivers::SourceOptions> source_options(const SourceArgs& args, int64_t frames) {
   drivers::SourceOptions so;
   so.max_frames = frames;
-  if (!args.axis_align.empty()) {
-    auto a = drivers::parse_axis_align_option(args.axis_align);
-    if (!a) return a.status().with_context("--axis-align");
-    so.axis_align = *a;
-  } else if (!args.up.empty()) {
-    auto a = drivers::parse_up_option(args.up);
-    if (!a) return a.status().with_context("--up");
-    so.axis_align = *a;
-  }
+  session::PoseStageOptions stage;
+  EP_RETURN_IF_ERROR(pose_stage_options(args, &stage, &so));
   return so;
 }
 
@@ -62,6 +95,13 @@ Expected<Session> open_session(const SessionRequest& r) {
   auto kernels = vk::KernelCache::create(*s.ctx);
   if (!kernels) return kernels.status().with_context("Vulkan");
   s.kernels = std::move(kernels).value();
+  session::PoseStageOptions stage;
+  drivers::SourceOptions applied_by_the_source;  // already in `so`
+  EP_RETURN_IF_ERROR(pose_stage_options(r.source, &stage, &applied_by_the_source));
+  stage.trajectory_out = r.trajectory.trajectory_out;
+  auto pose_stage = session::PoseStage::create(*s.ctx, *s.kernels, stage, info);
+  if (!pose_stage) return pose_stage.status().with_context("poses");
+  s.pose_stage = std::move(pose_stage).value();
 
   perception::DetectorCapacities& cap = s.capacities;
   cap.window_views = r.pipeline.window;

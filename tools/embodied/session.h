@@ -1,7 +1,8 @@
 // The session `embodied run` and `embodied bench` open before their loop, set up in one place:
 // the frame source (with the alignment and the frame budget asked for), the pose source, the
-// Vulkan context and kernels, the detector's capacities fitted to the source, and the queue
-// between the capture thread and the loop.
+// Vulkan context and kernels, the pose stage (--poses odometry, --up auto, --trajectory-out:
+// session/pose_stage.h), the detector's capacities fitted to the source, and the queue between
+// the capture thread and the loop.
 #pragma once
 
 #include <algorithm>
@@ -14,6 +15,7 @@
 #include "embodied/drivers/pose_source.h"
 #include "embodied/drivers/source_factory.h"
 #include "embodied/perception/detector.h"
+#include "embodied/session/pose_stage.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/kernel_cache.h"
 #include "tools/embodied/session_options.h"
@@ -30,6 +32,7 @@ struct SessionRequest {
   // Boxes a detector answer keeps (the best; the rest counted), as run's --max-boxes: the host
   // arena holds this many, not every class of every candidate (~1.1 M boxes, 104 MiB).
   uint32_t max_boxes = 100000;
+  TrajectoryArgs trajectory;       // the pose stage's --trajectory-out
 };
 
 struct Session {
@@ -39,6 +42,7 @@ struct Session {
   std::unique_ptr<vk::KernelCache> kernels;
   perception::DetectorCapacities capacities;  // for the detector and the grounder
   std::unique_ptr<drivers::FrameQueue> queue;
+  std::unique_ptr<session::PoseStage> pose_stage;  // odometry, --up auto, the trajectory, the world
 
   const drivers::SourceInfo& info() const { return source->info(); }
 };
@@ -46,8 +50,9 @@ struct Session {
 // Everything opened; an error says which part failed ("opening the source: ...").
 Expected<Session> open_session(const SessionRequest& request);
 
-// The driver options of SourceArgs (the alignment) with a frame budget (-1: none); for other
-// readers of the same frames (the bench's reference and its recompute emulation).
+// The driver options of SourceArgs (the alignment the source applies itself: none with
+// --poses odometry or --up auto, whose alignment the pose stage makes) with a frame budget (-1:
+// none); for other readers of the same frames (the bench's reference and its recompute emulation).
 Expected<drivers::SourceOptions> source_options(const SourceArgs& args, int64_t frames);
 
 // A pipeline's image, depth and point capacities from what the source delivers (detector,

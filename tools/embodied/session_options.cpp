@@ -10,7 +10,8 @@ void add_options(CommandLine& cl, SourceArgs& a) {
   CLI::App& app = cl.app();
   app.add_option("--source", a.uri, "where frames come from (SOURCE below)")->type_name("SOURCE")->group("Input");
   app.add_option("--poses", a.poses,
-                 "a separate pose source: tum:FILE, tum:- (stdin), matrices:FILE, fixed:[16 or 7 numbers] "
+                 "a separate pose source: tum:FILE, tum:- (stdin), matrices:FILE, fixed:[16 or 7 numbers], or "
+                 "odometry (from the depth frames alone, on the device; the source's own poses are ignored) "
                  "(default: the source's own poses; a camera without them is fixed at the origin)")
       ->type_name("POSES")
       ->group("Input");
@@ -19,7 +20,10 @@ void add_options(CommandLine& cl, SourceArgs& a) {
                                       "FILE or 16 numbers (default: source)")
                            ->type_name("ALIGN")
                            ->group("Input");
-  CLI::Option* up = app.add_option("--up", a.up, "build the axis alignment from the world's up vector: +z, -y, x,y,z")
+  CLI::Option* up = app.add_option("--up", a.up,
+                                   "build the axis alignment from the world's up vector: auto (from the first "
+                                   "frame's floor and other horizontal planes; the default with --poses odometry), "
+                                   "+z, -y, x,y,z (with odometry: in the first camera's axes)")
                         ->type_name("UP")
                         ->group("Input");
   cl.exclusive(align, up, "both say how the scene is aligned: give one");
@@ -69,6 +73,15 @@ Status check_pipeline_args(const PipelineArgs& a) {
     return Status(StatusCode::kInvalidArgument, "--map-radius: not a distance in metres");
   }
   return Status::ok();
+}
+
+void add_options(CommandLine& cl, TrajectoryArgs& a) {
+  cl.app()
+      .add_option("--trajectory-out", a.trajectory_out,
+                  "the pose every frame used, camera to the answers' world, one TUM line per frame (timestamp tx ty "
+                  "tz qx qy qz qw; '-': stdout); a frame without one is a comment saying why")
+      ->type_name("FILE")
+      ->group("Output");
 }
 
 }  // namespace ep::cli

@@ -25,6 +25,7 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
   const bool multiview = o.pipeline.multiview();
   drivers::FrameQueue& queue = *session.queue;
   vk::Context& ctx = *session.ctx;
+  ep::session::PoseStage& poses = *session.pose_stage;
   drivers::CaptureOptions copt;
   copt.max_frames = o.frames;
   drivers::CaptureThread capture(*session.source, queue, session.poses.get(), copt);
@@ -55,8 +56,14 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
       vk_before = ctx.creation_counts();
     }
     const auto t0 = Clock::now();
+    if (Status p = poses.apply(*f); !p.is_ok()) {  // a tracking loss is a refusal, not an error
+      queue.end_read();
+      loop_status = p.with_context("poses");
+      break;
+    }
     Status s = det.push_frame(session::to_frame_input(*f));
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    Status used = poses.used(*f, s.is_ok(), s.is_ok() ? nullptr : s.message());
     double full_ms = -1;
     bool same = true;
     if (full && s.is_ok()) {
@@ -68,6 +75,14 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
       if (r.frames > 0) r.full_totals.push_back(full_ms);
     }
     queue.end_read();
+    if (!used.is_ok()) {
+      loop_status = used.with_context("--trajectory-out");
+      break;
+    }
+    // The pose stage's time is part of the frame's: a stage beside the detector's.
+    const size_t odometry_stage = !poses.odometry()      ? StageSamples::kMaxStages
+                                  : r.frames == 0 ? r.stages.index("odometry")
+                                                  : r.stages.add("odometry", poses.last_odometry_ms());
     if (!s.is_ok()) {
       if (refused(s)) {
         ++r.refused;
@@ -90,6 +105,9 @@ Expected<LoopRecord> run_bench_loop(Session& session, perception::Detector& det,
       row->voxels_evicted = det.counters().voxels_evicted;
       row->full_ms = full_ms;
       row->same_answer = same;
+      if (odometry_stage < StageSamples::kMaxStages) {
+        row->stage_ms[odometry_stage] = poses.last_odometry_ms(), row->has_stage[odometry_stage] = true;
+      }
     }
     for (const perception::StageTime& t : det.answer().latency) {
       if (multiview) break;

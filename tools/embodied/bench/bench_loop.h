@@ -1,5 +1,6 @@
-// The measured loop of `embodied bench`: the capture thread feeds the detector through the
-// session's queue, with no output writers, and every frame's latency per stage, RSS and (for
+// The measured loop of `embodied bench`: the capture thread feeds the session's pose stage and
+// then the detector through the session's queue, with no output writers (--trajectory-out
+// aside), and every frame's latency per stage ("odometry" with --poses odometry), RSS and (for
 // --per-frame) its row are recorded into storage sized before the loop.
 //
 // Start-up ends when the first frame is in the queue: everything (model, detector, queue,

@@ -74,6 +74,7 @@ void add_options(CommandLine& cl, BenchOptions& o) {
                "continuous: a second detector recomputing every row runs on the same frames, each frame pushed to "
                "both in turn: both latencies, their ratio, and whether the answers agree")
       ->group("Pipeline");
+  add_options(cl, o.trajectory);
   app.add_flag("--json", o.json, "one JSON object on stdout")->group("Report");
   app.footer(sources_help() +
              "\nRuns the loop without output writers: latency per stage (median, p95), host RSS (peak, steady),\n"
@@ -98,6 +99,20 @@ Status check_bench_options(const BenchOptions& o) {
   }
   if (o.reference && !o.source.poses.empty()) {
     return Status(StatusCode::kInvalidArgument, "--reference reads the source's own poses: --poses would compare different inputs");
+  }
+  // The emulated recompute reads the source's poses and alignment; the pose stage would have
+  // given the loop others.
+  if (!o.recompute_at.empty() && o.source.poses == "odometry") {
+    return Status(StatusCode::kInvalidArgument,
+                  "--recompute-at reads the source's own poses: --poses odometry would compare different inputs");
+  }
+  if ((o.reference || !o.recompute_at.empty()) && o.source.up == "auto") {
+    return Status(StatusCode::kInvalidArgument,
+                  "--reference and --recompute-at read the source's own alignment: --up auto would compare different "
+                  "inputs");
+  }
+  if (o.json && o.trajectory.trajectory_out == "-") {
+    return Status(StatusCode::kInvalidArgument, "--json writes stdout: give --trajectory-out a file");
   }
   return Status::ok();
 }

@@ -18,6 +18,7 @@ struct BenchOptions {
   std::string cache_dir;   // where the generated model goes; "" = the environment's cache (default_model.h)
   SourceArgs source;
   PipelineArgs pipeline;
+  TrajectoryArgs trajectory;
   uint32_t frames = 20;
   uint32_t points = 0;             // 0 = the detector's default budget
   uint32_t prune_budget = 0;       // 0 = the model's budget for the mode

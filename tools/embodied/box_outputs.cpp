@@ -1,5 +1,6 @@
 #include "tools/embodied/box_outputs.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -21,6 +22,8 @@ cv::Scalar class_colour(uint32_t label) {
   const uint32_t h = label * 2654435761u;
   return cv::Scalar(64 + (h & 127), 64 + ((h >> 8) & 127), 64 + ((h >> 16) & 127));
 }
+
+constexpr int kMapSize = 640;  // pixels of the top-down picture, square
 
 std::string name_for(int64_t frame, const char* ext) {
   char buf[40];
@@ -46,18 +49,20 @@ std::array<std::array<double, 3>, 8> box_corners(const std::array<float, 9>& b) 
   return out;
 }
 
-Status BoxOutputs::open(const std::string& overlay_dir, const std::string& ply_dir, uint32_t max_width,
-                        uint32_t max_height, uint32_t max_points, uint32_t max_boxes) {
+Status BoxOutputs::open(const std::string& overlay_dir, const std::string& top_down_dir, const std::string& ply_dir,
+                        uint32_t max_width, uint32_t max_height, uint32_t max_points, uint32_t max_boxes) {
   overlay_dir_ = overlay_dir;
+  top_down_dir_ = top_down_dir;
   ply_dir_ = ply_dir;
   std::error_code ec;
-  for (const std::string& d : {overlay_dir, ply_dir}) {
+  for (const std::string& d : {overlay_dir, top_down_dir, ply_dir}) {
     if (d.empty()) continue;
     std::filesystem::create_directories(d, ec);
     if (ec) return Status::error(StatusCode::kIoError, "cannot create '%s'", d.c_str());
   }
   if (!overlay_dir.empty()) canvas_.resize(size_t(max_width) * max_height * 3);
-  if (!ply_dir.empty()) {
+  if (!top_down_dir.empty()) map_.resize(size_t(kMapSize) * kMapSize * 3);
+  if (wants_points()) {
     points_.resize(size_t(max_points) * 3);
     text_.resize(256);
   }
@@ -94,6 +99,7 @@ Status BoxOutputs::write(int64_t frame, const perception::FrameInput* f, const p
     const std::string path = overlay_dir_ + name_for(frame, "png");
     EP_RETURN_IF_ERROR(io::write_png_bgr8(path, img.data, uint32_t(img.cols), uint32_t(img.rows), img.step));
   }
+  if (!top_down_dir_.empty()) EP_RETURN_IF_ERROR(write_top_down(frame, a, names, points));
   if (!ply_dir_.empty()) {
     const std::string path = ply_dir_ + name_for(frame, "ply");
     std::FILE* out = std::fopen(path.c_str(), "w");
@@ -117,6 +123,57 @@ Status BoxOutputs::write(int64_t frame, const perception::FrameInput* f, const p
     if (std::fclose(out) != 0) return Status::error(StatusCode::kIoError, "short write to '%s'", path.c_str());
   }
   return Status::ok();
+}
+
+// The map from above (+z up, +x right, +y up in the picture): the voxel points in grey, darker
+// where higher, the boxes' footprints (their bottom faces) in their class's colour with the label,
+// the scale in the corner. The view fits the points and boxes of this answer.
+Status BoxOutputs::write_top_down(int64_t frame, const perception::DetectionResult& a,
+                                  const std::vector<std::string>& names, std::span<const float> points) {
+  const size_t np = points.size() / 3;
+  double lo[2] = {1e30, 1e30}, hi[2] = {-1e30, -1e30}, zlo = 1e30, zhi = -1e30;
+  for (size_t i = 0; i < np; ++i) {
+    for (int k = 0; k < 2; ++k) lo[k] = std::min(lo[k], double(points[i * 3 + k])), hi[k] = std::max(hi[k], double(points[i * 3 + k]));
+    zlo = std::min(zlo, double(points[i * 3 + 2])), zhi = std::max(zhi, double(points[i * 3 + 2]));
+  }
+  for (const perception::DetectionBox& b : a.boxes) {
+    for (const auto& c : box_corners(b.box)) {
+      for (int k = 0; k < 2; ++k) lo[k] = std::min(lo[k], c[k]), hi[k] = std::max(hi[k], c[k]);
+    }
+  }
+  if (lo[0] > hi[0]) lo[0] = lo[1] = -1, hi[0] = hi[1] = 1;  // nothing yet: an empty 2 m square
+  const double margin = 24, span = std::max({hi[0] - lo[0], hi[1] - lo[1], 0.5});
+  const double scale = (kMapSize - 2 * margin) / span;  // pixels per metre
+  const double cx = 0.5 * (lo[0] + hi[0]), cy = 0.5 * (lo[1] + hi[1]);
+  auto px = [&](double x, double y) {
+    return cv::Point(int(std::lround(kMapSize / 2.0 + (x - cx) * scale)), int(std::lround(kMapSize / 2.0 - (y - cy) * scale)));
+  };
+  std::memset(map_.data(), 255, map_.size());
+  cv::Mat img(kMapSize, kMapSize, CV_8UC3, map_.data());
+  const double zr = zhi > zlo ? zhi - zlo : 1.0;
+  for (size_t i = 0; i < np; ++i) {
+    const cv::Point p = px(points[i * 3], points[i * 3 + 1]);
+    if (p.x < 0 || p.y < 0 || p.x >= kMapSize || p.y >= kMapSize) continue;
+    const uint8_t g = uint8_t(200 - 140 * (points[i * 3 + 2] - zlo) / zr);
+    uint8_t* q = map_.data() + (size_t(p.y) * kMapSize + p.x) * 3;
+    if (q[0] > g) q[0] = q[1] = q[2] = g;
+  }
+  alloc::ScopeGuard codec(alloc::Scope::kCodec);  // OpenCV drawing and PNG encoding allocate
+  for (const perception::DetectionBox& b : a.boxes) {
+    const auto c = box_corners(b.box);
+    // The bottom face: corners 0 (000), 3 (010), 7 (110), 4 (100).
+    const cv::Point f[4] = {px(c[0][0], c[0][1]), px(c[3][0], c[3][1]), px(c[7][0], c[7][1]), px(c[4][0], c[4][1])};
+    const cv::Scalar col = class_colour(b.label);
+    for (int k = 0; k < 4; ++k) cv::line(img, f[k], f[(k + 1) % 4], col, 2, cv::LINE_AA);
+    const std::string& label = b.label < names.size() ? names[b.label] : std::string("?");
+    cv::putText(img, label, f[2], cv::FONT_HERSHEY_SIMPLEX, 0.4, col, 1, cv::LINE_AA);
+  }
+  const cv::Point bar0(16, kMapSize - 16), bar1(16 + int(std::lround(scale)), kMapSize - 16);
+  cv::line(img, bar0, bar1, cv::Scalar(0, 0, 0), 2);
+  cv::putText(img, "1 m", cv::Point(bar1.x + 6, bar1.y + 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  const std::string path = top_down_dir_ + name_for(frame, "png");
+  return io::write_png_bgr8(path, img.data, uint32_t(kMapSize), uint32_t(kMapSize), img.step);
 }
 
 }  // namespace ep::cli

@@ -112,8 +112,8 @@ class DetectTask : public Task {
  public:
   explicit DetectTask(std::unique_ptr<perception::Detector> det) : det_(std::move(det)) {}
   Status open(const std::string& out, uint32_t max_boxes) { return writer_.open(out, *det_, max_boxes); }
-  Status open_box_outputs(const std::string& overlay, const std::string& ply, const perception::DetectorCapacities& cap) {
-    return box_outputs_.open(overlay, ply, cap.image_width, cap.image_height, cap.voxels, cap.max_boxes);
+  Status open_box_outputs(const OutputArgs& o, const perception::DetectorCapacities& cap) {
+    return box_outputs_.open(o.overlay, o.top_down, o.ply, cap.image_width, cap.image_height, cap.voxels, cap.max_boxes);
   }
   Status write_outputs(const perception::FrameInput* colour) override {
     if (!box_outputs_.enabled()) return Status::ok();
@@ -314,7 +314,7 @@ int cmd_run(int argc, char** argv) {
     if (!det) return fail("detector", det.status());
     auto d = std::make_unique<DetectTask>(std::move(det).value());
     if (Status s = d->open(o.output.out, t.max_boxes); !s.is_ok()) return fail("output", s);
-    if (Status s = d->open_box_outputs(o.output.overlay, o.output.ply, cap); !s.is_ok()) return fail("outputs", s);
+    if (Status s = d->open_box_outputs(o.output, cap); !s.is_ok()) return fail("outputs", s);
     task = std::move(d);
   }
 

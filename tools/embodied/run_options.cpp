@@ -61,6 +61,10 @@ void add_options(CommandLine& cl, OutputArgs& a) {
   app.add_option("--overlay", a.overlay, "detect: a PNG per answer with the boxes over the image")
       ->type_name("DIR")
       ->group("Output");
+  app.add_option("--top-down", a.top_down,
+                 "detect: a PNG per answer of the map seen from above: the voxel points and the boxes' footprints")
+      ->type_name("DIR")
+      ->group("Output");
   app.add_option("--ply", a.ply, "PLY files (detect: voxel points and box wireframes; occupancy: occupied cells)")
       ->type_name("DIR")
       ->group("Output");
@@ -94,6 +98,9 @@ Status check_run_options(const RunOptions& o) {
   }
   if (t.task != "detect" && !o.output.overlay.empty()) {
     return Status(StatusCode::kInvalidArgument, "--overlay is for --task detect (occupancy: --png)");
+  }
+  if (t.task != "detect" && !o.output.top_down.empty()) {
+    return Status(StatusCode::kInvalidArgument, "--top-down is for --task detect (occupancy: --png)");
   }
   if (o.trajectory.trajectory_out == "-" && o.output.out == "-") {
     return Status(StatusCode::kInvalidArgument, "--trajectory-out - and the answers would both go to stdout: give --out FILE");

@@ -41,6 +41,7 @@ struct OutputArgs {
   std::string out = "-";  // JSON lines ('-' = stdout, '' = none)
   std::string dump;       // directory for intermediate tensors
   std::string overlay;    // directory for overlay PNGs (boxes projected into the image)
+  std::string top_down;   // directory for top-down PNGs of the map (detect: voxel points, box footprints)
   std::string ply;        // directory for PLY files (detect: voxel points and box wireframes;
                           // occupancy: occupied cells)
   std::string png;        // directory for a top-down PNG per answer (occupancy)

@@ -55,6 +55,12 @@ ep_cli_refusal(run_refuses_unknown_option 2 "^embodied run: The following argume
 ep_cli_refusal(run_refuses_ground_without_prompt 2 "^embodied run: --task ground needs --prompt TEXT$"
                run --model ${EP_TINY_MODEL} --task ground)
 ep_cli_refusal(run_refuses_no_model 2 "^embodied run: --model is required$" run --source synthetic:)
+ep_cli_refusal(run_refuses_top_down_for_occupancy 2 "^embodied run: --top-down is for --task detect \\(occupancy: --png\\)$"
+               run --model ${EP_TINY_MODEL} --task occupancy --top-down /tmp)
+ep_cli_refusal(run_refuses_map_radius_in_multiview 2 "^embodied run: --map-radius and --full-recompute are for --mode continuous$"
+               run --model ${EP_TINY_MODEL} --mode multiview --map-radius 3)
+ep_cli_refusal(bench_refuses_both_recompute_flags 2 "^embodied bench: --full-recompute and --against-full-recompute: give one$"
+               bench --full-recompute --against-full-recompute)
 ep_cli_refusal(bench_refuses_frame_list 2 "^embodied bench: --recompute-at: 'x' is not a frame count"
                bench --recompute-at 3,x)
 ep_cli_refusal(inspect_refuses_no_model 2 "^embodied inspect: MODEL is required$" inspect)

@@ -4,7 +4,7 @@
     check_shutdown.py EMBODIED MODEL
 
 Continuous: the loop is signalled once two answers are out; it must exit 0 within the timeout,
-print its summary, and leave only complete JSON lines, one overlay PNG and one PLY per answer.
+print its summary, and leave only complete JSON lines, one overlay PNG, one top-down PNG and one PLY per answer.
 Multi-view: signalled once three views are taken (each says so on stderr), it must still write
 its one answer, on the views taken. Every wait is for what the run reports, not a fixed time.
 """
@@ -46,8 +46,9 @@ def check_ply(path):
 def run_continuous(embodied, model, sig, tmp, env):
     out = os.path.join(tmp, f"answers_{sig.name}.jsonl")
     overlay, ply = os.path.join(tmp, f"overlay_{sig.name}"), os.path.join(tmp, f"ply_{sig.name}")
+    top = os.path.join(tmp, f"map_{sig.name}")
     proc = subprocess.Popen([embodied, "run", "--model", model, "--source", SOURCE, "--out", out, "--overlay", overlay,
-                             "--ply", ply], env=env, stderr=subprocess.PIPE, text=True)
+                             "--ply", ply, "--top-down", top], env=env, stderr=subprocess.PIPE, text=True)
     try:
         if not wait_for_lines(out, 2, proc, 300):
             return f"{sig.name}: no two answers before the timeout (exit {proc.poll()})"
@@ -73,13 +74,19 @@ def run_continuous(embodied, model, sig, tmp, env):
     pngs, plys = sorted(os.listdir(overlay)), sorted(os.listdir(ply))
     want_png = [f"frame_{f:06d}.png" for f in frames]
     want_ply = [f"frame_{f:06d}.ply" for f in frames]
-    if pngs != want_png or plys != want_ply:
-        return f"{sig.name}: outputs {pngs} / {plys} for answers of frames {frames}"
+    maps = sorted(os.listdir(top))
+    if pngs != want_png or plys != want_ply or maps != want_png:
+        return f"{sig.name}: outputs {pngs} / {maps} / {plys} for answers of frames {frames}"
+    for d in (overlay, top):
+        for p in pngs:
+            data = open(os.path.join(d, p), "rb").read()
+            if not data.startswith(b"\x89PNG\r\n\x1a\n") or not data.endswith(b"IEND\xaeB`\x82"):
+                return f"{sig.name}: {d}/{p} is not a complete PNG"
     for p in plys:
         bad = check_ply(os.path.join(ply, p))
         if bad:
             return bad
-    print(f"{sig.name}: stopped after {len(lines)} answers, all lines, overlays and PLY files complete")
+    print(f"{sig.name}: stopped after {len(lines)} answers, all lines, overlays, maps and PLY files complete")
     return None
 
 

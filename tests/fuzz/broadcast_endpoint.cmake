@@ -1,0 +1,1 @@
+ep_fuzzer(fuzz_broadcast_endpoint fuzz_broadcast_endpoint.cpp LIBS ep_service)

@@ -1,0 +1,1 @@
+ep_fuzzer(fuzz_image_codec fuzz_image_codec.cpp LIBS ep_io)

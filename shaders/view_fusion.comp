@@ -14,8 +14,12 @@
 // projection and scale factors. Rows below counts[old_rows] existed before this frame; with
 // FRESH the rows new this frame are those flagged in fresh[] instead (a set whose rows were
 // carried over in another order, ops/row_carry.h).
-//   MODE 0: subtract the evicted view's samples from the old rows (before its slot is reused)
-//   MODE 1: add the new view to the old rows, and every active view to the new rows
+//   MODE 0: a view left the window: clear the old rows' sums and counts (in the evicted slot's
+//           dispatch). Subtracting its samples would round differently from summing the views
+//           that remain; clearing and re-adding keeps the sums bit-equal to a rebuild from the
+//           window (the full recompute), whatever order the views arrived in.
+//   MODE 1: add the new view to the old rows, and every active view to the new rows and, on a
+//           frame whose view left the window, to every row (slot order, as a rebuild adds them)
 //   MODE 2: fused[r] = [sparse[r], count > 0 ? sum / count : 0] (channel concatenation)
 //   MODE 3: fused[ch][r] = count > 0 ? sum / count : 0, channel planes of `capacity` rows (the
 //           image channels of a dense C4 volume whose cells are the rows)
@@ -110,11 +114,13 @@ void main() {
   }
   const bool slot_active = params[kHeader + p.slot * kSlotWords] != 0u;
   const bool new_row = FRESH != 0 ? fresh[r] != 0u : r >= old_rows;
+  const bool view_left = params[1] != kNone;
   if (MODE == 0) {
     if (params[1] != p.slot || new_row) return;
-    accumulate(r, -1.0, params[2]);
+    for (uint ch = 0; ch < p.c4; ++ch) sums[r * p.c4 + ch] = vec4(0.0);
+    views[r] = 0u;
   } else {
     const bool is_new_view = params[0] == p.slot;
-    if (new_row ? slot_active : is_new_view) accumulate(r, 1.0, p.slot);
+    if (new_row || view_left ? slot_active : is_new_view) accumulate(r, 1.0, p.slot);
   }
 }

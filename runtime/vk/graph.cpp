@@ -189,36 +189,30 @@ void GraphBuilder::copy(TensorId src, uint64_t src_offset, TensorId dst, uint64_
   if (s.is_ok() && (src_offset % 4 || dst_offset % 4 || bytes % 4)) {
     s = Status(StatusCode::kInvalidArgument, "copy offsets and size must be multiples of 4");
   }
-  if (!s.is_ok()) {
-    deferred_ = s;
-    return;
-  }
-  Command c;
-  c.kind = Kind::kCopy;
-  c.segment = current_segment_;
-  c.stage = current_stage_;
-  c.aux = src;
-  c.aux_offset = src_offset;
-  c.dst = dst;
-  c.dst_offset = dst_offset;
-  c.bytes = bytes;
-  commands_.push_back(c);
+  add_transfer(s, Kind::kCopy, dst, dst_offset, bytes, src, src_offset, 0);
 }
 
 void GraphBuilder::fill(TensorId dst, uint64_t offset, uint64_t bytes, uint32_t value) {
   if (!deferred_.is_ok()) return;
   Status s = check_tensor(dst, offset, bytes, "fill");
   if (s.is_ok() && (offset % 4 || bytes % 4)) s = Status(StatusCode::kInvalidArgument, "fill offset and size must be multiples of 4");
-  if (!s.is_ok()) {
-    deferred_ = s;
+  add_transfer(s, Kind::kFill, dst, offset, bytes, kNoTensor, 0, value);
+}
+
+void GraphBuilder::add_transfer(Status checks, Kind kind, TensorId dst, uint64_t dst_offset, uint64_t bytes,
+                                TensorId src, uint64_t src_offset, uint32_t value) {
+  if (!checks.is_ok()) {
+    deferred_ = checks;
     return;
   }
   Command c;
-  c.kind = Kind::kFill;
+  c.kind = kind;
   c.segment = current_segment_;
   c.stage = current_stage_;
+  c.aux = src;
+  c.aux_offset = src_offset;
   c.dst = dst;
-  c.dst_offset = offset;
+  c.dst_offset = dst_offset;
   c.bytes = bytes;
   c.value = value;
   commands_.push_back(c);

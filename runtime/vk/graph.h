@@ -187,6 +187,10 @@ class GraphBuilder {
   Status add_dispatch(Kind kind, std::string_view shader, const SpecConstants& spec, std::span<const Arg> args,
                       const void* push, uint32_t push_bytes, Groups groups, TensorId counts, uint64_t offset);
   Status check_tensor(TensorId t, uint64_t offset, uint64_t bytes, const char* what) const;
+  // copy() and fill(): a transfer into dst in the current segment and stage, recorded when
+  // `checks` passed (else its error is kept for status() and build()).
+  void add_transfer(Status checks, Kind kind, TensorId dst, uint64_t dst_offset, uint64_t bytes, TensorId src,
+                    uint64_t src_offset, uint32_t value);
 
   Context& ctx_;
   KernelCache& kernels_;

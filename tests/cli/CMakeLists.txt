@@ -112,3 +112,11 @@ ep_cli_refusal(run_refuses_trajectory_and_answers_on_stdout 2
 ep_cli_refusal(bench_refuses_recompute_with_odometry 2
                "^embodied bench: --recompute-at reads the source's own poses: --poses odometry would compare"
                bench --poses odometry --recompute-at 3)
+
+# The incremental pipeline against the full recompute on real frames (the window wraps four
+# times): every answer the same.
+add_test(NAME cli_bench_incremental_equals_full_recompute_real
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_incremental_real.py $<TARGET_FILE:embodied>
+                 ${EP_TINY_MODEL} ${EP_DATA}/7scenes-redkitchen)
+set_tests_properties(cli_bench_incremental_equals_full_recompute_real PROPERTIES FIXTURES_REQUIRED tiny_model
+                     TIMEOUT 1200 SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -1,6 +1,6 @@
 // View fusion at given points (the occupancy grid's cell centres): a window of views updated
-// incrementally on the device (a new view added, the evicted one subtracted exactly as it was
-// added) equals the batch reference over the views in the window after every frame, through
+// incrementally on the device (a new view added; when one leaves, the sums cleared and rebuilt
+// from the window) equals the batch reference over the views in the window after every frame, through
 // several wrap-arounds, written to the image channels of a dense volume (MODE 3).
 #include <gtest/gtest.h>
 
@@ -125,7 +125,7 @@ TEST_F(GridFusion, WindowedIncrementalVolumeEqualsBatch) {
     std::vector<uint32_t> got_counts(cells);
     ASSERT_TRUE((*graph)->download(views, got_counts.data(), cells * 4).is_ok());
     EXPECT_EQ(got_counts, want_counts) << "frame " << f;
-    // Sums of up to 3 samples, with earlier views added and subtracted: float rounding only.
+    // Sums of up to 3 samples: float rounding only.
     EXPECT_PARITY(got, want, 1e-12, 2e-6) << "frame " << f;
     EXPECT_TRUE(volume.guards_intact(**graph));
     uint32_t seen = 0;

@@ -82,7 +82,7 @@ void expect_same_rows(const std::vector<int32_t>& ca, const std::vector<float>& 
     ASSERT_TRUE(it != rows_b.end()) << where << ": a coordinate on one side only";
     for (uint32_t c = 0; c < channels; ++c) {
       const double x = fa[r * channels + c], y = fb[it->second * channels + c];
-      const double d = std::abs(x - y), tol = 1e-5 + 1e-4 * std::max(std::abs(x), std::abs(y));
+      const double d = std::abs(x - y), tol = 0.0;  // the same sums in the same order: bit-equal
       worst = std::max(worst, d);
       ASSERT_LE(d, tol) << where << ": row " << r << " channel " << c << " (" << x << " vs " << y << ")";
     }

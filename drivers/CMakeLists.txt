@@ -36,6 +36,7 @@ endif()
 # scheme is first used (plugin/plugin_loader.h), so that it starts on a robot without them. Each
 # driver is a static library (its tests link it directly) and a module around it.
 set(EP_PLUGIN_DIR ${CMAKE_BINARY_DIR}/plugins)
+set(EP_PLUGIN_INSTALL_SUBDIR ${CMAKE_INSTALL_LIBDIR}/embodied-perceptron)
 set(EP_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/embodied-perceptron)
 target_sources(ep_drivers PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/plugin/plugin_loader.cpp)
 target_link_libraries(ep_drivers PRIVATE ${CMAKE_DL_LIBS})
@@ -53,6 +54,8 @@ function(ep_camera_driver name pkg)
   add_library(ep_camera_${name} MODULE ${CMAKE_CURRENT_SOURCE_DIR}/${name}/${name}_plugin.cpp)
   target_link_libraries(ep_camera_${name} PRIVATE ep_driver_${name})
   set_target_properties(ep_camera_${name} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${EP_PLUGIN_DIR} PREFIX "lib")
+  # Installed where the loader looks (EP_PLUGIN_INSTALL_DIR), in a package of its own.
+  install(TARGETS ep_camera_${name} LIBRARY DESTINATION ${EP_PLUGIN_INSTALL_SUBDIR} COMPONENT ${name})
   set(EP_CAMERA_PLUGINS ${EP_CAMERA_PLUGINS} ep_camera_${name} PARENT_SCOPE)
 endfunction()
 if(EP_OPENNI2_FOUND)
@@ -76,5 +79,6 @@ endfunction()
 message(STATUS "ep_drivers: v4l2=${EP_V4LCONVERT_FOUND} openni2=${EP_OPENNI2_FOUND} libcamera=${EP_LIBCAMERA_FOUND}")
 # For the tests: which drivers this build has.
 set(EP_HAVE_V4L2 ${EP_V4LCONVERT_FOUND} PARENT_SCOPE)
+set(EP_PLUGIN_INSTALL_SUBDIR ${EP_PLUGIN_INSTALL_SUBDIR} PARENT_SCOPE)
 set(EP_HAVE_OPENNI2 ${EP_OPENNI2_FOUND} PARENT_SCOPE)
 set(EP_HAVE_LIBCAMERA ${EP_LIBCAMERA_FOUND} PARENT_SCOPE)

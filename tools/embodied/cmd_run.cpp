@@ -24,6 +24,7 @@
 #include "embodied/perception/grounding_json.h"
 #include "tools/embodied/box_outputs.h"
 #include "tools/embodied/command.h"
+#include "tools/embodied/installed_model.h"
 #include "embodied/session/frame_input.h"
 #include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"
@@ -257,6 +258,8 @@ int cmd_run(int argc, char** argv) {
   RunOptions o;
   add_options(cl, o);
   if (std::optional<int> done = cl.parse(argc, argv)) return *done;
+  if (o.model.empty() && o.task.task == "detect") o.model = installed_demo_model();
+  if (o.model.empty()) return cl.refuse(Status(StatusCode::kInvalidArgument, "--model is required"));
   if (Status s = check_run_options(o); !s.is_ok()) return cl.refuse(s);
   if (o.task.task == "occupancy" && o.task.plan) return print_occupancy_plan(o);
   auto model = model::ModelFile::open(o.model);

@@ -74,8 +74,9 @@ void add_options(CommandLine& cl, OutputArgs& a) {
 
 void add_options(CommandLine& cl, RunOptions& o) {
   CLI::App& app = cl.app();
-  app.add_option("--model", o.model, "the model file (tools/convert_checkpoint.py)")
-      ->required()
+  app.add_option("--model", o.model,
+                 "the model file (tools/convert_checkpoint.py); detect: the installed demo model when not given "
+                 "(share/embodied-perceptron/models/demo-detection.epm, a random tiny network to try the loop)")
       ->type_name("FILE")
       ->group("Input");
   add_options(cl, o.source);

@@ -15,6 +15,9 @@ option(EP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(EP_BUILD_BENCH "Build the benchmarks" ON)
 option(EP_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(EP_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+# On: the binaries also look in this build and source tree (camera driver modules, the scripts
+# `embodied bench` runs). Off for packages (tools/build_deb.sh): only the installed paths.
+option(EP_BUILD_TREE_PATHS "Look for modules and scripts in the build and source trees" ON)
 
 if(EP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)

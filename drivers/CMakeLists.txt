@@ -40,9 +40,13 @@ set(EP_PLUGIN_INSTALL_SUBDIR ${CMAKE_INSTALL_LIBDIR}/embodied-perceptron)
 set(EP_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/embodied-perceptron)
 target_sources(ep_drivers PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/plugin/plugin_loader.cpp)
 target_link_libraries(ep_drivers PRIVATE ${CMAKE_DL_LIBS})
+# A packaged binary searches only where its packages install the modules.
 target_compile_definitions(ep_drivers PUBLIC
   EP_PLUGIN_BUILD_ID="${PROJECT_VERSION} ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_BUILD_TYPE}"
-  PRIVATE EP_PLUGIN_BUILD_DIR="${EP_PLUGIN_DIR}" EP_PLUGIN_INSTALL_DIR="${EP_PLUGIN_INSTALL_DIR}")
+  PRIVATE EP_PLUGIN_INSTALL_DIR="${EP_PLUGIN_INSTALL_DIR}")
+if(EP_BUILD_TREE_PATHS)
+  target_compile_definitions(ep_drivers PRIVATE EP_PLUGIN_BUILD_DIR="${EP_PLUGIN_DIR}")
+endif()
 set(EP_CAMERA_PLUGINS "")
 # ep_camera_driver(NAME PKG_TARGET): ep_driver_NAME (static) and the module libep_camera_NAME.so.
 function(ep_camera_driver name pkg)

@@ -30,7 +30,7 @@ set(CPACK_PACKAGE_NAME embodied-perceptron)
 set(CPACK_PACKAGE_VENDOR "embodied-perceptron")
 set(CPACK_PACKAGE_CONTACT "embodied-perceptron maintainers <embodied-perceptron@localhost>")
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
-set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "3D perception on Vulkan compute for robots")
+# No CPACK_PACKAGE_DESCRIPTION_SUMMARY: CPack would put it above every package's own summary.
 set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
 set(CPACK_DEB_COMPONENT_INSTALL ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
@@ -41,7 +41,7 @@ set(CPACK_DEBIAN_ENABLE_COMPONENT_DEPENDS ON)
 
 set(CPACK_COMPONENTS_ALL runtime tools)
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME embodied-perceptron)
-set(CPACK_COMPONENT_RUNTIME_DESCRIPTION "3D perception on Vulkan compute: the embodied binary and service
+set(CPACK_DEBIAN_RUNTIME_DESCRIPTION "3D perception on Vulkan compute: the embodied binary and service
 Detection, grounding and occupancy from RGB-D cameras, recordings or a synthetic room,
 on any Vulkan 1.1 device (lavapipe included). Runs as embodied-perceptron.service.")
 # Files under /etc are the administrator's: dpkg keeps their edits on upgrade.
@@ -60,7 +60,7 @@ foreach(driver openni2 libcamera)
     list(APPEND CPACK_COMPONENTS_ALL ${driver})
     set(CPACK_DEBIAN_${up}_PACKAGE_NAME embodied-perceptron-${driver})
     set(CPACK_COMPONENT_${up}_DEPENDS runtime)
-    set(CPACK_COMPONENT_${up}_DESCRIPTION "embodied-perceptron camera driver for ${driver}
+    set(CPACK_DEBIAN_${up}_DESCRIPTION "embodied-perceptron camera driver for ${driver}
 The module embodied loads when a '${driver}:' source is opened.")
   endif()
 endforeach()
@@ -71,7 +71,7 @@ set(CPACK_DEBIAN_TOOLS_PACKAGE_ARCHITECTURE all)
 set(CPACK_COMPONENT_TOOLS_DEPENDS runtime)
 set(CPACK_DEBIAN_TOOLS_PACKAGE_DEPENDS "python3, python3-torch, python3-numpy, python3-opencv")
 set(CPACK_DEBIAN_TOOLS_PACKAGE_SHLIBDEPS OFF)
-set(CPACK_COMPONENT_TOOLS_DESCRIPTION "embodied-perceptron model tools: checkpoint converter and PyTorch reference
+set(CPACK_DEBIAN_TOOLS_DESCRIPTION "embodied-perceptron model tools: checkpoint converter and PyTorch reference
 embodied-convert-checkpoint turns an official checkpoint into a model file;
 embodied-make-random-checkpoint writes seeded random ones; embodied-reference-*
 run the PyTorch reference the runtime is checked against.")

@@ -7,14 +7,16 @@ file(GLOB EP_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embodied/
 add_executable(embodied ${EP_CLI_SOURCES})
 target_include_directories(embodied PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(embodied PRIVATE ep_runtime ep_session ep_service ep_drivers ep_alloc_accounting nlohmann_json::nlohmann_json CLI11::CLI11 OpenCV::core OpenCV::imgproc)
-# `embodied bench` generates its default model with the scripts of this source tree
-# (EP_SOURCE_DIR in the environment overrides).
-target_compile_definitions(embodied PRIVATE EP_PROJECT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# `embodied bench` generates its default model with the scripts of this source tree, or, when
+# the build tree's paths are left out (packages), with the installed ones (EP_SOURCE_DIR in the
+# environment overrides).
+if(EP_BUILD_TREE_PATHS)
+  target_compile_definitions(embodied PRIVATE EP_PROJECT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
 ep_loads_camera_plugins(embodied)
-# `embodied run` finds the installed demo model relative to itself (installed_model.h).
-file(RELATIVE_PATH EP_DEMO_MODEL_FROM_BINDIR ${CMAKE_INSTALL_FULL_BINDIR}
-     ${CMAKE_INSTALL_FULL_DATADIR}/embodied-perceptron/models/demo-detection.epm)
-target_compile_definitions(embodied PRIVATE EP_DEMO_MODEL_FROM_BINDIR="${EP_DEMO_MODEL_FROM_BINDIR}")
+# An installed `embodied` finds its data relative to itself (installed_data.h).
+file(RELATIVE_PATH EP_DATA_DIR_FROM_BINDIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/embodied-perceptron)
+target_compile_definitions(embodied PRIVATE EP_DATA_DIR_FROM_BINDIR="${EP_DATA_DIR_FROM_BINDIR}")
 
 # Installed: the binary (component runtime); the model scripts and the PyTorch reference
 # (component tools) under share/embodied-perceptron/tools, beside the model definitions they read

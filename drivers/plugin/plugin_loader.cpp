@@ -15,7 +15,11 @@ namespace {
 
 std::vector<std::string> search_dirs() {
   if (const char* env = std::getenv("EP_DRIVER_PLUGIN_DIR"); env && *env) return {env};
+#ifdef EP_PLUGIN_BUILD_DIR
   return {EP_PLUGIN_BUILD_DIR, EP_PLUGIN_INSTALL_DIR};
+#else
+  return {EP_PLUGIN_INSTALL_DIR};
+#endif
 }
 
 bool is_file(const std::string& p) {

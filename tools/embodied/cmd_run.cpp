@@ -24,7 +24,7 @@
 #include "embodied/perception/grounding_json.h"
 #include "tools/embodied/box_outputs.h"
 #include "tools/embodied/command.h"
-#include "tools/embodied/installed_model.h"
+#include "tools/embodied/installed_data.h"
 #include "embodied/session/frame_input.h"
 #include "tools/embodied/run_common.h"
 #include "tools/embodied/run_options.h"

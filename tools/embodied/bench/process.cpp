@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "tools/embodied/installed_data.h"
+
 extern char** environ;
 
 namespace ep::cli {
@@ -16,7 +18,9 @@ std::string source_dir() {
 #ifdef EP_PROJECT_SOURCE_DIR
   return EP_PROJECT_SOURCE_DIR;
 #else
-  return ".";
+  // Installed: share/embodied-perceptron holds tools/ and models/ as the source tree does.
+  const std::string installed = installed_data_dir();
+  return installed.empty() ? "." : installed;
 #endif
 }
 

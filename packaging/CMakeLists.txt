@@ -18,7 +18,15 @@ configure_file(embodied-perceptron.service.in embodied-perceptron.service @ONLY)
 set(EP_UNIT_INSTALL_DIR lib/systemd/system)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/embodied-perceptron.service DESTINATION ${EP_UNIT_INSTALL_DIR}
         COMPONENT runtime)
-install(FILES embodied.conf DESTINATION ${EP_CONFIG_INSTALL_DIR} COMPONENT runtime)
+# /etc itself only for the /usr prefix (GNUInstallDirs' rule); under any other prefix the config
+# follows `cmake --install --prefix` like every other file.
+file(RELATIVE_PATH config_under_prefix ${CMAKE_INSTALL_PREFIX} ${EP_CONFIG_INSTALL_DIR})
+if(config_under_prefix MATCHES "^\\.\\./")
+  set(config_destination ${EP_CONFIG_INSTALL_DIR})
+else()
+  set(config_destination ${config_under_prefix})
+endif()
+install(FILES embodied.conf DESTINATION ${config_destination} COMPONENT runtime)
 install(FILES ${CMAKE_SOURCE_DIR}/docs/packaging.md ${CMAKE_SOURCE_DIR}/docs/config-file.md
         DESTINATION ${EP_DOC_SUBDIR} COMPONENT runtime)
 # For the install test: where each piece lands, relative to the install prefix or absolute.

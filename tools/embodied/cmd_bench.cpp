@@ -1,7 +1,8 @@
-// embodied bench: the footprint benchmark. Runs the capture loop and the detector without output
-// writers (bench/bench_loop.h) and reports per-stage latency (median, p95), host RSS (peak,
-// steady), device bytes per memory category, the binary's size, the project's allocations after
-// start-up and the driver's allocations per frame (bench/bench_report.h). --reference runs the
+// embodied bench: the footprint benchmark. Runs the capture loop and the task (--task detect:
+// the detector, bench/bench_loop.h; occupancy and ground: bench/task_benches.h) without output
+// writers and reports per-stage latency (median, p95), host RSS (peak, steady), device bytes
+// per memory category, the binary's size, the project's allocations after start-up and the
+// driver's allocations per frame (bench/bench_report.h). --reference runs the
 // PyTorch reference on the same frames (bench/reference_run.h); --recompute-at emulates the
 // official recompute-everything continuous mode (bench/recompute.h).
 #include <chrono>
@@ -21,6 +22,7 @@
 #include "tools/embodied/bench/default_model.h"
 #include "tools/embodied/bench/recompute.h"
 #include "tools/embodied/bench/reference_run.h"
+#include "tools/embodied/bench/task_benches.h"
 #include "tools/embodied/command.h"
 #include "tools/embodied/session.h"
 
@@ -73,6 +75,64 @@ BenchReport loop_report(const BenchOptions& o, const Session& session, const per
   return r;
 }
 
+// The detector on the session's frames (with --against-full-recompute its twin), then
+// --per-frame and the --recompute-at emulation.
+Status bench_detector(const BenchOptions& o, const drivers::SourceOptions& so, Session& session, const model::ModelFile& model,
+                      BenchReport& report, Clock::time_point t_begin) {
+  perception::DetectorOptions dopt;
+  dopt.explicit_points = session.info().max_points > 0;
+  dopt.prune_budget = o.prune_budget;
+  dopt.map_radius = o.pipeline.map_radius;
+  dopt.full_recompute = o.pipeline.full_recompute;
+  const perception::DetectionMode dmode =
+      o.pipeline.multiview() ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
+  const auto t_create = Clock::now();
+  auto det = perception::Detector::create(*session.ctx, *session.kernels, model, dmode, session.capacities, dopt);
+  if (!det) return det.status().with_context("detector");
+  const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
+  // --against-full-recompute: the same detector recomputing every row, on the same frames.
+  std::unique_ptr<perception::Detector> full;
+  if (o.against_full_recompute) {
+    perception::DetectorOptions fopt = dopt;
+    fopt.full_recompute = true;
+    auto f = perception::Detector::create(*session.ctx, *session.kernels, model, dmode, session.capacities, fopt);
+    if (!f) return f.status().with_context("full-recompute detector");
+    full = std::move(f).value();
+  }
+  release_freed_heap();  // as embodied run does: the start-up's freed heap leaves the resident set
+
+  // --- the loop and our figures --------------------------------------------------------------
+  auto loop = run_bench_loop(session, **det, o, full.get());
+  if (!loop) return loop.status();
+  std::vector<std::string> stage_names;
+  report = loop_report(o, session, **det, *loop, create_ms, &stage_names);
+  report.wall_s = std::chrono::duration<double>(Clock::now() - t_begin).count();
+  if (!o.per_frame.empty()) {
+    EP_RETURN_IF_ERROR(write_per_frame(o.per_frame, loop->rows, loop->row_count, stage_names).with_context("--per-frame"));
+  }
+  det->reset();
+  full.reset();
+
+  // --- the official recompute-everything continuous mode, emulated -----------------------------
+  if (!o.recompute_at.empty()) {
+    auto r = emulate_recompute(o, so, *session.ctx, *session.kernels, model, session.capacities);
+    if (!r) return r.status().with_context("--recompute-at");
+    report.recompute = std::move(r).value();
+    for (RecomputeRow& rr : report.recompute) {
+      if (rr.frames <= loop->row_count) rr.ours_ms = loop->rows[rr.frames - 1].total_ms;
+    }
+  }
+  return Status::ok();
+}
+
+// The share of the cells whose labels agree (0 when the grids differ in size).
+double cells_agree(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
+  if (a.empty() || a.size() != b.size()) return 0;
+  size_t same = 0;
+  for (size_t i = 0; i < a.size(); ++i) same += a[i] == b[i];
+  return double(same) / double(a.size());
+}
+
 }  // namespace
 
 int cmd_bench(int argc, char** argv) {
@@ -83,7 +143,11 @@ int cmd_bench(int argc, char** argv) {
   if (Status s = check_bench_options(o); !s.is_ok()) return cl.refuse(s);
   const auto t_begin = Clock::now();
   if (o.model.empty()) {
-    if (Status s = ensure_default_model(cache_dir(o.cache_dir), &o.model, &o.checkpoint); !s.is_ok()) {
+    DefaultModel which;
+    which.kind = model_kind(o);
+    which.width = o.full_width ? "full" : "tiny";
+    if (o.task == "ground") which.vocab = vocab_dir(o);
+    if (Status s = ensure_default_model(cache_dir(o.cache_dir), which, &o.model, &o.checkpoint); !s.is_ok()) {
       return fail("default model", s);
     }
   }
@@ -114,57 +178,32 @@ int cmd_bench(int argc, char** argv) {
   request.trajectory = o.trajectory;
   auto session = open_session(request);
   if (!session) return fail(nullptr, session.status());
-  perception::DetectorOptions dopt;
-  dopt.explicit_points = session->info().max_points > 0;
-  dopt.prune_budget = o.prune_budget;
-  dopt.map_radius = o.pipeline.map_radius;
-  dopt.full_recompute = o.pipeline.full_recompute;
-  const perception::DetectionMode dmode =
-      o.pipeline.multiview() ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
-  const auto t_create = Clock::now();
-  auto det = perception::Detector::create(*session->ctx, *session->kernels, *model, dmode, session->capacities, dopt);
-  if (!det) return fail("detector", det.status());
-  const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
-  // --against-full-recompute: the same detector recomputing every row, on the same frames.
-  std::unique_ptr<perception::Detector> full;
-  if (o.against_full_recompute) {
-    perception::DetectorOptions fopt = dopt;
-    fopt.full_recompute = true;
-    auto f = perception::Detector::create(*session->ctx, *session->kernels, *model, dmode, session->capacities, fopt);
-    if (!f) return fail("full-recompute detector", f.status());
-    full = std::move(f).value();
-  }
-  release_freed_heap();  // as embodied run does: the start-up's freed heap leaves the resident set
 
-  // --- the loop and our figures --------------------------------------------------------------
-  auto loop = run_bench_loop(*session, **det, o, full.get());
-  if (!loop) return fail(nullptr, loop.status());
-  std::vector<std::string> stage_names;
-  BenchReport report = loop_report(o, *session, **det, *loop, create_ms, &stage_names);
-  report.wall_s = std::chrono::duration<double>(Clock::now() - t_begin).count();
-  if (!o.per_frame.empty()) {
-    if (Status s = write_per_frame(o.per_frame, loop->rows, loop->row_count, stage_names); !s.is_ok()) {
-      return fail("--per-frame", s);
-    }
-  }
-  det->reset();
-  full.reset();
-
-  // --- the official recompute-everything continuous mode, emulated -----------------------------
-  if (!o.recompute_at.empty()) {
-    auto r = emulate_recompute(o, *so, *session->ctx, *session->kernels, *model, session->capacities);
-    if (!r) return fail("--recompute-at", r.status());
-    report.recompute = std::move(r).value();
-    for (RecomputeRow& rr : report.recompute) {
-      if (rr.frames <= loop->row_count) rr.ours_ms = loop->rows[rr.frames - 1].total_ms;
-    }
+  // --- the task's loop and our figures -------------------------------------------------------
+  BenchReport report;
+  if (o.task == "detect") {
+    if (Status s = bench_detector(o, *so, *session, *model, report, t_begin); !s.is_ok()) return fail(nullptr, s);
+  } else {
+    report.task = o.task;
+    report.source = o.source.uri;
+    report.model = o.model;
+    report.mode = o.pipeline.mode;
+    report.device = session->ctx->device_name();
+    const Status s = o.task == "occupancy" ? bench_occupancy(o, *session, *model, report)
+                                           : bench_grounding(o, *session, *model, report);
+    if (!s.is_ok()) return fail(nullptr, s);
+    report.wall_s = std::chrono::duration<double>(Clock::now() - t_begin).count();
   }
 
   // --- the reference -------------------------------------------------------------------------
   if (ref_input) {
-    auto r = run_reference(o, *ref_input);
+    const ReferenceCommand command = o.task == "occupancy" ? occupancy_reference(o)
+                                     : o.task == "ground"  ? grounding_reference(o)
+                                                           : detect_reference(o);
+    auto r = run_reference(o, *ref_input, command);
     if (!r) return fail("reference", r.status());
     report.reference = std::move(r).value();
+    if (o.task == "occupancy") report.cells_agree = cells_agree(report.labels, report.reference->last_labels);
   }
 
   if (!o.json) {

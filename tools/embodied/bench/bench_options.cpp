@@ -1,6 +1,7 @@
 #include "tools/embodied/bench/bench_options.h"
 
 #include "embodied/perception/detector.h"
+#include "tools/embodied/bench/process.h"
 
 namespace ep::cli {
 namespace {
@@ -23,9 +24,31 @@ const CLI::Validator& frame_list_check() {
 
 void add_options(CommandLine& cl, BenchOptions& o) {
   CLI::App& app = cl.app();
+  const std::vector<std::string> tasks = {"detect", "occupancy", "ground"};
+  app.add_option("--task", o.task,
+                 "what is measured: detection per frame, occupancy per answer, grounding per prompt after the "
+                 "scene state")
+      ->check(choice_check(tasks))
+      ->type_name(choices_text(tasks))
+      ->group("Pipeline");
+  app.add_option("--prompt", o.prompts, "ground: a prompt, answered on every scene state (repeat for more)")
+      ->allow_extra_args(false)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->default_str("")
+      ->type_name("TEXT")
+      ->group("Ground");
+  app.add_option("--vocab", o.vocab,
+                 "ground: the RoBERTa tokenizer folder (vocab.json, merges.txt) for the generated model and the "
+                 "reference (default: ../shared/data/roberta-base beside the source tree)")
+      ->type_name("DIR")
+      ->group("Ground");
   app.add_option("--model", o.model,
-                 "the model file (default: a seeded random tiny detection model generated into the cache directory)")
+                 "the model file (default: a seeded random tiny model of the task generated into the cache directory)")
       ->type_name("FILE")
+      ->group("Input");
+  app.add_flag("--full-width", o.full_width,
+               "generate (once, into the cache directory) a seeded random model of the official width instead of "
+               "the tiny one: gigabytes, minutes per frame on a CPU")
       ->group("Input");
   add_options(cl, o.source);
   app.add_option("--frames", o.frames, "frames through the loop")->check(positive_count_check())->type_name("N")->group("Input");
@@ -81,7 +104,30 @@ void add_options(CommandLine& cl, BenchOptions& o) {
       "device bytes per category, binary size, allocations after start-up, driver allocations per frame.");
 }
 
+const char* model_kind(const BenchOptions& o) {
+  if (o.task == "occupancy") return "occupancy";
+  if (o.task == "ground") return "grounding";
+  return "detection";
+}
+
+std::string vocab_dir(const BenchOptions& o) {
+  return o.vocab.empty() ? source_dir() + "/../shared/data/roberta-base" : o.vocab;
+}
+
 Status check_bench_options(const BenchOptions& o) {
+  if (o.task == "ground" && o.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--task ground needs --prompt TEXT");
+  if (o.task != "ground" && !o.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--prompt is for --task ground");
+  if (o.task != "ground" && !o.vocab.empty()) return Status(StatusCode::kInvalidArgument, "--vocab is for --task ground");
+  if (o.full_width && !o.model.empty()) return Status(StatusCode::kInvalidArgument, "--full-width generates the model: give it or --model");
+  if (o.task != "detect") {
+    // The detector's own measurements.
+    const char* detect_only = !o.recompute_at.empty()       ? "--recompute-at"
+                              : o.against_full_recompute   ? "--against-full-recompute"
+                              : !o.per_frame.empty()       ? "--per-frame"
+                              : o.prune_budget             ? "--prune-budget"
+                                                           : nullptr;
+    if (detect_only) return Status::error(StatusCode::kInvalidArgument, "%s is for --task detect", detect_only);
+  }
   // The reference samples the official 10 000 points per view: another budget here would compare
   // answers on different inputs.
   const uint32_t official = perception::DetectorCapacities{}.points_per_frame;

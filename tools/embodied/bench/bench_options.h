@@ -13,7 +13,11 @@
 namespace ep::cli {
 
 struct BenchOptions {
-  std::string model;       // "" = the generated tiny model
+  std::string task = "detect";  // detect | occupancy | ground
+  std::vector<std::string> prompts;  // ground: answered on every scene state
+  std::string vocab;       // ground: the RoBERTa tokenizer folder; "" = ../shared/data/roberta-base beside the tree
+  bool full_width = false;  // the generated model at the official width instead of the tiny one
+  std::string model;       // "" = the generated tiny model of the task
   std::string checkpoint;  // the reference's checkpoint; "" = the model's .pth sibling
   std::string cache_dir;   // where the generated model goes; "" = the environment's cache (default_model.h)
   SourceArgs source;
@@ -30,6 +34,10 @@ struct BenchOptions {
   bool against_full_recompute = false;  // continuous: a second detector with --full-recompute on the same frames
 };
 void add_options(CommandLine& cl, BenchOptions& o);
+// The model kind of tools/make_random_checkpoint.py for the task.
+const char* model_kind(const BenchOptions& o);
+// The tokenizer folder (--vocab, else the data folder's RoBERTa files).
+std::string vocab_dir(const BenchOptions& o);
 // The combinations the options refuse.
 Status check_bench_options(const BenchOptions& o);
 

@@ -2,6 +2,8 @@
 
 #include <cinttypes>
 #include <cstdio>
+#include <algorithm>
+#include <cmath>
 
 #include "embodied/core/alloc_stats.h"
 #include "embodied/io/json_writer.h"
@@ -37,11 +39,43 @@ void write_recompute(io::JsonWriter& j, const std::vector<RecomputeRow>& rows) {
   j.end_array();
 }
 
-void write_reference(io::JsonWriter& j, const ReferenceRun& ref) {
+void write_prompts(io::JsonWriter& j, const std::vector<PromptAnswer>& prompts) {
+  j.key("prompts");
+  j.begin_array();
+  for (const PromptAnswer& p : prompts) {
+    j.begin_object();
+    j.key("prompt"), j.string(p.prompt);
+    j.key("tokens");
+    j.begin_array();
+    for (int32_t id : p.tokens) j.integer(id);
+    j.end_array();
+    j.key("box");
+    if (p.found) {
+      j.begin_array();
+      for (float v : p.box) j.number(v);
+      j.end_array();
+    } else {
+      j.null();
+    }
+    j.key("score");
+    if (p.found) j.number(p.score);
+    else j.null();
+    if (!p.error.empty()) j.key("error"), j.string(p.error);
+    j.end_object();
+  }
+  j.end_array();
+}
+
+void write_reference(io::JsonWriter& j, const BenchReport& r, const ReferenceRun& ref) {
   j.key("reference");
   j.begin_object();
   j.key("answers"), j.unsigned_integer(ref.answers);
-  j.key("boxes_last_answer"), j.unsigned_integer(ref.last_boxes);
+  if (r.task == "detect") j.key("boxes_last_answer"), j.unsigned_integer(ref.last_boxes);
+  if (r.task == "occupancy") {
+    j.key("occupied_cells_last_answer"), j.unsigned_integer(ref.last_occupied);
+    if (r.cells_agree) j.key("cells_agree_last_answer"), j.number(*r.cells_agree);
+  }
+  if (r.task == "ground") write_prompts(j, ref.prompts);
   j.key("wall_s"), j.number(ref.wall_s);
   j.key("latency_ms");
   j.begin_object();
@@ -67,7 +101,10 @@ const Summary* reference_stage(const ReferenceRun& ref, const std::string& name)
 
 void print_latency(const BenchReport& r) {
   const ReferenceRun* ref = r.reference ? &*r.reference : nullptr;
-  std::printf("\nlatency per frame (ms, frames after the first)%s\n", ref ? ", beside the PyTorch reference" : "");
+  const char* per = r.task == "ground"      ? "per prompt after the scene state (ms, scene states after the first)"
+                    : r.task == "occupancy" ? "per answer (ms, answers after the first)"
+                                            : "per frame (ms, frames after the first)";
+  std::printf("\nlatency %s%s\n", per, ref ? ", beside the PyTorch reference" : "");
   std::printf("  %-12s %10s %10s", "stage", "median", "p95");
   if (ref) std::printf("   %10s %10s", "ref median", "ref p95");
   std::printf("\n");
@@ -84,9 +121,19 @@ void print_latency(const BenchReport& r) {
     for (const auto& [m, unused] : r.latency) shown = shown || m == n;
     if (!shown) std::printf("  %-12s %10s %10s   %10.2f %10.2f\n", n.c_str(), "", "", s.median, s.p95);
   }
-  std::printf("  reference: %zu answers in %.1f s (it recomputes every view per answer); boxes in the last answer: %zu "
-              "(ours %zu)\n",
-              ref->answers, ref->wall_s, ref->last_boxes, r.last_boxes);
+  std::printf("  reference: %zu answers in %.1f s (it recomputes every view per answer)", ref->answers, ref->wall_s);
+  if (r.task == "detect") std::printf("; boxes in the last answer: %zu (ours %zu)", ref->last_boxes, r.last_boxes);
+  if (r.task == "occupancy") {
+    std::printf("; occupied cells in the last answer: %u (ours %u)", ref->last_occupied, r.occupied_cells);
+    if (r.cells_agree) std::printf(", %.2f %% of the cells agree", *r.cells_agree * 100);
+  }
+  std::printf("\n");
+  for (size_t i = 0; i < r.prompts.size() && i < ref->prompts.size(); ++i) {
+    const PromptAnswer &a = r.prompts[i], &b = ref->prompts[i];
+    float d = 0;
+    for (size_t k = 0; k < 9; ++k) d = std::max(d, std::fabs(a.box[k] - b.box[k]));
+    std::printf("  prompt %zu: score %.4f (reference %.4f), top box max |diff| %.2e\n", i, a.score, b.score, d);
+  }
 }
 
 }  // namespace
@@ -95,6 +142,7 @@ Status write_json_report(const BenchReport& r) {
   std::vector<char> buf(1 << 20);
   io::JsonWriter j(buf);
   j.begin_object();
+  j.key("task"), j.string(r.task);
   j.key("source"), j.string(r.source);
   j.key("model"), j.string(r.model);
   j.key("mode"), j.string(r.mode);
@@ -134,11 +182,18 @@ Status write_json_report(const BenchReport& r) {
   j.key("heap_hooks_installed"), j.raw(r.heap_hooks_installed ? "true" : "false");
   j.end_object();
   j.key("driver_allocations_per_frame"), j.number(r.driver_allocations_per_frame);
-  j.key("boxes_last_answer"), j.unsigned_integer(r.last_boxes);
+  if (r.task == "detect") j.key("boxes_last_answer"), j.unsigned_integer(r.last_boxes);
+  if (r.task == "occupancy") j.key("occupied_cells_last_answer"), j.unsigned_integer(r.occupied_cells);
+  if (r.task == "ground") {
+    j.key("visual_tokens"), j.unsigned_integer(r.visual_tokens);
+    write_prompts(j, r.prompts);
+  }
   j.key("voxels"), j.unsigned_integer(r.voxels);
   j.key("voxel_overflow"), j.unsigned_integer(r.voxel_overflow);
-  j.key("voxels_evicted"), j.unsigned_integer(r.voxels_evicted);
-  j.key("full_recomputes"), j.unsigned_integer(r.full_recomputes);
+  if (r.task == "detect") {
+    j.key("voxels_evicted"), j.unsigned_integer(r.voxels_evicted);
+    j.key("full_recomputes"), j.unsigned_integer(r.full_recomputes);
+  }
   if (r.full_recompute_total) {
     const Summary* ours = nullptr;
     for (const auto& [name, s] : r.latency) if (name == "total") ours = &s;
@@ -153,7 +208,7 @@ Status write_json_report(const BenchReport& r) {
   }
   j.key("wall_s"), j.number(r.wall_s);
   if (!r.recompute.empty()) write_recompute(j, r.recompute);
-  if (r.reference) write_reference(j, *r.reference);
+  if (r.reference) write_reference(j, r, *r.reference);
   j.end_object();
   j.append("\n");
   if (j.overflowed()) return Status(StatusCode::kInternal, "the JSON report overflowed its buffer");
@@ -162,7 +217,9 @@ Status write_json_report(const BenchReport& r) {
 }
 
 void print_report(const BenchReport& r) {
-  std::printf("embodied bench: %s, %s mode, %" PRIu64 " frames (%" PRIu64 " refused) on %s\n", r.source.c_str(), r.mode.c_str(),
+  const std::string task = r.task == "detect" ? "" : " --task " + r.task;
+  std::printf("embodied bench%s: %s, %s mode, %" PRIu64 " frames (%" PRIu64 " refused) on %s\n", task.c_str(), r.source.c_str(),
+              r.mode.c_str(),
               r.frames, r.refused, r.device.c_str());
   std::printf("model %s; start-up %.0f ms, first frame %.0f ms (pipelines compile at first use)\n", r.model.c_str(), r.startup_ms,
               r.first_frame_ms);
@@ -183,7 +240,7 @@ void print_report(const BenchReport& r) {
                 r.full_recompute_total->median, ours, r.full_recompute_total->p95,
                 r.full_recompute_total->median > 0 ? ours / r.full_recompute_total->median : 0.0, r.answers_differ);
   }
-  std::printf("rolling map: %" PRIu64 " voxels evicted; %" PRIu64 " full recomputes; voxel overflow %" PRIu64 "\n",
+  if (r.task == "detect") std::printf("rolling map: %" PRIu64 " voxels evicted; %" PRIu64 " full recomputes; voxel overflow %" PRIu64 "\n",
               r.voxels_evicted, r.full_recomputes, r.voxel_overflow);
   std::printf("\nhost RSS: peak %.1f MiB, steady %.1f MiB (after the first frame %.1f MiB); host arena %.1f MiB\n",
               mib(r.peak_rss), mib(r.steady_rss), mib(r.rss_after_first), mib(r.host_arena));

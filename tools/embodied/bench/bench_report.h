@@ -18,6 +18,7 @@
 namespace ep::cli {
 
 struct BenchReport {
+  std::string task = "detect";
   std::string source, model, mode, device;
   uint64_t frames = 0, refused = 0;
   double startup_ms = 0, first_frame_ms = 0;
@@ -35,6 +36,11 @@ struct BenchReport {
   uint64_t voxels_evicted = 0, full_recomputes = 0;    // the rolling map (cumulative)
   std::optional<Summary> full_recompute_total;         // --against-full-recompute
   uint64_t answers_differ = 0;
+  uint32_t occupied_cells = 0;        // occupancy: the last answer's
+  std::vector<uint8_t> labels;        // occupancy: the last answer's grid (compared with the reference's)
+  uint32_t visual_tokens = 0;         // ground: the last scene state's
+  std::vector<PromptAnswer> prompts;  // ground: the last scene state's answers
+  std::optional<double> cells_agree;  // occupancy --reference: the last answers' cells with the same label
   double wall_s = 0;
   std::vector<RecomputeRow> recompute;
   std::optional<ReferenceRun> reference;

@@ -63,6 +63,14 @@ ep_cli_refusal(bench_refuses_both_recompute_flags 2 "^embodied bench: --full-rec
                bench --full-recompute --against-full-recompute)
 ep_cli_refusal(bench_refuses_frame_list 2 "^embodied bench: --recompute-at: 'x' is not a frame count"
                bench --recompute-at 3,x)
+ep_cli_refusal(bench_refuses_unknown_task 2 "^embodied bench: --task: 'sideways' is not detect, occupancy or ground$"
+               bench --task sideways)
+ep_cli_refusal(bench_refuses_prompt_outside_ground 2 "^embodied bench: --prompt is for --task ground$"
+               bench --prompt "find the chair")
+ep_cli_refusal(bench_refuses_ground_without_prompt 2 "^embodied bench: --task ground needs --prompt TEXT$"
+               bench --task ground)
+ep_cli_refusal(bench_refuses_detector_options_for_occupancy 2 "^embodied bench: --recompute-at is for --task detect$"
+               bench --task occupancy --recompute-at 3)
 ep_cli_refusal(inspect_refuses_no_model 2 "^embodied inspect: MODEL is required$" inspect)
 ep_cli_refusal(inspect_refuses_bad_model 1 "^embodied inspect: invalid model file: " inspect /nonexistent.epm)
 

@@ -69,7 +69,8 @@ void add_options(CommandLine& cl, BenchOptions& o) {
       ->type_name("DIR")
       ->group("Input");
   app.add_flag("--reference", o.reference,
-               "also run tools/reference/detect.py on the same frames and print both side by side")
+               "also run the task's PyTorch reference (tools/reference/detect.py, occupancy.py, ground.py) on the same "
+               "frames with the same threads and print both side by side")
       ->group("Reference");
   app.add_option("--checkpoint", o.checkpoint, "the reference's checkpoint (default: FILE.pth beside --model FILE)")
       ->type_name("X.pth")

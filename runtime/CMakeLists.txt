@@ -20,6 +20,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(EP_TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 
 ep_layer(core SOURCES core/status.cpp core/host_arena.cpp core/alloc_stats.cpp core/log.cpp core/process_memory.cpp
+         core/utf8.cpp core/half.cpp
          DEPS Threads::Threads)
 ep_layer(plan DEPS ep_core)
 ep_layer(vk DEPS ep_core Vulkan::Vulkan PRIVATE_DEPS ep_plan ep_shaders)

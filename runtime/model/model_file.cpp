@@ -15,6 +15,7 @@
 
 #include "embodied/model/byte_reader.h"
 #include "embodied/model/model_spec.h"
+#include "embodied/core/half.h"
 #include "embodied/model/utf8.h"
 
 namespace ep::model {
@@ -76,30 +77,6 @@ std::string TensorView::shape_string() const {
   std::string s = "[";
   for (uint32_t i = 0; i < ndim; ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
   return s + "]";
-}
-
-float half_to_float(uint16_t h) {
-  const uint32_t sign = uint32_t(h & 0x8000) << 16;
-  const uint32_t exp = (h >> 10) & 0x1f;
-  uint32_t mant = h & 0x3ff;
-  uint32_t bits;
-  if (exp == 0x1f) {
-    bits = sign | 0x7f800000u | (mant << 13);  // inf, NaN (payload kept)
-  } else if (exp != 0) {
-    bits = sign | ((exp + 112) << 23) | (mant << 13);
-  } else if (mant == 0) {
-    bits = sign;
-  } else {  // subnormal: normalise
-    uint32_t e = 113;
-    while (!(mant & 0x400)) {
-      mant <<= 1;
-      --e;
-    }
-    bits = sign | (e << 23) | ((mant & 0x3ff) << 13);
-  }
-  float f;
-  std::memcpy(&f, &bits, 4);
-  return f;
 }
 
 struct ModelFile::State {

@@ -111,7 +111,4 @@ class ModelFile {
   std::unique_ptr<State> s_;
 };
 
-// IEEE binary16 -> binary32, exact for every value (subnormals, infinities, NaN).
-float half_to_float(uint16_t h);
-
 }  // namespace ep::model

@@ -5,7 +5,7 @@
 
 namespace ep::model {
 
-// Well-formed UTF-8 without NUL or other control characters below 0x20.
+// Strict UTF-8 (core/utf8.h) without NUL, other control characters below 0x20, or DEL.
 bool is_clean_utf8(std::string_view s);
 // Only [A-Za-z0-9._-]: variant names, tensor names, keys, blob names.
 bool is_identifier(std::string_view s);

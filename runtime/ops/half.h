@@ -1,17 +1,12 @@
-// IEEE 754 binary16 ("half") conversion on the host, for weights stored as halves (the shaders
-// widen them with unpackHalf2x16 and compute in fp32).
+// The ops' name for the host's half conversion (core/half.h): weights stored as halves.
 #pragma once
 
-#include <cstddef>
-#include <cstdint>
+#include "embodied/core/half.h"
 
 namespace ep::ops {
 
-// Round to nearest, ties to even; too large becomes +-inf, NaN stays a (quiet) NaN, values below
-// the smallest subnormal round to +-0.
-uint16_t float_to_half(float f);
-float half_to_float(uint16_t h);
-
-void floats_to_halves(const float* in, size_t count, uint16_t* out);
+using ep::float_to_half;
+using ep::floats_to_halves;
+using ep::half_to_float;
 
 }  // namespace ep::ops

@@ -3,7 +3,7 @@
 #include <cstring>
 
 #include "embodied/io/json_writer.h"
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 
 namespace ep::perception {
 namespace {
@@ -25,13 +25,13 @@ void box_members(io::JsonWriter& w, const GroundingBox& b) {
 
 // Valid UTF-8 unchanged; each byte that starts no valid sequence becomes U+FFFD.
 Expected<std::string_view> sanitise(std::string_view s, std::span<char> scratch) {
-  if (text::validate_utf8(s).is_ok()) return s;
+  if (validate_utf8(s).is_ok()) return s;
   size_t n = 0;
   size_t i = 0;
   while (i < s.size()) {
     size_t len = 0;
     for (size_t l = 1; l <= 4 && i + l <= s.size(); ++l) {
-      if (text::validate_utf8(s.substr(i, l)).is_ok()) {
+      if (validate_utf8(s.substr(i, l)).is_ok()) {
         len = l;
         break;
       }

@@ -9,7 +9,7 @@
 #include "embodied/text/byte_unicode.h"
 #include "embodied/text/merges_txt.h"
 #include "embodied/text/pretokenizer.h"
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 #include "embodied/text/vocab_json.h"
 
 namespace ep::text {

@@ -1,7 +1,7 @@
 #include "embodied/text/pretokenizer.h"
 
 #include "embodied/text/unicode_class.h"
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 
 namespace ep::text {
 namespace {

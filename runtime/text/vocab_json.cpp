@@ -5,7 +5,7 @@
 #include <string_view>
 #include <unordered_set>
 
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 
 namespace ep::text {
 namespace {

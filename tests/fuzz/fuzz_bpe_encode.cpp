@@ -12,7 +12,7 @@
 #include <string_view>
 
 #include "embodied/text/bpe_tokenizer.h"
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 #include "tiny_vocab.h"
 
 namespace {
@@ -47,7 +47,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   static ep::text::TokenIds a, b;
   const ep::Status st = tok->encode(text, &a);
-  check(st.is_ok() == ep::text::validate_utf8(text).is_ok(), "status agrees with UTF-8 validity");
+  check(st.is_ok() == ep::validate_utf8(text).is_ok(), "status agrees with UTF-8 validity");
   if (!st.is_ok()) {
     check(a.count == 0, "an error leaves no ids");
     return 0;

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "embodied/core/half.h"
 #include "embodied/model/model_file.h"
 #include "embodied/model/model_spec.h"
 

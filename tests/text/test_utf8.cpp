@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 
 namespace ep::text {
 namespace {

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "embodied/text/byte_unicode.h"
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 
 namespace ep::text::test {
 

@@ -1,8 +1,8 @@
-#include "embodied/ops/half.h"
+#include "embodied/core/half.h"
 
 #include <bit>
 
-namespace ep::ops {
+namespace ep {
 
 uint16_t float_to_half(float f) {
   const uint32_t x = std::bit_cast<uint32_t>(f);
@@ -51,4 +51,4 @@ void floats_to_halves(const float* in, size_t count, uint16_t* out) {
   for (size_t i = 0; i < count; ++i) out[i] = float_to_half(in[i]);
 }
 
-}  // namespace ep::ops
+}  // namespace ep

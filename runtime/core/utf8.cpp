@@ -1,6 +1,6 @@
-#include "embodied/text/utf8.h"
+#include "embodied/core/utf8.h"
 
-namespace ep::text {
+namespace ep {
 namespace {
 
 bool is_continuation(uint8_t b) { return (b & 0xC0) == 0x80; }
@@ -96,4 +96,4 @@ size_t encode_utf8(char32_t cp, char out[4]) {
   return 4;
 }
 
-}  // namespace ep::text
+}  // namespace ep

@@ -1,4 +1,5 @@
-// Strict UTF-8: validation of untrusted text, and decoding of text already validated.
+// Strict UTF-8: validation of untrusted text (model files, vocabularies, prompts), and decoding
+// of text already validated.
 //
 // Strict means what Python's and the Unicode standard's decoders accept: no overlong forms, no
 // surrogates (U+D800..U+DFFF), nothing above U+10FFFF, no truncated sequences.
@@ -10,7 +11,7 @@
 
 #include "embodied/core/status.h"
 
-namespace ep::text {
+namespace ep {
 
 struct CodePoint {
   char32_t value = 0;
@@ -28,4 +29,4 @@ CodePoint decode_utf8_at(std::string_view text, size_t pos);
 // length, or 0 for a value that has none.
 size_t encode_utf8(char32_t cp, char out[4]);
 
-}  // namespace ep::text
+}  // namespace ep

@@ -7,6 +7,8 @@
 #   embodied-perceptron-libcamera  component libcamera: the libcamera camera driver module
 #   embodied-perceptron-tools      component tools: the converter, the checkpoint generator and
 #                                  the PyTorch reference, with wrappers in bin/
+#   libembodied-perceptron-dev     component dev: the embeddable library (one static archive), its
+#                                  public headers, a CMake package config and a pkg-config file
 set(EP_CONFIG_INSTALL_DIR ${CMAKE_INSTALL_FULL_SYSCONFDIR}/embodied-perceptron)
 set(EP_CONFIG_FILE ${EP_CONFIG_INSTALL_DIR}/embodied.conf)
 set(EP_BINARY ${CMAKE_INSTALL_FULL_BINDIR}/embodied)
@@ -33,6 +35,41 @@ install(FILES ${CMAKE_SOURCE_DIR}/docs/packaging.md ${CMAKE_SOURCE_DIR}/docs/con
 set(EP_CONFIG_INSTALL_DIR ${EP_CONFIG_INSTALL_DIR} PARENT_SCOPE)
 set(EP_UNIT_INSTALL_DIR ${EP_UNIT_INSTALL_DIR} PARENT_SCOPE)
 
+# The embeddable library (runtime/CMakeLists.txt, docs/library.md): the archive, the two public
+# headers, find_package(EmbodiedPerceptron) and embodied-perceptron.pc, both relocatable (they
+# find the prefix from where they lie).
+include(CMakePackageConfigHelpers)
+set(EP_CMAKE_PACKAGE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/EmbodiedPerceptron)
+install(TARGETS embodied_perceptron EXPORT EmbodiedPerceptronTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
+install(FILES ${CMAKE_SOURCE_DIR}/runtime/api/perceptron.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/embodied/api
+        COMPONENT dev)
+install(FILES ${CMAKE_SOURCE_DIR}/runtime/core/status.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/embodied/core
+        COMPONENT dev)
+install(EXPORT EmbodiedPerceptronTargets NAMESPACE EmbodiedPerceptron:: DESTINATION ${EP_CMAKE_PACKAGE_DIR}
+        COMPONENT dev)
+configure_package_config_file(EmbodiedPerceptronConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/EmbodiedPerceptronConfig.cmake
+                              INSTALL_DESTINATION ${EP_CMAKE_PACKAGE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/EmbodiedPerceptronConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/EmbodiedPerceptronConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/EmbodiedPerceptronConfigVersion.cmake
+        DESTINATION ${EP_CMAKE_PACKAGE_DIR} COMPONENT dev)
+set(EP_PKGCONFIG_DIR ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+file(RELATIVE_PATH EP_PC_PREFIX_FROM_PCDIR /prefix/${EP_PKGCONFIG_DIR} /prefix)
+string(REGEX REPLACE "/$" "" EP_PC_PREFIX_FROM_PCDIR "${EP_PC_PREFIX_FROM_PCDIR}")
+list(TRANSFORM EP_LIBRARY_SYSTEM_LIBS PREPEND -l OUTPUT_VARIABLE EP_PC_SYSTEM_LIBS)
+string(REPLACE ";" " " EP_PC_SYSTEM_LIBS "${EP_PC_SYSTEM_LIBS}")
+configure_file(embodied-perceptron.pc.in ${CMAKE_CURRENT_BINARY_DIR}/embodied-perceptron.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/embodied-perceptron.pc DESTINATION ${EP_PKGCONFIG_DIR} COMPONENT dev)
+install(FILES ${CMAKE_SOURCE_DIR}/docs/library.md DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/libembodied-perceptron-dev
+        COMPONENT dev)
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/libembodied-perceptron-dev/examples
+        COMPONENT dev)
+# For the install test.
+set(EP_CMAKE_PACKAGE_DIR ${EP_CMAKE_PACKAGE_DIR} PARENT_SCOPE)
+set(EP_PKGCONFIG_DIR ${EP_PKGCONFIG_DIR} PARENT_SCOPE)
+
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME embodied-perceptron)
 set(CPACK_PACKAGE_VENDOR "embodied-perceptron")
@@ -47,7 +84,7 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 set(CPACK_DEBIAN_ENABLE_COMPONENT_DEPENDS ON)
 
-set(CPACK_COMPONENTS_ALL runtime tools)
+set(CPACK_COMPONENTS_ALL runtime tools dev)
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME embodied-perceptron)
 set(CPACK_DEBIAN_RUNTIME_DESCRIPTION "3D perception on Vulkan compute: the embodied binary and service
 Detection, grounding and occupancy from RGB-D cameras, recordings or a synthetic room,
@@ -83,5 +120,18 @@ set(CPACK_DEBIAN_TOOLS_DESCRIPTION "embodied-perceptron model tools: checkpoint 
 embodied-convert-checkpoint turns an official checkpoint into a model file;
 embodied-make-random-checkpoint writes seeded random ones; embodied-reference-*
 run the PyTorch reference the runtime is checked against.")
+
+# The static archive needs, to link, the -dev packages of the libraries it calls.
+set(CPACK_DEBIAN_DEV_PACKAGE_NAME libembodied-perceptron-dev)
+set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
+set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS
+    "libvulkan-dev, libopencv-core-dev, libopencv-imgproc-dev, libturbojpeg0-dev, libpng-dev, zlib1g-dev")
+# The demo model and the model definitions; a robot brings its own converted model.
+set(CPACK_DEBIAN_DEV_PACKAGE_SUGGESTS "embodied-perceptron, embodied-perceptron-tools")
+set(CPACK_DEBIAN_DEV_DESCRIPTION "embodied-perceptron embeddable library: headers and static library
+Continuous 3D detection inside a robot's own process (embodied/api/perceptron.h):
+open a model, push RGB-D frames with their poses, read 9-DoF boxes. Everything
+is allocated at start-up; errors are values. find_package(EmbodiedPerceptron)
+gives EmbodiedPerceptron::embodied; pkg-config embodied-perceptron.")
 
 include(CPack)

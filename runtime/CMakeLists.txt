@@ -13,6 +13,7 @@
 #   odometry    camera poses from depth alone (on-device ICP), the up direction
 #   session     a captured frame (drivers/) as a pipeline's input
 #   service     what a deployed process needs beside the pipelines: answers streamed over sockets
+#   api         the embeddable library's public face (embodied::Perceptron), over perception
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
 find_package(PNG REQUIRED)
@@ -34,6 +35,9 @@ ep_layer(perception DEPS ep_nets ep_model ep_io PRIVATE_DEPS ep_text Eigen3::Eig
 ep_layer(odometry DEPS ep_ops Eigen3::Eigen)
 ep_layer(session DEPS ep_perception ep_drivers ep_odometry)
 ep_layer(service DEPS ep_core)
+# Only ep_core's headers are public: a consumer of the api sees embodied/core/status.h and no
+# other layer (its header includes nothing else of the project).
+ep_layer(api DEPS ep_core PRIVATE_DEPS ep_perception)
 
 # ops/depth_points.cpp: its float64 reference keeps NOTES.md's operation order, nothing fused.
 set_source_files_properties(ops/depth_points.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
@@ -53,3 +57,20 @@ if(NOT EP_SANITIZE)
   target_sources(ep_alloc_accounting INTERFACE $<TARGET_OBJECTS:ep_alloc_hooks>)
 endif()
 target_link_libraries(ep_alloc_accounting INTERFACE ep_core)
+
+# The embeddable library as one archive, libembodied-perceptron.a: the api layer and every layer
+# it links, for a robot's own process (installed with its headers, a CMake package config and a
+# pkg-config file, component dev: packaging/CMakeLists.txt). Its link interface names the
+# system libraries by their -dev packages' names, for the installed tree.
+set(EP_LIBRARY_LAYERS api perception nets ops vk plan shaders io model text core)
+add_library(embodied_perceptron STATIC)
+foreach(layer ${EP_LIBRARY_LAYERS})
+  target_sources(embodied_perceptron PRIVATE $<TARGET_OBJECTS:ep_${layer}>)
+endforeach()
+set_target_properties(embodied_perceptron PROPERTIES OUTPUT_NAME embodied-perceptron EXPORT_NAME embodied
+                      LINKER_LANGUAGE CXX)
+target_include_directories(embodied_perceptron INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(embodied_perceptron INTERFACE cxx_std_17)
+set(EP_LIBRARY_SYSTEM_LIBS opencv_imgproc opencv_core vulkan turbojpeg png z)
+target_link_libraries(embodied_perceptron INTERFACE "$<INSTALL_INTERFACE:${EP_LIBRARY_SYSTEM_LIBS}>" Threads::Threads)
+set(EP_LIBRARY_SYSTEM_LIBS ${EP_LIBRARY_SYSTEM_LIBS} PARENT_SCOPE)

@@ -12,7 +12,7 @@ build=${1:-$root/build-deb}
 jobs=${EP_BUILD_JOBS:-2}
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
   -DEP_DEMO_MODEL=ON -DEP_BUILD_TREE_PATHS=OFF -DEP_BUILD_TESTS=OFF -DEP_BUILD_BENCH=OFF ${EP_CMAKE_ARGS:-} >&2
-# The binary (its camera driver modules are built with it) and the demo model.
-cmake --build "$build" -j"$jobs" --target embodied demo_model >&2
+# The binary (its camera driver modules are built with it), the embeddable library and the demo model.
+cmake --build "$build" -j"$jobs" --target embodied embodied_perceptron demo_model >&2
 (cd "$build" && cpack -G DEB >&2)
 ls "$build"/*.deb

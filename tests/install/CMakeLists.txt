@@ -19,3 +19,17 @@ add_test(NAME install_tree
                  --demo-model ${CMAKE_BINARY_DIR}/tests/cli/tiny_model/tiny-detection.epm)
 set_tests_properties(install_tree PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 300
                      ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# The embeddable library as a robot's project gets it (component dev, docs/library.md):
+# examples/ built against the installed runtime and dev components alone, with CMake and with
+# pkg-config, each run on its 3 frames.
+add_test(NAME install_example
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_example.py
+                 --cmake ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --scratch ${CMAKE_CURRENT_BINARY_DIR}/example
+                 --prefix ${CMAKE_INSTALL_PREFIX} --libdir ${CMAKE_INSTALL_LIBDIR}
+                 --includedir ${CMAKE_INSTALL_INCLUDEDIR} --cmake-package-dir ${EP_CMAKE_PACKAGE_DIR}
+                 --pkgconfig-dir ${EP_PKGCONFIG_DIR} --examples ${CMAKE_SOURCE_DIR}/examples
+                 --model ${CMAKE_BINARY_DIR}/tests/cli/tiny_model/tiny-detection.epm
+                 --generator ${CMAKE_GENERATOR} --cxx ${CMAKE_CXX_COMPILER})
+set_tests_properties(install_example PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 300
+                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -3,7 +3,8 @@
 the dev component holds (the archive, the two public headers, the CMake package config, the
 pkg-config file; no other header of the runtime), then builds examples/ against that installed
 tree alone, once with CMake (find_package through CMAKE_PREFIX_PATH) and once with pkg-config,
-and runs each build on its 3 synthetic frames: 3 answers each.
+and runs each build on its 3 synthetic frames: 3 answers each. The pkg-config build is C++17
+with every warning an error.
 """
 import argparse
 import os
@@ -95,7 +96,8 @@ def main():
           f"pkg-config's flags do not point into {prefix}: {flags}")
     binary = os.path.join(a.scratch, "detect_box_room_pkgconfig")
     if not problems:
-        run([a.cxx, "-std=c++17", "-O1", os.path.join(a.examples, "detect_box_room.cpp"), "-o", binary] + flags)
+        # The public headers are C++17 and warning-free for a consumer's strict build.
+        run([a.cxx, "-std=c++17", "-O1", "-Wall", "-Wextra", "-Wpedantic", "-Werror", os.path.join(a.examples, "detect_box_room.cpp"), "-o", binary] + flags)
     if not problems:
         check_answers(run([binary, a.model, device]), "pkg-config build")
 

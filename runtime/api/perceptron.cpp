@@ -26,6 +26,14 @@ std::array<double, 16> intrinsic_matrix(const Intrinsics& k) {
   return {k.fx, 0, k.cx, 0, 0, k.fy, k.cy, 0, 0, 0, 1, 0, 0, 0, 0, 1};
 }
 
+// Depth registered to the colour image: its intrinsics are the colour's, scaled to its size.
+Intrinsics registered_depth_intrinsics(const Frame& f) {
+  if (!f.width || !f.height) return f.colour_intrinsics;  // refused by the frame checks
+  const double sx = double(f.depth_width) / f.width, sy = double(f.depth_height) / f.height;
+  const Intrinsics& k = f.colour_intrinsics;
+  return {k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy};
+}
+
 // A capacity of 0 takes the model's hyper-parameter `key`.
 Status resolve_from_model(uint32_t* value, const model::ModelFile& m, const char* key) {
   if (*value) return Status::ok();
@@ -125,7 +133,7 @@ perception::FrameInput Perceptron::Impl::to_input(const Frame& f) {
   in.depth_shift = f.depth_units_per_metre;
   in.invalid_depth = f.invalid_depth;
   in.cam2img = intrinsic_matrix(f.colour_intrinsics);
-  in.depth_cam2img = intrinsic_matrix(f.depth_intrinsics.fx == 0 ? f.colour_intrinsics : f.depth_intrinsics);
+  in.depth_cam2img = intrinsic_matrix(f.depth_intrinsics.fx == 0 ? registered_depth_intrinsics(f) : f.depth_intrinsics);
   in.cam2global = f.camera_to_world;
   in.timestamp = f.timestamp;
   in.has_timestamp = true;

@@ -67,7 +67,7 @@ struct Frame {
   Intrinsics colour_intrinsics;
   const uint16_t* depth = nullptr;  // rows of depth_width values; 0 (or invalid_depth) = none
   uint32_t depth_width = 0, depth_height = 0;
-  Intrinsics depth_intrinsics;      // fx == 0: the colour intrinsics (same-size images)
+  Intrinsics depth_intrinsics;      // fx == 0: the colour's, scaled to the depth size (registered)
   double depth_units_per_metre = 1000;
   uint16_t invalid_depth = 0;       // a raw value meaning "no measurement" besides 0
   // Camera -> world, 4x4 row-major; camera axes as OpenCV's (x right, y down, z forward), the

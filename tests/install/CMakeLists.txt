@@ -17,8 +17,10 @@ add_test(NAME install_tree
                  "--drivers=${EP_INSTALL_DRIVERS}"
                  # the cli_tiny_model fixture's model stands in for the demo model
                  --demo-model ${CMAKE_BINARY_DIR}/tests/cli/tiny_model/tiny-detection.epm)
+# Both tests install component runtime from the same build tree, which writes its install
+# manifest there: one at a time.
 set_tests_properties(install_tree PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 300
-                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe" RESOURCE_LOCK ep_install_manifest)
 
 # The embeddable library as a robot's project gets it (component dev, docs/library.md):
 # examples/ built against the installed runtime and dev components alone, with CMake and with
@@ -32,4 +34,4 @@ add_test(NAME install_example
                  --model ${CMAKE_BINARY_DIR}/tests/cli/tiny_model/tiny-detection.epm
                  --generator ${CMAKE_GENERATOR} --cxx ${CMAKE_CXX_COMPILER})
 set_tests_properties(install_example PROPERTIES FIXTURES_REQUIRED tiny_model TIMEOUT 300
-                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+                     ENVIRONMENT "EP_VK_DEVICE=llvmpipe" RESOURCE_LOCK ep_install_manifest)

@@ -13,27 +13,14 @@ import shutil
 import subprocess
 import sys
 
-problems = []
-
-
-def check(ok, what):
-    if not ok:
-        problems.append(what)
-    return ok
+# The component installs' shared checks (their list of problems, a tree's files).
+from check_install import check, files_under, problems
 
 
 def run(cmd, env=None, timeout=300):
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
     check(r.returncode == 0, f"{' '.join(map(shlex.quote, cmd))}: exit {r.returncode}\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
     return r
-
-
-def files_under(root):
-    out = set()
-    for d, _, names in os.walk(root):
-        for n in names:
-            out.add(os.path.relpath(os.path.join(d, n), root))
-    return out
 
 
 def check_answers(r, how):

@@ -73,4 +73,11 @@ target_include_directories(embodied_perceptron INTERFACE $<INSTALL_INTERFACE:${C
 target_compile_features(embodied_perceptron INTERFACE cxx_std_17)
 set(EP_LIBRARY_SYSTEM_LIBS opencv_imgproc opencv_core vulkan turbojpeg png z)
 target_link_libraries(embodied_perceptron INTERFACE "$<INSTALL_INTERFACE:${EP_LIBRARY_SYSTEM_LIBS}>" Threads::Threads)
+# A sanitized archive needs the sanitizers' run-time in whatever links it.
+set(EP_LIBRARY_LINK_OPTIONS "")
+if(EP_SANITIZE)
+  set(EP_LIBRARY_LINK_OPTIONS -fsanitize=address,undefined)
+  target_link_options(embodied_perceptron INTERFACE ${EP_LIBRARY_LINK_OPTIONS})
+endif()
 set(EP_LIBRARY_SYSTEM_LIBS ${EP_LIBRARY_SYSTEM_LIBS} PARENT_SCOPE)
+set(EP_LIBRARY_LINK_OPTIONS ${EP_LIBRARY_LINK_OPTIONS} PARENT_SCOPE)

@@ -94,6 +94,9 @@ class Detector {
   Status push_frame(const FrameInput& frame);
   // Multiview: the answer for the views pushed since the last finish().
   Status finish();
+  // Multiview: the whole scene's points (xyz rows, axis-aligned; a manifest's "points") for the
+  // next finish(), used exactly as given instead of the views' points (SceneEncoder).
+  Status set_scene_points(std::span<const float> xyz);
   const DetectionResult& answer() const;
   const DetectorCounters& counters() const;
   const std::vector<std::string>& class_names() const;

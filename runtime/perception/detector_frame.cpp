@@ -29,6 +29,8 @@ Status Detector::finish() {
   return d.post_process();
 }
 
+Status Detector::set_scene_points(std::span<const float> xyz) { return impl_->scene.set_scene_points(xyz); }
+
 Expected<uint32_t> Detector::copy_voxel_points(std::span<float> out) const {
   const Impl& d = *impl_;
   const uint32_t n = std::min<uint32_t>(d.answer.voxels, static_cast<uint32_t>(out.size() / 3));

@@ -264,6 +264,8 @@ Status Grounder::finish() {
   return d.scene_updated();
 }
 
+Status Grounder::set_scene_points(std::span<const float> xyz) { return impl_->scene.set_scene_points(xyz); }
+
 bool Grounder::has_scene() const { return impl_->has_scene; }
 int64_t Grounder::scene_frame() const { return impl_->scene.answer_frame(); }
 bool Grounder::scene_has_timestamp() const { return impl_->scene.answer_has_timestamp(); }

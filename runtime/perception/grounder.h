@@ -93,6 +93,9 @@ class Grounder {
   Status push_frame(const FrameInput& frame);
   // Multiview: the scene state of the views pushed since the last finish().
   Status finish();
+  // Multiview: the whole scene's points (xyz rows, axis-aligned; a manifest's "points") for the
+  // next finish(), used exactly as given instead of the views' points (SceneEncoder).
+  Status set_scene_points(std::span<const float> xyz);
   bool has_scene() const;
   // Frame and point / voxel / token counts of the current scene state.
   int64_t scene_frame() const;

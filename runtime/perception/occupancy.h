@@ -13,8 +13,9 @@
 // range filter; all points while fewer than 100 of them are in range) inserted into the
 // persistent 2.5 mm voxel set; MinkResNet-34 on the set, its 16 cm level densified; the
 // [image, points] volume through the 3D neck and the occupancy head, argmax. Multi-view mode
-// stores every pushed view and answers once for the set (finish()), its points range-filtered
-// and sampled to `scene_points` as the reference does (tools/reference/NOTES.md section 9).
+// stores every pushed view and answers once for the set (finish()), its points (the views', or
+// the scene's given ones: set_scene_points()) range-filtered and sampled to `scene_points` as the
+// reference does (tools/reference/NOTES.md section 9).
 //
 // Memory: everything is planned at create() from OccupancyCapacities; push_frame() makes no
 // heap or Vulkan allocation. plan() computes the same memory plan without allocating (for a
@@ -107,6 +108,12 @@ class OccupancyPredictor {
   Status push_frame(const FrameInput& frame);
   // Multiview: the answer for the views pushed since the last finish().
   Status finish();
+  // Multiview: the whole scene's points (xyz rows, axis-aligned; a manifest's "points") for the
+  // next finish(), in place of the views' points (no unprojection); the model's range filter and
+  // sample apply to them as to the views' (tools/reference/NOTES.md 9.3). An empty span goes back
+  // to the views' points. More rows than the multi-view point buffer (window views x points per
+  // frame) are refused (kCapacityExceeded), a non-finite value too; a refusal changes nothing.
+  Status set_scene_points(std::span<const float> xyz);
   const OccupancyResult& answer() const;
   const OccupancyCounters& counters() const;
   const std::vector<std::string>& class_names() const;

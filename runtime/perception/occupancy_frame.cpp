@@ -128,7 +128,7 @@ Status OccupancyPredictor::push_frame(const FrameInput& f) {
   }
   const uint32_t step = vec4 ? 4 : 3;
   if (d.mode == OccupancyMode::kMultiview) {
-    for (uint32_t i = 0; i < n; ++i) {
+    for (uint32_t i = 0; i < n && !d.scene_points_given; ++i) {  // the scene's given points replace the views'
       if (d.host_point_count >= d.host_points.size() / 3) {
         d.counters.dropped_points += n - i;
         break;
@@ -199,10 +199,32 @@ Status OccupancyPredictor::finish() {
   d.latency.clear();
   d.latency.add("host_input", ms_since(t0));
   Status s = d.run_answer(d.window.last_frame(), nullptr, kept, true, fallback);
-  // The next answer starts from an empty window.
+  // The next answer starts from an empty window and the views' own points.
   d.window.reset();
   d.host_point_count = 0;
+  d.scene_points_given = false;
   return s;
+}
+
+Status OccupancyPredictor::set_scene_points(std::span<const float> xyz) {
+  Impl& d = *impl_;
+  if (d.mode != OccupancyMode::kMultiview) {
+    return Status(StatusCode::kFailedPrecondition, "scene points are for multi-view mode (continuous takes each view's)");
+  }
+  if (xyz.size() % 3) return Status(StatusCode::kInvalidArgument, "scene points must be xyz rows");
+  const size_t rows = xyz.size() / 3, capacity = d.host_points.size() / 3;
+  if (rows > capacity) {
+    return Status::error(StatusCode::kCapacityExceeded,
+                         "%zu given scene points exceed the multi-view capacity of %zu points (%u views x %u points)",
+                         rows, capacity, d.cap.window_views, d.cap.points_per_frame);
+  }
+  for (float v : xyz) {
+    if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "a given scene point is not finite");
+  }
+  if (rows) std::memcpy(d.host_points.data(), xyz.data(), rows * 12);
+  d.host_point_count = uint32_t(rows);
+  d.scene_points_given = rows > 0;
+  return Status::ok();
 }
 
 }  // namespace ep::perception

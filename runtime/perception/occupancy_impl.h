@@ -91,6 +91,7 @@ struct OccupancyPredictor::Impl {
   uint64_t host_planned = 0;
   std::span<float> host_points;     // multiview: the pushed views' points (xyz)
   uint32_t host_point_count = 0;
+  bool scene_points_given = false;  // multiview: host_points holds the scene's given points
   std::span<float> pending;         // continuous: the in-range points while the fallback lasts (xyz)
   uint32_t pending_count = 0;
   std::span<uint32_t> counts_host;

@@ -285,8 +285,9 @@ Status SceneEncoder::stage_frame(const FrameInput& f, const PreparedFrame& p, Vi
   // Colour: the official cv2 INTER_LINEAR resize to 480x480, straight into the staging buffer.
   EP_RETURN_IF_ERROR(image_.write(*graph_, f));
 
-  // Points: explicit, or the depth image with its parameter block.
-  if (opt_.explicit_points) {
+  // Points: explicit (continuous: staged for this frame's segment; multiview keeps them on the
+  // host for finish()), or the depth image with its parameter block.
+  if (opt_.explicit_points && continuous()) {
     auto* pts = static_cast<float*>(graph_->host_pointer(points_in_));
     for (uint32_t i = 0; i < f.point_count; ++i) {
       pts[i * 4] = f.points[i * 3];
@@ -296,7 +297,7 @@ Status SceneEncoder::stage_frame(const FrameInput& f, const PreparedFrame& p, Vi
     }
     const uint32_t counts_words[4] = {f.point_count, 0, 0, 0};
     EP_RETURN_IF_ERROR(graph_->write(frame_words_, counts_words, sizeof(counts_words)));
-  } else {
+  } else if (!opt_.explicit_points) {
     EP_RETURN_IF_ERROR(depth_.write(*graph_, f, p.depth));
   }
 
@@ -354,6 +355,7 @@ Status SceneEncoder::push_frame(const FrameInput& f) {
   }
   EP_RETURN_IF_ERROR(graph_->run(seg_view_));
   add_latency("device", ms_since(t1));
+  if (scene_points_given_) return Status::ok();  // the scene's own points replace the views'
   // Keep this view's points for the scene sample (explicit, or read back from the device).
   const float* src = f.points;
   uint32_t n = f.point_count;
@@ -380,11 +382,12 @@ Status SceneEncoder::finish() {
   if (opt_.mode != DetectionMode::kMultiview) return Status(StatusCode::kFailedPrecondition, "finish() is for multi-view mode");
   if (window_.views_pushed() == 0) return Status(StatusCode::kFailedPrecondition, "no views pushed");
   const auto t0 = Clock::now();
-  // The scene sample: stride_sample(total, scene_points) over the views' points in order.
+  // The scene sample: stride_sample(total, scene_points) over the views' points in order; or
+  // the scene's given points, staged as they are by set_scene_points().
   const uint32_t n = host_point_count_, budget = opt_.cap.scene_points;
-  const uint32_t kept = std::min(n, budget);
+  const uint32_t kept = scene_points_given_ ? given_point_count_ : std::min(n, budget);
   auto* pts = static_cast<float*>(graph_->host_pointer(points_in_));
-  for (uint32_t i = 0; i < kept; ++i) {
+  for (uint32_t i = 0; i < kept && !scene_points_given_; ++i) {
     const uint64_t src = n <= budget ? i : (uint64_t(i) * n) / budget;
     pts[i * 4] = host_points_[src * 3];
     pts[i * 4 + 1] = host_points_[src * 3 + 1];
@@ -402,9 +405,37 @@ Status SceneEncoder::finish() {
   answer_frame_ = window_.last_frame();
   answer_has_timestamp_ = false;
   answer_timestamp_ = 0;
-  // The next answer starts from an empty window.
+  // The next answer starts from an empty window and the views' own points.
   window_.reset();
   host_point_count_ = 0;
+  scene_points_given_ = false;
+  given_point_count_ = 0;
+  return Status::ok();
+}
+
+Status SceneEncoder::set_scene_points(std::span<const float> xyz) {
+  if (opt_.mode != DetectionMode::kMultiview) {
+    return Status(StatusCode::kFailedPrecondition, "scene points are for multi-view mode (continuous takes each view's)");
+  }
+  if (xyz.size() % 3) return Status(StatusCode::kInvalidArgument, "scene points must be xyz rows");
+  const size_t rows = xyz.size() / 3;
+  if (rows > opt_.cap.scene_points) {
+    return Status::error(StatusCode::kCapacityExceeded, "%zu given scene points exceed the multi-view capacity of %u points",
+                         rows, opt_.cap.scene_points);
+  }
+  for (float v : xyz) {
+    if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "a given scene point is not finite");
+  }
+  auto* pts = static_cast<float*>(graph_->host_pointer(points_in_));
+  if (!pts) return Status(StatusCode::kInternal, "point staging is not host-visible");
+  for (size_t i = 0; i < rows; ++i) {
+    pts[i * 4] = xyz[i * 3];
+    pts[i * 4 + 1] = xyz[i * 3 + 1];
+    pts[i * 4 + 2] = xyz[i * 3 + 2];
+    pts[i * 4 + 3] = 0.f;
+  }
+  scene_points_given_ = rows > 0;
+  given_point_count_ = uint32_t(rows);
   return Status::ok();
 }
 

@@ -90,6 +90,13 @@ class SceneEncoder {
   Status push_frame(const FrameInput& f);
   // Multiview: the levels (and the owner's network) for the views pushed since the last finish().
   Status finish();
+  // Multiview: the whole scene's points (xyz rows in the axis-aligned frame, a manifest's
+  // "points") for the next finish(), used exactly as given in place of the views' points: no
+  // unprojection, no sampling. An empty span goes back to the views' points. More rows than the
+  // scene capacity are refused (kCapacityExceeded), a non-finite value too; a refusal changes
+  // nothing.
+  Status set_scene_points(std::span<const float> xyz);
+  bool scene_points_given() const { return scene_points_given_; }
   bool continuous() const { return opt_.mode == DetectionMode::kContinuous; }
   uint32_t views_pushed() const { return window_.views_pushed(); }
 
@@ -175,6 +182,8 @@ class SceneEncoder {
 
   std::span<float> host_points_;  // multiview: the points of the pushed views
   uint32_t host_point_count_ = 0;
+  bool scene_points_given_ = false;  // multiview: the staged points are the scene's, as given
+  uint32_t given_point_count_ = 0;
   std::span<uint32_t> counts_host_;
   LatencyLog latency_;
   FrameCounters counters_;

@@ -128,3 +128,14 @@ add_test(NAME cli_bench_incremental_equals_full_recompute_real
                  ${EP_TINY_MODEL} ${EP_DATA}/7scenes-redkitchen)
 set_tests_properties(cli_bench_incremental_equals_full_recompute_real PROPERTIES FIXTURES_REQUIRED tiny_model
                      TIMEOUT 1200 SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# A manifest's scene-level "points" in multi-view mode: on real views whose depth gives other
+# points, detection, occupancy and grounding feed the network exactly the given points (the
+# dumped input voxel set), and one point over the capacity is refused with its reason. The
+# occupancy model is the micro one of tests/parity (fixture occupancy_micro).
+add_test(NAME cli_run_multiview_scene_points
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_scene_points.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL}
+                 ${CMAKE_BINARY_DIR}/tests/parity/occupancy_micro/micro_occ.epm ${EP_DATA}/7scenes-redkitchen
+                 ${EP_DATA}/roberta-base ${CMAKE_CURRENT_BINARY_DIR}/scene_points)
+set_tests_properties(cli_run_multiview_scene_points PROPERTIES FIXTURES_REQUIRED "tiny_model;occupancy_micro" TIMEOUT 900
+                     SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -80,7 +80,7 @@ BenchReport loop_report(const BenchOptions& o, const Session& session, const per
 Status bench_detector(const BenchOptions& o, const drivers::SourceOptions& so, Session& session, const model::ModelFile& model,
                       BenchReport& report, Clock::time_point t_begin) {
   perception::DetectorOptions dopt;
-  dopt.explicit_points = session.info().max_points > 0;
+  dopt.explicit_points = session.given_points(o.pipeline.multiview());
   dopt.prune_budget = o.prune_budget;
   dopt.map_radius = o.pipeline.map_radius;
   dopt.full_recompute = o.pipeline.full_recompute;
@@ -89,6 +89,7 @@ Status bench_detector(const BenchOptions& o, const drivers::SourceOptions& so, S
   const auto t_create = Clock::now();
   auto det = perception::Detector::create(*session.ctx, *session.kernels, model, dmode, session.capacities, dopt);
   if (!det) return det.status().with_context("detector");
+  if (o.pipeline.multiview()) EP_RETURN_IF_ERROR((*det)->set_scene_points(session.scene_points()).with_context("the source's scene points"));
   const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
   // --against-full-recompute: the same detector recomputing every row, on the same frames.
   std::unique_ptr<perception::Detector> full;

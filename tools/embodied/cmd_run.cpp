@@ -127,6 +127,7 @@ class DetectTask : public Task {
   }
   Status push(const perception::FrameInput& f) override { return det_->push_frame(f); }
   Status finish() override { return det_->finish(); }
+  Status set_scene_points(std::span<const float> xyz) override { return det_->set_scene_points(xyz); }
   Status write(uint64_t dropped, const AnswerExtras& x) override { return writer_.write(*det_, dropped, x); }
   Status dump(const std::string& dir) override { return det_->write_dump(dir); }
   void describe_answer(std::span<char> out) const override {
@@ -164,6 +165,7 @@ class GroundTask : public Task {
   Status open(const std::string& path) { return sink_.open(path); }
   Status push(const perception::FrameInput& f) override { return gr_->push_frame(f); }
   Status finish() override { return gr_->finish(); }
+  Status set_scene_points(std::span<const float> xyz) override { return gr_->set_scene_points(xyz); }
   Status write(uint64_t dropped, const AnswerExtras& x) override {
     // Every prompt on the current scene state: an error answers that prompt only.
     for (size_t i = 0; i < prompts_.size(); ++i) {
@@ -287,7 +289,7 @@ int cmd_run(int argc, char** argv) {
   std::unique_ptr<Task> task;
   const perception::DetectionMode dmode = multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous;
   if (t.task == "occupancy") {
-    auto made = make_occupancy_task(o, ctx, kernels, *model, info);
+    auto made = make_occupancy_task(o, ctx, kernels, *model, info, session->given_points(multiview));
     if (!made) return fail("occupancy", made.status());
     task = std::move(made).value();
   } else if (t.task == "ground") {
@@ -295,7 +297,7 @@ int cmd_run(int argc, char** argv) {
     gcap.scene = cap;
     gcap.top_k = t.top_k;
     perception::GrounderOptions gopt;
-    gopt.explicit_points = info.max_points > 0;
+    gopt.explicit_points = session->given_points(multiview);
     gopt.fp16_weights = t.fp16_weights;
     gopt.dump = !o.output.dump.empty();
     gopt.map_radius = o.pipeline.map_radius;
@@ -307,7 +309,7 @@ int cmd_run(int argc, char** argv) {
     task = std::move(g);
   } else {
     perception::DetectorOptions dopt;
-    dopt.explicit_points = info.max_points > 0;
+    dopt.explicit_points = session->given_points(multiview);
     dopt.keep_pitch_roll = t.keep_pitch_roll;
     dopt.max_output_boxes = t.max_boxes;
     dopt.dump = !o.output.dump.empty();
@@ -319,6 +321,11 @@ int cmd_run(int argc, char** argv) {
     if (Status s = d->open(o.output.out, t.max_boxes); !s.is_ok()) return fail("output", s);
     if (Status s = d->open_box_outputs(o.output, cap); !s.is_ok()) return fail("outputs", s);
     task = std::move(d);
+  }
+
+  // Multi-view: a manifest's scene points are the network's input, as given (too many: refused here).
+  if (multiview) {
+    if (Status s = task->set_scene_points(session->scene_points()); !s.is_ok()) return fail("the source's scene points", s);
   }
 
   // The start-up's freed heap (packed weights, parsing) leaves the resident set.

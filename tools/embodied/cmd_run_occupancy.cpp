@@ -169,6 +169,7 @@ class OccupancyTask : public Task {
   }
   Status push(const perception::FrameInput& f) override { return occ_->push_frame(f); }
   Status finish() override { return occ_->finish(); }
+  Status set_scene_points(std::span<const float> xyz) override { return occ_->set_scene_points(xyz); }
   Status write(uint64_t dropped, const AnswerExtras& x) override {
     const perception::OccupancyResult& a = occ_->answer();
     const perception::OccupancyGrid& g = occ_->grid();
@@ -240,13 +241,14 @@ int print_occupancy_plan(const RunOptions& o) {
 }
 
 Expected<std::unique_ptr<Task>> make_occupancy_task(const RunOptions& o, vk::Context& ctx, vk::KernelCache& kernels,
-                                                    const model::ModelFile& model, const drivers::SourceInfo& info) {
+                                                    const model::ModelFile& model, const drivers::SourceInfo& info,
+                                                    bool given_points) {
   perception::OccupancyMode mode;
   perception::OccupancyCapacities cap;
   perception::OccupancyOptions opt;
   occupancy_settings(o, &mode, &cap, &opt);
   fit_to_source(cap, info);
-  opt.explicit_points = info.max_points > 0;
+  opt.explicit_points = given_points;
   EP_ASSIGN_OR_RETURN(auto occ, perception::OccupancyPredictor::create(ctx, kernels, model, mode, cap, opt));
   auto task = std::make_unique<OccupancyTask>(std::move(occ), o);
   EP_RETURN_IF_ERROR(task->open(o.output.out));

@@ -33,6 +33,9 @@ class Task {
   virtual ~Task() = default;
   virtual Status push(const perception::FrameInput& f) = 0;
   virtual Status finish() = 0;
+  // Multi-view: the scene's given points for the answer finish() makes (the pipeline's
+  // set_scene_points()).
+  virtual Status set_scene_points(std::span<const float> xyz) = 0;
   virtual Status write(uint64_t dropped_frames, const AnswerExtras& extras) = 0;  // the current answer as one line
   virtual Status dump(const std::string& dir) = 0;
   // Optional pictures of the answer (overlay PNG, PLY); `colour` is the answer's frame, if any.
@@ -81,7 +84,8 @@ std::string frame_dir(const std::string& dump, int64_t frame);
 // --task occupancy (cmd_run_occupancy.cpp): the predictor for the source, with its JSON, PNG
 // and PLY writers; and --plan, the memory plan without allocating (no source is opened).
 Expected<std::unique_ptr<Task>> make_occupancy_task(const RunOptions& o, vk::Context& ctx, vk::KernelCache& kernels,
-                                                    const model::ModelFile& model, const drivers::SourceInfo& info);
+                                                    const model::ModelFile& model, const drivers::SourceInfo& info,
+                                                    bool given_points);
 int print_occupancy_plan(const RunOptions& o);
 
 }  // namespace ep::cli

@@ -103,6 +103,13 @@ Expected<Session> open_session(const SessionRequest& r) {
   if (!pose_stage) return pose_stage.status().with_context("poses");
   s.pose_stage = std::move(pose_stage).value();
 
+  if (!s.source->scene_points().empty() && !r.pipeline.multiview()) {
+    std::fprintf(stderr,
+                 "embodied %s: the source's %zu scene points are multi-view mode's input; continuous mode takes each "
+                 "view's own points or its depth\n",
+                 r.command, s.source->scene_points().size() / 3);
+  }
+
   perception::DetectorCapacities& cap = s.capacities;
   cap.window_views = r.pipeline.window;
   if (r.points_per_frame) cap.points_per_frame = r.points_per_frame;

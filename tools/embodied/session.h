@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <memory>
+#include <span>
 
 #include "embodied/core/status.h"
 #include "embodied/drivers/capture/frame_queue.h"
@@ -45,6 +46,14 @@ struct Session {
   std::unique_ptr<session::PoseStage> pose_stage;  // odometry, --up auto, the trajectory, the world
 
   const drivers::SourceInfo& info() const { return source->info(); }
+  // The source's whole-scene points (a manifest's "points"): multi-view mode's network input,
+  // exactly as given (docs/scene-manifest.md); empty when none.
+  std::span<const float> scene_points() const { return source->scene_points(); }
+  // Whether the pipeline's frames bring their points, so that no depth is unprojected: the
+  // views' given points, or in multi-view mode the scene's.
+  bool given_points(bool multiview) const {
+    return info().max_points > 0 || (multiview && !scene_points().empty());
+  }
 };
 
 // Everything opened; an error says which part failed ("opening the source: ...").

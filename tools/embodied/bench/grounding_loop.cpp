@@ -157,7 +157,7 @@ Status bench_grounding(const BenchOptions& o, Session& session, const model::Mod
   cap.scene = session.capacities;
   cap.top_k = kTopK;
   perception::GrounderOptions opt;
-  opt.explicit_points = session.info().max_points > 0;
+  opt.explicit_points = session.given_points(multiview);
   opt.map_radius = o.pipeline.map_radius;
   opt.full_recompute = o.pipeline.full_recompute;
   const auto t_create = Clock::now();
@@ -165,6 +165,7 @@ Status bench_grounding(const BenchOptions& o, Session& session, const model::Mod
                                          multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous,
                                          cap, opt);
   if (!gr) return gr.status().with_context("grounder");
+  if (multiview) EP_RETURN_IF_ERROR((*gr)->set_scene_points(session.scene_points()).with_context("the source's scene points"));
   report.startup_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
   release_freed_heap();
   GroundingMeasure measure(**gr, o.prompts, multiview, o.frames);

@@ -117,13 +117,14 @@ Status bench_occupancy(const BenchOptions& o, Session& session, const model::Mod
   if (o.points) cap.points_per_frame = o.points;
   fit_to_source(cap, session.info());
   perception::OccupancyOptions opt;
-  opt.explicit_points = session.info().max_points > 0;
+  opt.explicit_points = session.given_points(multiview);
   opt.recompute_image_volume = o.pipeline.full_recompute;
   const auto t_create = Clock::now();
   auto occ = perception::OccupancyPredictor::create(
       *session.ctx, *session.kernels, model,
       multiview ? perception::OccupancyMode::kMultiview : perception::OccupancyMode::kContinuous, cap, opt);
   if (!occ) return occ.status().with_context("occupancy");
+  if (multiview) EP_RETURN_IF_ERROR((*occ)->set_scene_points(session.scene_points()).with_context("the source's scene points"));
   report.startup_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
   release_freed_heap();
   OccupancyMeasure measure(**occ, multiview, o.frames);

@@ -57,6 +57,12 @@ ep_cli_refusal(run_refuses_ground_without_prompt 2 "^embodied run: --task ground
 ep_cli_refusal(run_refuses_no_model 2 "^embodied run: --model is required$" run --source synthetic:)
 ep_cli_refusal(run_refuses_top_down_for_occupancy 2 "^embodied run: --top-down is for --task detect \\(occupancy: --png\\)$"
                run --model ${EP_TINY_MODEL} --task occupancy --top-down /tmp)
+ep_cli_refusal(run_refuses_ply_for_ground 2 "^embodied run: --ply is for --task detect and --task occupancy$"
+               run --model ${EP_TINY_MODEL} --task ground --prompt "the chair" --ply plys)
+ep_cli_refusal(run_refuses_detector_options_for_occupancy 2 "^embodied run: --keep-pitch-roll and --max-boxes are for --task detect$"
+               run --model ${EP_TINY_MODEL} --task occupancy --max-boxes 5)
+ep_cli_refusal(run_refuses_top_k_for_detect 2 "^embodied run: --top-k is for --task ground$"
+               run --model ${EP_TINY_MODEL} --top-k 3)
 ep_cli_refusal(run_refuses_map_radius_in_multiview 2 "^embodied run: --map-radius and --full-recompute are for --mode continuous$"
                run --model ${EP_TINY_MODEL} --mode multiview --map-radius 3)
 ep_cli_refusal(bench_refuses_both_recompute_flags 2 "^embodied bench: --full-recompute and --against-full-recompute: give one$"

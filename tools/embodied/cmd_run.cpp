@@ -337,8 +337,9 @@ int cmd_run(int argc, char** argv) {
   drivers::install_shutdown_handlers();
   if (Status s = capture.start(); !s.is_ok()) return fail("capture", s);
   if (!o.output.quiet) {
-    std::fprintf(stderr, "embodied run: %s on %s, %s mode, device %s\n", o.source.uri.c_str(), info.kind.c_str(),
-                 o.pipeline.mode.c_str(), ctx.device_name().c_str());
+    const std::string scene = info.scene_name.empty() ? std::string() : " (scene " + info.scene_name + ")";
+    std::fprintf(stderr, "embodied run: %s%s on %s, %s mode, device %s\n", o.source.uri.c_str(), scene.c_str(),
+                 info.kind.c_str(), o.pipeline.mode.c_str(), ctx.device_name().c_str());
   }
 
   int exit_code = 0;

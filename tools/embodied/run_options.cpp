@@ -29,6 +29,7 @@ void add_options(CommandLine& cl, TaskArgs& a) {
       ->group("Detect");
   app.add_option("--max-boxes", a.max_boxes, "detect: boxes written per answer (the best; the rest are counted)")
       ->check(positive_count_check())
+      ->each([&a](const std::string&) { a.max_boxes_given = true; })
       ->type_name("N")
       ->group("Detect");
   app.add_option("--prompt", a.prompts, "ground: a prompt, grounded on every scene state (repeat for more)")
@@ -39,6 +40,7 @@ void add_options(CommandLine& cl, TaskArgs& a) {
       ->group("Ground");
   app.add_option("--top-k", a.top_k, "ground: boxes per prompt (the answer and the next K - 1)")
       ->check(positive_count_check())
+      ->each([&a](const std::string&) { a.top_k_given = true; })
       ->type_name("K")
       ->group("Ground");
   app.add_flag("--recompute-volume", a.recompute_volume,
@@ -103,6 +105,14 @@ Status check_run_options(const RunOptions& o) {
   if (t.task != "detect" && !o.output.top_down.empty()) {
     return Status(StatusCode::kInvalidArgument, "--top-down is for --task detect (occupancy: --png)");
   }
+  // A task's options given to another task would be read and then ignored: refused instead.
+  if (t.task == "ground" && !o.output.ply.empty()) {
+    return Status(StatusCode::kInvalidArgument, "--ply is for --task detect and --task occupancy");
+  }
+  if (t.task != "detect" && (t.keep_pitch_roll || t.max_boxes_given)) {
+    return Status(StatusCode::kInvalidArgument, "--keep-pitch-roll and --max-boxes are for --task detect");
+  }
+  if (t.task != "ground" && t.top_k_given) return Status(StatusCode::kInvalidArgument, "--top-k is for --task ground");
   if (o.trajectory.trajectory_out == "-" && o.output.out == "-") {
     return Status(StatusCode::kInvalidArgument, "--trajectory-out - and the answers would both go to stdout: give --out FILE");
   }

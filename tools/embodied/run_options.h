@@ -27,9 +27,11 @@ struct TaskArgs {
   // --task detect
   bool keep_pitch_roll = false;
   uint32_t max_boxes = 100000;      // boxes written per answer (the best; the rest are counted)
+  bool max_boxes_given = false;     // --max-boxes was given (refused for the other tasks)
   // --task ground
   std::vector<std::string> prompts;  // --prompt, repeatable
   uint32_t top_k = 10;               // boxes per prompt: the answer and the next top_k - 1
+  bool top_k_given = false;          // --top-k was given (refused for the other tasks)
   // --task occupancy
   bool recompute_volume = false;    // rebuild the image volume from every window view each frame
   bool plan = false;                // print the memory plan and exit, allocating nothing

@@ -67,6 +67,7 @@ Status RecordedSequenceSource::open(const FrameCapacities& limits) {
                                     [](const RecordedView& v) { return v.has_pose || !v.pose_path.empty(); });
   info_.live = false;
   EP_RETURN_IF_ERROR(choose_axis_align());
+  EP_RETURN_IF_ERROR(check_points_frame());
   opened_ = true;
   return Status::ok();
 }
@@ -90,6 +91,19 @@ Status RecordedSequenceSource::load_points() {
     scene_points_ = std::move(*p);
   }
   return Status::ok();
+}
+
+// Given points are in the recording's own axis-aligned frame (docs/scene-manifest.md): another
+// alignment would place the cameras elsewhere than the points.
+Status RecordedSequenceSource::check_points_frame() const {
+  if (view_points_.empty() && scene_points_.empty()) return Status::ok();
+  if (align_option_.mode == AxisAlignOption::Mode::kFromSource) return Status::ok();
+  const Eigen::Matrix4d own = seq_.axis_align ? *seq_.axis_align : Eigen::Matrix4d::Identity();
+  if ((axis_align_ - own).cwiseAbs().maxCoeff() <= 1e-12) return Status::ok();
+  return Status::error(StatusCode::kInvalidArgument,
+                       "%s: its given points are in its own axis-aligned frame; another alignment (--axis-align, --up) "
+                       "would place the cameras elsewhere",
+                       info_.uri.c_str());
 }
 
 Status RecordedSequenceSource::choose_axis_align() {

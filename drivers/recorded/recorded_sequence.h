@@ -64,6 +64,7 @@ class RecordedSequenceSource final : public FrameSource {
  private:
   Status choose_axis_align();
   Status load_points();
+  Status check_points_frame() const;
   Status read_view(size_t i, Frame& frame, bool colour = true);
 
   RecordedSequence seq_;

@@ -9,7 +9,7 @@ The given points are a lattice with one point per voxel (at 1 cm and at 2.5 mm),
 occupancy range: the dumped input voxel set (input_feats: the xyz of each voxel's point) must
 hold exactly those rows, with as many voxels as points, and the answer's `points` counter must
 be their count. A manifest with one point more than the multi-view capacity is refused at start
-with the reason. Exits 77 (skip) when ../shared/data is absent.
+with the reason, and so is another alignment than the manifest's (--axis-align). Exits 77 (skip) when ../shared/data is absent.
 """
 import json
 import os
@@ -120,6 +120,16 @@ def main():
                                                        "--source", source], d + ".jsonl", d), d, given)
         else:
             print(f"{vocab}: absent, grounding not checked")
+
+        # Another alignment than the manifest's would move the cameras away from the given points.
+        r = subprocess.run([embodied, "run", "--mode", "multiview", "--quiet", "--model", det_model, "--source", source,
+                            "--axis-align", "identity"], env=ENV, capture_output=True, text=True, timeout=600)
+        lines = r.stderr.splitlines()
+        if r.returncode != 1 or len(lines) != 1 or "its given points are in its own axis-aligned frame" not in lines[0]:
+            print(f"--axis-align with given points: exit {r.returncode}, stderr:\n{r.stderr}")
+            failures += 1
+        else:
+            print(f"--axis-align with given points: refused: {lines[0]}")
 
         # One point more than the capacity: refused at start, with the reason, before any view.
         too_many = np.zeros((CAPACITY + 1, 3), np.float32)

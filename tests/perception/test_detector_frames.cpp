@@ -6,13 +6,19 @@
 //   - a frame with a non-finite pose, a non-rigid pose, an image larger than planned or a
 //     timestamp going back is refused with a status and changes nothing: the next valid frame's
 //     answer equals that of a run that never saw the bad frames;
-//   - a frame without valid depth is accepted (its image is fused, it adds no points) and counted.
+//   - a frame without valid depth is accepted (its image is fused, it adds no points) and counted;
+//   - multi-view: the scene's given points (set_scene_points) are the network's input in place of
+//     the depth, for one answer; too many, a non-finite one or continuous mode are refused and
+//     change nothing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "embodied/core/alloc_stats.h"
@@ -287,6 +293,68 @@ TEST_F(DetectorFrames, FrameWithoutValidDepthIsAcceptedAndCounted) {
   EXPECT_GT(det->answer().points, 0u);
   EXPECT_GE(det->answer().voxels, voxels);
   EXPECT_EQ(det->counters().frames, 4u);
+}
+
+// One point per 1 cm voxel, strictly inside it: the voxel set's representatives are these rows.
+std::vector<float> lattice(uint32_t n) {
+  std::vector<float> p;
+  for (uint32_t i = 0; i < n; ++i) {
+    p.push_back(-0.5f + 0.03f * float(i % 10) + 0.004f);
+    p.push_back(-0.5f + 0.03f * float((i / 10) % 10) + 0.004f);
+    p.push_back(0.2f + 0.03f * float(i / 100) + 0.004f);
+  }
+  return p;
+}
+
+std::vector<std::array<float, 3>> sorted_rows(std::span<const float> xyz) {
+  std::vector<std::array<float, 3>> r(xyz.size() / 3);
+  for (size_t i = 0; i < r.size(); ++i) r[i] = {xyz[i * 3], xyz[i * 3 + 1], xyz[i * 3 + 2]};
+  std::sort(r.begin(), r.end());
+  return r;
+}
+
+TEST_F(DetectorFrames, MultiviewSceneGivenPointsAreTheInputAndRefusalsChangeNothing) {
+  perception::DetectorCapacities cap = capacities(2);
+  cap.scene_points = 5000;
+  perception::DetectorOptions opt;
+  opt.prune_budget = 2000;
+  auto made = Detector::create(test::device(), test::kernels(), *model_, perception::DetectionMode::kMultiview, cap, opt);
+  ASSERT_TRUE(made.has_value()) << made.status().message();
+  Detector& det = **made;
+  auto continuous = make(2);
+  ASSERT_TRUE(continuous);
+  const std::vector<float> given = lattice(1000);
+  EXPECT_EQ(continuous->set_scene_points(given).code(), StatusCode::kFailedPrecondition);
+
+  std::vector<float> too_many(size_t(cap.scene_points + 1) * 3, 0.f);
+  EXPECT_EQ(det.set_scene_points(too_many).code(), StatusCode::kCapacityExceeded);
+  ASSERT_TRUE(det.set_scene_points(given).is_ok());
+  std::vector<float> bad = given;
+  bad[7] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(det.set_scene_points(bad).code(), StatusCode::kInvalidArgument);  // the given set stays
+
+  Frames frames(4);
+  ASSERT_TRUE(frames.open().is_ok());
+  std::vector<float> seen(size_t(cap.scene_points) * 3);
+  for (int answer = 0; answer < 2; ++answer) {
+    for (int v = 0; v < 2; ++v) {
+      auto f = frames.next();
+      ASSERT_TRUE(f);
+      ASSERT_TRUE(det.push_frame(*f).is_ok());
+    }
+    ASSERT_TRUE(det.finish().is_ok());
+    auto n = det.copy_voxel_points(seen);
+    ASSERT_TRUE(n.has_value()) << n.status().message();
+    const std::span<const float> voxels(seen.data(), size_t(*n) * 3);
+    if (answer == 0) {  // the given points, and nothing of the views' depth
+      EXPECT_EQ(det.answer().points, 1000u);
+      EXPECT_EQ(det.answer().voxels, 1000u);
+      EXPECT_EQ(sorted_rows(voxels), sorted_rows(given));
+    } else {  // the next answer is the views' own again
+      EXPECT_GT(det.answer().points, 0u);
+      EXPECT_NE(sorted_rows(voxels), sorted_rows(given));
+    }
+  }
 }
 
 }  // namespace

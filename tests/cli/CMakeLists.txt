@@ -77,6 +77,8 @@ ep_cli_refusal(bench_refuses_ground_without_prompt 2 "^embodied bench: --task gr
                bench --task ground)
 ep_cli_refusal(bench_refuses_detector_options_for_occupancy 2 "^embodied bench: --recompute-at is for --task detect$"
                bench --task occupancy --recompute-at 3)
+ep_cli_refusal(bench_refuses_map_radius_for_occupancy 2 "^embodied bench: --map-radius is for --task detect and --task ground"
+               bench --task occupancy --map-radius 3)
 ep_cli_refusal(inspect_refuses_no_model 2 "^embodied inspect: MODEL is required$" inspect)
 ep_cli_refusal(inspect_refuses_bad_model 1 "^embodied inspect: invalid model file: " inspect /nonexistent.epm)
 

@@ -129,6 +129,10 @@ Status check_bench_options(const BenchOptions& o) {
                                                            : nullptr;
     if (detect_only) return Status::error(StatusCode::kInvalidArgument, "%s is for --task detect", detect_only);
   }
+  if (o.task == "occupancy" && o.pipeline.map_radius > 0.f) {  // as run: read, then ignored otherwise
+    return Status(StatusCode::kInvalidArgument,
+                  "--map-radius is for --task detect and --task ground (the occupancy grid is fixed in the aligned world)");
+  }
   // The reference samples the official 10 000 points per view: another budget here would compare
   // answers on different inputs.
   const uint32_t official = perception::DetectorCapacities{}.points_per_frame;

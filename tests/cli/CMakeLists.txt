@@ -57,6 +57,12 @@ ep_cli_refusal(run_refuses_ground_without_prompt 2 "^embodied run: --task ground
 ep_cli_refusal(run_refuses_no_model 2 "^embodied run: --model is required$" run --source synthetic:)
 ep_cli_refusal(run_refuses_top_down_for_occupancy 2 "^embodied run: --top-down is for --task detect \\(occupancy: --png\\)$"
                run --model ${EP_TINY_MODEL} --task occupancy --top-down /tmp)
+ep_cli_refusal(run_refuses_ply_for_ground 2 "^embodied run: --ply is for --task detect and --task occupancy$"
+               run --model ${EP_TINY_MODEL} --task ground --prompt "the chair" --ply plys)
+ep_cli_refusal(run_refuses_detector_options_for_occupancy 2 "^embodied run: --keep-pitch-roll and --max-boxes are for --task detect$"
+               run --model ${EP_TINY_MODEL} --task occupancy --max-boxes 5)
+ep_cli_refusal(run_refuses_top_k_for_detect 2 "^embodied run: --top-k is for --task ground$"
+               run --model ${EP_TINY_MODEL} --top-k 3)
 ep_cli_refusal(run_refuses_map_radius_in_multiview 2 "^embodied run: --map-radius and --full-recompute are for --mode continuous$"
                run --model ${EP_TINY_MODEL} --mode multiview --map-radius 3)
 ep_cli_refusal(bench_refuses_both_recompute_flags 2 "^embodied bench: --full-recompute and --against-full-recompute: give one$"
@@ -71,6 +77,8 @@ ep_cli_refusal(bench_refuses_ground_without_prompt 2 "^embodied bench: --task gr
                bench --task ground)
 ep_cli_refusal(bench_refuses_detector_options_for_occupancy 2 "^embodied bench: --recompute-at is for --task detect$"
                bench --task occupancy --recompute-at 3)
+ep_cli_refusal(bench_refuses_map_radius_for_occupancy 2 "^embodied bench: --map-radius is for --task detect and --task ground"
+               bench --task occupancy --map-radius 3)
 ep_cli_refusal(inspect_refuses_no_model 2 "^embodied inspect: MODEL is required$" inspect)
 ep_cli_refusal(inspect_refuses_bad_model 1 "^embodied inspect: invalid model file: " inspect /nonexistent.epm)
 
@@ -128,3 +136,14 @@ add_test(NAME cli_bench_incremental_equals_full_recompute_real
                  ${EP_TINY_MODEL} ${EP_DATA}/7scenes-redkitchen)
 set_tests_properties(cli_bench_incremental_equals_full_recompute_real PROPERTIES FIXTURES_REQUIRED tiny_model
                      TIMEOUT 1200 SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+
+# A manifest's scene-level "points" in multi-view mode: on real views whose depth gives other
+# points, detection, occupancy and grounding feed the network exactly the given points (the
+# dumped input voxel set), and one point over the capacity is refused with its reason. The
+# occupancy model is the micro one of tests/parity (fixture occupancy_micro).
+add_test(NAME cli_run_multiview_scene_points
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_scene_points.py $<TARGET_FILE:embodied> ${EP_TINY_MODEL}
+                 ${CMAKE_BINARY_DIR}/tests/parity/occupancy_micro/micro_occ.epm ${EP_DATA}/7scenes-redkitchen
+                 ${EP_DATA}/roberta-base ${CMAKE_CURRENT_BINARY_DIR}/scene_points)
+set_tests_properties(cli_run_multiview_scene_points PROPERTIES FIXTURES_REQUIRED "tiny_model;occupancy_micro" TIMEOUT 900
+                     SKIP_RETURN_CODE 77 ENVIRONMENT "EP_VK_DEVICE=llvmpipe")

@@ -1,6 +1,9 @@
 #include "embodied/perception/box_decode.h"
 
 #include <cmath>
+#include <type_traits>
+
+#include "embodied/perception/ordered_product.h"
 
 namespace ep::perception {
 namespace {
@@ -16,13 +19,15 @@ Vec3f normalized(const Vec3f& v) {
   return {v[0] / denominator, v[1] / denominator, v[2] / denominator};
 }
 
+// Mat3f is nine contiguous row-major floats; seen as an Eigen matrix without a copy.
+using Row3f = Eigen::Matrix<float, 3, 3, Eigen::RowMajor>;
+static_assert(sizeof(Mat3f) == 9 * sizeof(float) && std::is_standard_layout_v<Mat3f>);
+Eigen::Map<const Row3f> as_eigen(const Mat3f& m) { return Eigen::Map<const Row3f>(m[0].data()); }
+
+// Summed in the fixed order of ordered_product.h.
 Mat3f multiply(const Mat3f& a, const Mat3f& b) {
-  Mat3f out{};
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      out[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
-    }
-  }
+  Mat3f out;
+  Eigen::Map<Row3f>(out[0].data()) = ordered_product(as_eigen(a), as_eigen(b));
   return out;
 }
 

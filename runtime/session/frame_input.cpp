@@ -3,10 +3,10 @@
 namespace ep::session {
 namespace {
 
+// The pipelines take row-major float64 storage; Eigen's Matrix4d is column-major.
 std::array<double, 16> to_array(const Eigen::Matrix4d& m) {
   std::array<double, 16> a;
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) a[i * 4 + j] = m(i, j);
+  Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(a.data()) = m;
   return a;
 }
 

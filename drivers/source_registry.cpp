@@ -6,11 +6,17 @@
 #include "embodied/drivers/recorded/manifest.h"
 #include "embodied/drivers/source_factory.h"
 #include "embodied/drivers/synthetic/synthetic_source.h"
+#include "embodied/drivers/plugin/plugin_loader.h"
 #if EP_HAVE_V4L2
 #include "embodied/drivers/v4l2/v4l2_source.h"
 #endif
-#if EP_HAVE_OPENNI2 || EP_HAVE_LIBCAMERA
-#include "embodied/drivers/plugin/plugin_loader.h"
+
+// The drivers this build has (ep_drivers defines each one it found as 1).
+#ifndef EP_HAVE_OPENNI2
+#define EP_HAVE_OPENNI2 0
+#endif
+#ifndef EP_HAVE_LIBCAMERA
+#define EP_HAVE_LIBCAMERA 0
 #endif
 
 namespace ep::drivers {
@@ -88,7 +94,7 @@ class FixedAxisAlign final : public FrameSource {
 
 // A camera driver's source with the --axis-align it was given.
 template <SourcePtr (*make)(const SourceUri&, const SourceOptions&)>
-[[maybe_unused]] SourcePtr camera(const SourceUri& u, const SourceOptions& options) {
+SourcePtr camera(const SourceUri& u, const SourceOptions& options) {
   SourcePtr source = make(u, options);
   const AxisAlignOption& align = options.axis_align;
   if (!source.has_value() || align.mode == AxisAlignOption::Mode::kFromSource) return source;
@@ -100,6 +106,12 @@ template <SourcePtr (*make)(const SourceUri&, const SourceOptions&)>
   return std::unique_ptr<FrameSource>(new FixedAxisAlign(std::move(*source), a));
 }
 
+// A camera scheme's driver: null where this build lacks it.
+struct CameraDriver {
+  SourcePtr (*make)(const SourceUri&, const SourceOptions&) = nullptr;
+  Expected<CameraList> (*list)() = nullptr;
+};
+
 #if EP_HAVE_V4L2
 Expected<CameraList> list_v4l2() {
   CameraList l;
@@ -109,46 +121,38 @@ Expected<CameraList> list_v4l2() {
   l.when_none = "none (no /dev/video* capture node)";
   return l;
 }
-constexpr auto kV4l2Make = camera<v4l2::make_v4l2_source>;
-constexpr auto kV4l2List = list_v4l2;
+constexpr CameraDriver kV4l2{camera<v4l2::make_v4l2_source>, list_v4l2};
 #else
-constexpr SourcePtr (*kV4l2Make)(const SourceUri&, const SourceOptions&) = nullptr;
-constexpr Expected<CameraList> (*kV4l2List)() = nullptr;
+constexpr CameraDriver kV4l2{};
 #endif
 
-#if EP_HAVE_OPENNI2 || EP_HAVE_LIBCAMERA
 // OpenNI2 and libcamera are modules loaded when their scheme is first used (plugin/): the
 // binary starts on a robot without their libraries.
-SourcePtr make_from_plugin(const char* scheme, const SourceUri& u, const SourceOptions& options) {
-  EP_ASSIGN_OR_RETURN(const CameraPlugin* p, load_camera_plugin(scheme));
+template <const char* kScheme>
+SourcePtr make_from_plugin(const SourceUri& u, const SourceOptions& options) {
+  EP_ASSIGN_OR_RETURN(const CameraPlugin* p, load_camera_plugin(kScheme));
   return p->make(u, options);
 }
-Expected<CameraList> list_from_plugin(const char* scheme) {
-  EP_ASSIGN_OR_RETURN(const CameraPlugin* p, load_camera_plugin(scheme));
-  if (!p->list) return Status::error(StatusCode::kUnsupported, "%s: the driver cannot list its cameras", scheme);
+template <const char* kScheme>
+Expected<CameraList> list_from_plugin() {
+  EP_ASSIGN_OR_RETURN(const CameraPlugin* p, load_camera_plugin(kScheme));
+  if (!p->list) return Status::error(StatusCode::kUnsupported, "%s: the driver cannot list its cameras", kScheme);
   return p->list();
 }
-#endif
+template <const char* kScheme, bool kBuilt>
+constexpr CameraDriver plugin_driver() {
+  if constexpr (kBuilt) return {camera<make_from_plugin<kScheme>>, list_from_plugin<kScheme>};
+  return {};
+}
+constexpr char kOpenNi2[] = "openni2";
+constexpr char kLibcamera[] = "libcamera";
 
-#if EP_HAVE_OPENNI2
-SourcePtr make_openni2(const SourceUri& u, const SourceOptions& o) { return make_from_plugin("openni2", u, o); }
-Expected<CameraList> list_openni2() { return list_from_plugin("openni2"); }
-constexpr auto kOpenNi2Make = camera<make_openni2>;
-constexpr auto kOpenNi2List = list_openni2;
-#else
-constexpr SourcePtr (*kOpenNi2Make)(const SourceUri&, const SourceOptions&) = nullptr;
-constexpr Expected<CameraList> (*kOpenNi2List)() = nullptr;
-#endif
-
-#if EP_HAVE_LIBCAMERA
-SourcePtr make_libcamera(const SourceUri& u, const SourceOptions& o) { return make_from_plugin("libcamera", u, o); }
-Expected<CameraList> list_libcamera() { return list_from_plugin("libcamera"); }
-constexpr auto kLibcameraMake = camera<make_libcamera>;
-constexpr auto kLibcameraList = list_libcamera;
-#else
-constexpr SourcePtr (*kLibcameraMake)(const SourceUri&, const SourceOptions&) = nullptr;
-constexpr Expected<CameraList> (*kLibcameraList)() = nullptr;
-#endif
+// A camera row: `title` heads its list in `embodied devices`, `package` is what a build
+// without the driver lacked.
+constexpr SourceScheme camera_scheme(const char* name, const char* usage, const char* what, CameraDriver driver,
+                                     const char* title, const char* package) {
+  return {name, SourceKind::kCamera, usage, what, driver.make, title, package, driver.list};
+}
 
 const SourceScheme kSchemes[] = {
     {"manifest", SourceKind::kRecording, "manifest:PATH", "a scene manifest (docs/scene-manifest.md)", recorded<read_manifest>},
@@ -156,12 +160,11 @@ const SourceScheme kSchemes[] = {
     {"scannet", SourceKind::kRecording, "scannet:DIR", "a ScanNet export", recorded<describe_scannet_dir>},
     {"tum", SourceKind::kRecording, "tum:DIR", "a TUM RGB-D sequence", recorded<describe_tum_dir>},
     {"demo", SourceKind::kRecording, "demo:DIR", "EmbodiedScan's demo layout", recorded<describe_demo_dir>},
-    {"v4l2", SourceKind::kCamera, "v4l2:/dev/videoN[?depth=...]", "a V4L2 camera", kV4l2Make, "V4L2 capture nodes",
-     "libv4l-dev", kV4l2List},
-    {"openni2", SourceKind::kCamera, "openni2:[URI]", "an OpenNI2 depth camera", kOpenNi2Make, "OpenNI2 devices",
-     "libopenni2-dev", kOpenNi2List},
-    {"libcamera", SourceKind::kCamera, "libcamera:ID", "a libcamera camera", kLibcameraMake, "libcamera cameras",
-     "libcamera-dev", kLibcameraList},
+    camera_scheme("v4l2", "v4l2:/dev/videoN[?depth=...]", "a V4L2 camera", kV4l2, "V4L2 capture nodes", "libv4l-dev"),
+    camera_scheme(kOpenNi2, "openni2:[URI]", "an OpenNI2 depth camera", plugin_driver<kOpenNi2, EP_HAVE_OPENNI2>(),
+                  "OpenNI2 devices", "libopenni2-dev"),
+    camera_scheme(kLibcamera, "libcamera:ID", "a libcamera camera", plugin_driver<kLibcamera, EP_HAVE_LIBCAMERA>(),
+                  "libcamera cameras", "libcamera-dev"),
     {"synthetic", SourceKind::kGenerated, "synthetic:[?frames=N&rooms=K]", "a rendered room, or a walk through K rooms", synthetic_source},
 };
 

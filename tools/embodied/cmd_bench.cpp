@@ -1,10 +1,10 @@
-// embodied bench: the footprint benchmark. Runs the capture loop and the task (--task detect:
-// the detector, bench/bench_loop.h; occupancy and ground: bench/task_benches.h) without output
-// writers and reports per-stage latency (median, p95), host RSS (peak, steady), device bytes
-// per memory category, the binary's size, the project's allocations after start-up and the
-// driver's allocations per frame (bench/bench_report.h). --reference runs the
-// PyTorch reference on the same frames (bench/reference_run.h); --recompute-at emulates the
-// official recompute-everything continuous mode (bench/recompute.h).
+// embodied bench: the footprint benchmark. Runs the capture loop (bench/frame_feed.h) and the
+// task (--task detect: the detector, bench/bench_loop.h; occupancy and ground:
+// bench/task_benches.h) without output writers and reports per-stage latency (median, p95), host
+// RSS (peak, steady), device bytes per memory category, the binary's size, the project's
+// allocations after start-up and the driver's allocations per frame (bench/bench_report.h).
+// --reference runs the PyTorch reference on the same frames (bench/reference_run.h);
+// --recompute-at emulates the official recompute-everything continuous mode (bench/recompute.h).
 #include <chrono>
 #include <filesystem>
 #include <memory>
@@ -12,7 +12,6 @@
 #include <string>
 #include <vector>
 
-#include "embodied/core/alloc_stats.h"
 #include "embodied/core/process_memory.h"
 #include "embodied/model/model_file.h"
 #include "embodied/perception/detector.h"
@@ -35,24 +34,9 @@ using Clock = std::chrono::steady_clock;
 int fail(const char* what, const Status& s) { return cli::fail("bench", what, s); }
 
 // The figures of the loop and of the detector after it, taken before anything else runs.
-BenchReport loop_report(const BenchOptions& o, const Session& session, const perception::Detector& det,
-                        const LoopRecord& loop, double startup_ms, std::vector<std::string>* stage_names) {
-  BenchReport r;
-  r.source = o.source.uri;
-  r.model = o.model;
-  r.mode = o.pipeline.mode;
-  r.device = session.ctx->device_name();
-  r.frames = loop.frames;
-  r.refused = loop.refused;
-  r.startup_ms = startup_ms;
-  r.first_frame_ms = loop.first_frame_ms;
-  ProcessMemory mem;
-  if (auto m = read_process_memory()) mem = *m;
-  r.peak_rss = mem.peak_rss_bytes;
-  r.steady_rss = loop.rss.empty() ? mem.rss_bytes : loop.rss.back();
-  r.rss_after_first = loop.rss.empty() ? mem.rss_bytes : loop.rss.front();
-  const auto exe = file_bytes("/proc/self/exe");
-  r.binary_bytes = exe ? *exe : 0;
+void add_loop_figures(const BenchOptions& o, const perception::Detector& det, const LoopRecord& loop,
+                      std::vector<std::string>* stage_names, BenchReport& r) {
+  add_feed_figures(loop.feed, r);
   r.device_bytes = det.device_footprint();
   r.host_arena = det.host_bytes();
   r.last_boxes = det.answer().boxes.size();
@@ -64,15 +48,10 @@ BenchReport loop_report(const BenchOptions& o, const Session& session, const per
     r.full_recompute_total = summarise(loop.full_totals);
     r.answers_differ = loop.answers_differ;
   }
-  r.heap_after_startup = loop.heap.project();
-  r.vulkan_after_startup = loop.vulkan_created;
-  r.heap_hooks_installed = alloc::hooks_installed();
-  r.driver_allocations_per_frame = double(loop.heap.driver + loop.heap.codec) / double(loop.frames);
   // The detector's stage names are copied: the detector goes first.
   for (size_t i = 0; i < loop.stages.size(); ++i) stage_names->push_back(loop.stages.name(i));
   for (size_t i = 0; i < loop.stages.size(); ++i) r.latency.push_back({(*stage_names)[i], summarise(loop.stages.samples(i))});
   r.latency.push_back({"total", summarise(loop.totals)});
-  return r;
 }
 
 // The detector on the session's frames (with --against-full-recompute its twin), then
@@ -89,7 +68,7 @@ Status bench_detector(const BenchOptions& o, const drivers::SourceOptions& so, S
   const auto t_create = Clock::now();
   auto det = perception::Detector::create(*session.ctx, *session.kernels, model, dmode, session.capacities, dopt);
   if (!det) return det.status().with_context("detector");
-  const double create_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
+  report.startup_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_create).count();
   // --against-full-recompute: the same detector recomputing every row, on the same frames.
   std::unique_ptr<perception::Detector> full;
   if (o.against_full_recompute) {
@@ -105,7 +84,7 @@ Status bench_detector(const BenchOptions& o, const drivers::SourceOptions& so, S
   auto loop = run_bench_loop(session, **det, o, full.get());
   if (!loop) return loop.status();
   std::vector<std::string> stage_names;
-  report = loop_report(o, session, **det, *loop, create_ms, &stage_names);
+  add_loop_figures(o, **det, *loop, &stage_names, report);
   report.wall_s = std::chrono::duration<double>(Clock::now() - t_begin).count();
   if (!o.per_frame.empty()) {
     EP_RETURN_IF_ERROR(write_per_frame(o.per_frame, loop->rows, loop->row_count, stage_names).with_context("--per-frame"));
@@ -181,14 +160,14 @@ int cmd_bench(int argc, char** argv) {
 
   // --- the task's loop and our figures -------------------------------------------------------
   BenchReport report;
+  report.task = o.task;
+  report.source = o.source.uri;
+  report.model = o.model;
+  report.mode = o.pipeline.mode;
+  report.device = session->ctx->device_name();
   if (o.task == "detect") {
     if (Status s = bench_detector(o, *so, *session, *model, report, t_begin); !s.is_ok()) return fail(nullptr, s);
   } else {
-    report.task = o.task;
-    report.source = o.source.uri;
-    report.model = o.model;
-    report.mode = o.pipeline.mode;
-    report.device = session->ctx->device_name();
     const Status s = o.task == "occupancy" ? bench_occupancy(o, *session, *model, report)
                                            : bench_grounding(o, *session, *model, report);
     if (!s.is_ok()) return fail(nullptr, s);

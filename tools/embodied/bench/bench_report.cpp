@@ -16,6 +16,29 @@ constexpr const char* kCategories[] = {"weights", "activations", "state", "stagi
 
 double mib(uint64_t b) { return b / 1048576.0; }
 
+// "latency_ms": {stage: {median, p95[, samples]}} for our stages and for the reference's.
+void write_latency(io::JsonWriter& j, const std::vector<std::pair<std::string, Summary>>& stages, bool with_samples) {
+  j.key("latency_ms");
+  j.begin_object();
+  for (const auto& [name, s] : stages) {
+    j.key(name);
+    j.begin_object();
+    j.key("median"), j.number(s.median);
+    j.key("p95"), j.number(s.p95);
+    if (with_samples) j.key("samples"), j.unsigned_integer(s.n);
+    j.end_object();
+  }
+  j.end_object();
+}
+
+// Our "total" stage (nullptr when there is none).
+const Summary* total_latency(const BenchReport& r) {
+  for (const auto& [name, s] : r.latency) {
+    if (name == "total") return &s;
+  }
+  return nullptr;
+}
+
 void write_recompute(io::JsonWriter& j, const std::vector<RecomputeRow>& rows) {
   j.key("recompute_everything");
   j.begin_array();
@@ -77,16 +100,7 @@ void write_reference(io::JsonWriter& j, const BenchReport& r, const ReferenceRun
   }
   if (r.task == "ground") write_prompts(j, ref.prompts);
   j.key("wall_s"), j.number(ref.wall_s);
-  j.key("latency_ms");
-  j.begin_object();
-  for (const auto& [name, s] : ref.stages) {
-    j.key(name);
-    j.begin_object();
-    j.key("median"), j.number(s.median);
-    j.key("p95"), j.number(s.p95);
-    j.end_object();
-  }
-  j.end_object();
+  write_latency(j, ref.stages, false);
   j.end_object();
 }
 
@@ -151,17 +165,7 @@ Status write_json_report(const BenchReport& r) {
   j.key("refused_frames"), j.unsigned_integer(r.refused);
   j.key("startup_ms"), j.number(r.startup_ms);
   j.key("first_frame_ms"), j.number(r.first_frame_ms);
-  j.key("latency_ms");
-  j.begin_object();
-  for (const auto& [name, s] : r.latency) {
-    j.key(name);
-    j.begin_object();
-    j.key("median"), j.number(s.median);
-    j.key("p95"), j.number(s.p95);
-    j.key("samples"), j.unsigned_integer(s.n);
-    j.end_object();
-  }
-  j.end_object();
+  write_latency(j, r.latency, true);
   j.key("host_rss_bytes");
   j.begin_object();
   j.key("peak"), j.unsigned_integer(r.peak_rss);
@@ -195,8 +199,7 @@ Status write_json_report(const BenchReport& r) {
     j.key("full_recomputes"), j.unsigned_integer(r.full_recomputes);
   }
   if (r.full_recompute_total) {
-    const Summary* ours = nullptr;
-    for (const auto& [name, s] : r.latency) if (name == "total") ours = &s;
+    const Summary* ours = total_latency(r);
     j.key("against_full_recompute");
     j.begin_object();
     j.key("total_median_ms"), j.number(r.full_recompute_total->median);
@@ -233,8 +236,8 @@ void print_report(const BenchReport& r) {
     }
   }
   if (r.full_recompute_total) {
-    double ours = 0;
-    for (const auto& [name, s] : r.latency) if (name == "total") ours = s.median;
+    const Summary* total = total_latency(r);
+    const double ours = total ? total->median : 0;
     std::printf("\nagainst the full recompute on the same frames: total median %.2f ms (ours %.2f), p95 %.2f; ratio of "
                 "medians %.3f; answers differing: %" PRIu64 "\n",
                 r.full_recompute_total->median, ours, r.full_recompute_total->p95,

@@ -68,9 +68,11 @@ Expected<FeedRecord> feed_frames(Session& session, MeasuredTask& task, const Ben
       break;
     }
     const double pose_ms = ms_since(t0);
-    Status s = task.push(session::to_frame_input(*f), first, pose_ms);
+    const perception::FrameInput input = session::to_frame_input(*f);
+    Status s = task.push(input, first, pose_ms);
     const double ms = ms_since(t0);
     Status used = poses.used(*f, s.is_ok(), s.is_ok() ? nullptr : s.message());
+    if (s.is_ok() && used.is_ok()) s = task.compare(input);
     queue.end_read();
     if (!used.is_ok()) {
       loop_status = used.with_context("--trajectory-out");
@@ -89,7 +91,9 @@ Expected<FeedRecord> feed_frames(Session& session, MeasuredTask& task, const Ben
       release_freed_heap();  // what compiling the pipelines left (as embodied run does)
     }
     ++r.frames;
-    if (auto m = read_process_memory(); m && r.rss.size() < r.rss.capacity()) r.rss.push_back(m->rss_bytes);
+    uint64_t rss = 0;
+    if (auto m = read_process_memory(); m && r.rss.size() < r.rss.capacity()) r.rss.push_back(rss = m->rss_bytes);
+    task.accepted(first, ms, rss);
   }
   if (loop_status.is_ok() && o.pipeline.multiview() && r.frames) loop_status = task.finish();
   r.heap = alloc::difference(alloc::snapshot(), heap_before);

@@ -1,8 +1,8 @@
-// The frame loop `embodied bench --task occupancy|ground` measures in: the capture thread feeds
-// the session's pose stage and then the task through the session's queue, with no output
-// writers. Start-up ends when the first frame is in the queue; every later allocation is
-// counted (heap through the interposers, Vulkan creations through the sealed context). The task
-// times its own work and keeps its samples in storage it sized before the loop.
+// The frame loop every task of `embodied bench` is measured in: the capture thread feeds the
+// session's pose stage and then the task through the session's queue, with no output writers.
+// Start-up ends when the first frame is in the queue; every later allocation is counted (heap
+// through the interposers, Vulkan creations through the sealed context). The task times its own
+// work and keeps its samples in storage it sized before the loop.
 #pragma once
 
 #include <cstdint>
@@ -23,6 +23,12 @@ class MeasuredTask {
   // One frame; `first` when it is the first (pipelines compile then: kept out of the samples);
   // `pose_ms` is the pose stage's time for it. Invalid or over-capacity frames are refusals.
   virtual Status push(const perception::FrameInput& frame, bool first, double pose_ms) = 0;
+  // Work on the same frame outside its measured time, after the pose stage has its outcome (a
+  // twin to compare with); its error counts as the frame's.
+  virtual Status compare(const perception::FrameInput&) { return Status::ok(); }
+  // A frame pushed and compared without error: its time with the pose stage's, and the resident
+  // set after it (0 when unknown).
+  virtual void accepted(bool /*first*/, double /*ms*/, uint64_t /*rss_bytes*/) {}
   // Multiview: the answer for the pushed views.
   virtual Status finish() = 0;
 };

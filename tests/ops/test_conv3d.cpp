@@ -10,13 +10,12 @@
 #include "embodied/ops/conv2d.h"
 #include "embodied/ops/conv3d.h"
 #include "embodied/ops/half.h"
+#include "ops/volume_conv.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 
 namespace ep::ops {
 namespace {
-
-using test::GuardedBuffer;
 
 struct Case {
   Conv3dShape s;
@@ -28,24 +27,16 @@ struct Case {
   bool texel = true;  // the instantiations below run every case with both input reads
 };
 
-Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout, uint32_t k, uint32_t stride,
-                  uint32_t pad) {
-  Conv3dShape s;
-  s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = k, s.stride = stride, s.pad = pad;
-  return s;
-}
+constexpr auto shape = test::volume_shape;
 
-struct Result {
-  std::vector<float> got, want;
-  bool guards = false;
-  uint32_t dispatches = 0;
+struct Result : test::VolumeRun {
+  std::vector<float> want;
 };
 
 // Runs one case on `ctx` and its reference; weights are split as that device's bindings require.
 Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
   const Conv3dShape& s = c.s;
-  const uint32_t xo = s.out_x(), yo = s.out_y(), zo = s.out_z();
-  const uint64_t cells_in = uint64_t(s.x) * s.y * s.z, cells_out = uint64_t(xo) * yo * zo;
+  const uint64_t cells_in = uint64_t(s.x) * s.y * s.z, cells_out = uint64_t(s.out_x()) * s.out_y() * s.out_z();
   const size_t per_out = size_t(s.cin) * s.taps();
   auto x = test::random_floats(cells_in * s.cin, 21);
   auto w = test::random_floats(s.cout * per_out, 22, -0.5f, 0.5f);
@@ -83,48 +74,15 @@ Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
   auto chunks = conv3d_chunks(s, t, c.fp16, ctx.limits().max_storage_buffer_range);
   EXPECT_TRUE(chunks.has_value()) << chunks.status().message();
   if (!chunks) return r;
-  std::vector<float> x4(conv3d_input_bytes(s) / 4), r4(conv3d_output_bytes(s) / 4);
-  cxyz_to_c4(s.cin, cells_in, x.data(), x4.data());
-  cxyz_to_c4(s.cout, cells_out, res.data(), r4.data());
-
-  vk::GraphBuilder g(ctx, kc);
-  GuardedBuffer gx(g, "x", x4.size(), x4.data()), gb(g, "b", pb.size(), pb.data());
-  GuardedBuffer gr(g, "res", r4.size(), r4.data()), go(g, "out", r4.size());
-  // One tensor per chunk, as the networks place them; halves travel as float-sized words.
-  std::vector<std::vector<float>> chunk_data;
-  std::vector<GuardedBuffer> gw;
-  std::vector<vk::View> wv;
-  const uint64_t block_floats = conv3d_block_floats(s, t);
-  for (size_t i = 0; i < chunks->size(); ++i) {
-    const float* src = pw.data() + chunks->first[i] * block_floats;
-    const uint64_t n = chunks->count[i] * block_floats;
-    if (c.fp16) {
-      std::vector<float> packed(n / 2);
-      floats_to_halves(src, n, reinterpret_cast<uint16_t*>(packed.data()));
-      chunk_data.push_back(std::move(packed));
-    } else {
-      chunk_data.emplace_back(src, src + n);
-    }
-  }
-  for (auto& d : chunk_data) gw.emplace_back(g, "w", d.size(), d.data());
-  for (auto& b : gw) wv.push_back(b.view());
-  // The reads the case asks for are the ones that run (the texel ones fit every case here).
-  EXPECT_EQ(conv3d_texel_reads(ctx.limits(), ctx.features(), s, opt, gx.view().offset, wv),
-            c.texel && ctx.features().texel_rgba32f && (!c.fp16 || ctx.features().texel_rgba32ui));
-  EXPECT_TRUE(record_conv3d(g, s, opt, *chunks, gx.view(), wv, gb.view(), gr.view(), go.view()).is_ok());
-  auto graph = g.build();
-  EXPECT_TRUE(graph.has_value()) << graph.status().message();
-  if (!graph) return r;
-  EXPECT_TRUE((*graph)->run(0).is_ok());
-  r.dispatches = (*graph)->footprint().dispatches;
-  std::vector<float> got4 = go.read(**graph);
-  r.got.resize(r.want.size());
-  c4_to_cxyz(s.cout, cells_out, got4.data(), r.got.data());
-  // Padding channels stay exactly zero (or, with a residual, what the residual holds there: 0).
-  for (uint32_t o = s.cout; o < c4(s.cout) * 4; ++o)
-    for (uint64_t p = 0; p < cells_out; ++p) EXPECT_EQ(got4[((o / 4) * cells_out + p) * 4 + o % 4], 0.f);
-  r.guards = go.guards_intact(**graph);
-  for (auto& b : gw) r.guards = r.guards && b.guards_intact(**graph);
+  auto record = [&](vk::GraphBuilder& g, vk::View gx, std::span<const vk::View> wv, vk::View gb, vk::View gr,
+                    vk::View go) {
+    // The reads the case asks for are the ones that run (the texel ones fit every case here).
+    EXPECT_EQ(conv3d_texel_reads(ctx.limits(), ctx.features(), s, opt, gx.offset, wv),
+              c.texel && ctx.features().texel_rgba32f && (!c.fp16 || ctx.features().texel_rgba32ui));
+    return record_conv3d(g, s, opt, *chunks, gx, wv, gb, gr, go);
+  };
+  const auto weights = test::weight_chunks(pw, *chunks, conv3d_block_floats(s, t), c.fp16);
+  static_cast<test::VolumeRun&>(r) = test::run_volume_op(ctx, kc, s, x, res, pb, weights, record);
   return r;
 }
 
@@ -208,21 +166,17 @@ TEST(Conv3dTexelReads, FallBackWhereTheViewsDoNotFit) {
 // A device that pretends bindings stop at 16 KiB: the weights go to several chunks, one
 // dispatch each, and the result is the same.
 TEST(Conv3dSplit, WeightsBeyondOneBindingAreChunked) {
-  vk::ContextOptions o = vk::options_from_environment();
-  o.max_binding_bytes_override = 16384;
-  auto ctx = vk::Context::create(o);
-  ASSERT_TRUE(ctx.has_value()) << ctx.status().message();
-  auto kc = vk::KernelCache::create(**ctx);
-  ASSERT_TRUE(kc.has_value());
-  for (const Case& c : {Case{shape(12, 4, 4, 4, 40, 3, 1, 1), Activation::kRelu},       // 5 blocks of 10.4 KB
+  test::SmallBindingDevice dev(16384);
+  ASSERT_TRUE(dev.ok()) << dev.error;
+  for (const Case& c : {Case{shape(12, 4, 4, 4, 40, 3, 1, 1), Activation::kRelu}, // 5 blocks of 10.4 KB
                         Case{shape(12, 4, 4, 4, 40, 3, 1, 1), Activation::kRelu, Residual::kNone, true},
                         transposed(24, 2, 2, 2, 32, Activation::kRelu, Residual::kNone)}) {
-    Result r = run_case(**ctx, **kc, c);
+    Result r = run_case(*dev.ctx, *dev.kernels, c);
     EXPECT_GE(r.dispatches, 2u);
     EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4);
     EXPECT_TRUE(r.guards);
   }
-  EXPECT_EQ((*ctx)->validation_errors(), 0u);
+  EXPECT_EQ(dev.ctx->validation_errors(), 0u);
 }
 
 TEST(Conv3dShapes, ChunksAndRefusals) {

@@ -194,18 +194,14 @@ TEST(MatmulValidation, RejectsBadParameters) {
 
 // A device that pretends bindings stop at 4 KiB: the op must split the rows over dispatches.
 TEST(MatmulSplit, RowsBeyondOneBindingAreSplit) {
-  vk::ContextOptions o = vk::options_from_environment();
-  o.max_binding_bytes_override = 4096;
-  auto ctx = vk::Context::create(o);
-  ASSERT_TRUE(ctx.has_value()) << ctx.status().message();
-  auto kc = vk::KernelCache::create(**ctx);
-  ASSERT_TRUE(kc.has_value());
+  test::SmallBindingDevice dev(4096);
+  ASSERT_TRUE(dev.ok()) << dev.error;
   MatmulParams p = with(mm(53, 20, 12, WeightLayout::kKN), Activation::kRelu, true, true);  // A: 4240 bytes
   p.ldo = 24, p.ldr = 16;  // out 5064 bytes, residual 3376
   auto a = test::random_floats(p.a_floats(), 1, -1.f, 1.f), w = test::random_floats(p.w_floats(), 2, -1.f, 1.f);
   auto bias = test::random_floats(p.bias_floats(), 3, -1.f, 1.f), res = test::random_floats(p.r_floats(), 4, -1.f, 1.f);
   std::vector<float> zeros(p.o_floats(), 0.f);
-  vk::GraphBuilder g(**ctx, **kc);
+  vk::GraphBuilder g(*dev.ctx, *dev.kernels);
   vk::TensorId ta = g.tensor("a", a.size() * 4, vk::MemoryCategory::kState, a.data());
   vk::TensorId tw = g.tensor("w", w.size() * 4, vk::MemoryCategory::kState, w.data());
   vk::TensorId tb = g.tensor("bias", bias.size() * 4, vk::MemoryCategory::kState, bias.data());
@@ -220,7 +216,7 @@ TEST(MatmulSplit, RowsBeyondOneBindingAreSplit) {
   ASSERT_TRUE((*graph)->download(to, got.data(), got.size() * 4).is_ok());
   matmul_reference(p, a.data(), w.data(), bias.data(), res.data(), want.data());
   EXPECT_PARITY(got, want, 1e-11, 2e-5);
-  EXPECT_EQ((*ctx)->validation_errors(), 0u);
+  EXPECT_EQ(dev.ctx->validation_errors(), 0u);
 }
 
 TEST(MatmulTiling, DefaultColumnsFollowN) {

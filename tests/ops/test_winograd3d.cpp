@@ -10,18 +10,16 @@
 #include "embodied/ops/conv2d.h"
 #include "embodied/ops/half.h"
 #include "embodied/ops/winograd3d.h"
+#include "ops/volume_conv.h"
 #include "support/parity.h"
 #include "support/vk_fixture.h"
 
 namespace ep::ops {
 namespace {
 
-using test::GuardedBuffer;
-
+// Winograd F(2x2x2, 3x3x3) computes 3x3x3 kernels at stride 1, pad 1.
 Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout) {
-  Conv3dShape s;
-  s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = 3, s.stride = 1, s.pad = 1;
-  return s;
+  return test::volume_shape(cin, x, y, z, cout, 3, 1, 1);
 }
 
 struct Case {
@@ -32,10 +30,8 @@ struct Case {
   Winograd3dTile tile{};
 };
 
-struct Result {
-  std::vector<float> got, want, direct;
-  bool guards = false;
-  uint32_t dispatches = 0;
+struct Result : test::VolumeRun {
+  std::vector<float> want, direct;
   Winograd3dPlan plan;
 };
 
@@ -59,11 +55,8 @@ Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
     EXPECT_TRUE(pack_winograd3d_weights(*plan, w.data(), plan->chunks.first[i], plan->chunks.count[i], chunk).is_ok());
     EXPECT_TRUE(std::equal(chunk.begin(), chunk.end(), pw.begin() + plan->chunks.first[i] * plan->block_floats()));
   }
-  std::vector<uint16_t> halves;
   if (c.fp16) {  // the reference sees the weights the device stores
-    halves.resize(pw.size());
-    floats_to_halves(pw.data(), pw.size(), halves.data());
-    for (size_t i = 0; i < pw.size(); ++i) pw[i] = half_to_float(halves[i]);
+    for (float& v : pw) v = half_to_float(float_to_half(v));
   }
   Conv3dOptions opt;
   opt.act = c.act;
@@ -73,37 +66,10 @@ Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
   winograd3d_reference(*plan, opt, x.data(), pw, pb, res.data(), r.want.data());
   conv3d_reference(s, opt, x.data(), w.data(), b.data(), res.data(), r.direct.data());
 
-  std::vector<float> x4(conv3d_input_bytes(s) / 4), r4(conv3d_output_bytes(s) / 4);
-  cxyz_to_c4(s.cin, cells, x.data(), x4.data());
-  cxyz_to_c4(s.cout, cells, res.data(), r4.data());
-  vk::GraphBuilder g(ctx, kc);
-  GuardedBuffer gx(g, "x", x4.size(), x4.data()), gb(g, "b", pb.size(), pb.data());
-  GuardedBuffer gr(g, "res", r4.size(), r4.data()), go(g, "out", r4.size());
-  std::vector<GuardedBuffer> gw;
-  std::vector<vk::View> wv;
-  const uint64_t bf = plan->block_floats();
-  for (size_t i = 0; i < plan->chunks.size(); ++i) {
-    const uint64_t first = plan->chunks.first[i] * bf, n = plan->chunks.count[i] * bf;
-    if (c.fp16) {  // halves travel as float-sized words
-      gw.emplace_back(g, "w", n / 2, reinterpret_cast<const float*>(halves.data() + first));
-    } else {
-      gw.emplace_back(g, "w", n, pw.data() + first);
-    }
-  }
-  for (auto& buf : gw) wv.push_back(buf.view());
-  EXPECT_TRUE(record_winograd3d(g, *plan, opt, gx.view(), wv, gb.view(), gr.view(), go.view()).is_ok());
-  auto graph = g.build();
-  EXPECT_TRUE(graph.has_value()) << graph.status().message();
-  if (!graph) return r;
-  EXPECT_TRUE((*graph)->run(0).is_ok());
-  r.dispatches = (*graph)->footprint().dispatches;
-  std::vector<float> got4 = go.read(**graph);
-  r.got.resize(r.want.size());
-  c4_to_cxyz(s.cout, cells, got4.data(), r.got.data());
-  for (uint32_t o = s.cout; o < c4(s.cout) * 4; ++o)  // padding channels stay zero
-    for (uint64_t p = 0; p < cells; ++p) EXPECT_EQ(got4[((o / 4) * cells + p) * 4 + o % 4], 0.f);
-  r.guards = go.guards_intact(**graph);
-  for (auto& buf : gw) r.guards = r.guards && buf.guards_intact(**graph);
+  auto record = [&](vk::GraphBuilder& g, vk::View gx, std::span<const vk::View> wv, vk::View gb, vk::View gr,
+                    vk::View go) { return record_winograd3d(g, *plan, opt, gx, wv, gb, gr, go); };
+  const auto weights = test::weight_chunks(pw, plan->chunks, plan->block_floats(), c.fp16);
+  static_cast<test::VolumeRun&>(r) = test::run_volume_op(ctx, kc, s, x, res, pb, weights, record);
   return r;
 }
 
@@ -139,21 +105,18 @@ INSTANTIATE_TEST_SUITE_P(
 // A device that pretends bindings stop at 128 KiB: V goes to several chunks of input channels,
 // M and the weights to several chunks of output blocks, and the result is the same.
 TEST(Winograd3dSplit, TransformedVolumesBeyondOneBindingAreChunked) {
-  vk::ContextOptions o = vk::options_from_environment();
-  o.max_binding_bytes_override = 131072;
-  auto ctx = vk::Context::create(o);
-  ASSERT_TRUE(ctx.has_value()) << ctx.status().message();
-  auto kc = vk::KernelCache::create(**ctx);
-  ASSERT_TRUE(kc.has_value());
+  test::SmallBindingDevice dev(131072);
+  ASSERT_TRUE(dev.ok()) << dev.error;
   for (bool fp16 : {false, true}) {
-    Result r = run_case(**ctx, **kc, Case{shape(48, 4, 4, 6, 40), Activation::kRelu, Residual::kBeforeActivation, fp16, {2, 4}});
+    const Case c{shape(48, 4, 4, 6, 40), Activation::kRelu, Residual::kBeforeActivation, fp16, {2, 4}};
+    Result r = run_case(*dev.ctx, *dev.kernels, c);
     EXPECT_GE(r.plan.c_chunks, 2u);
     EXPECT_GE(r.plan.chunks.size(), 2u);
     EXPECT_EQ(r.dispatches, r.plan.c_chunks + r.plan.chunks.size() + 1);
     EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4);
     EXPECT_TRUE(r.guards);
   }
-  EXPECT_EQ((*ctx)->validation_errors(), 0u);
+  EXPECT_EQ(dev.ctx->validation_errors(), 0u);
 }
 
 TEST(Winograd3dPlan, RefusesWhatItCannotCompute) {

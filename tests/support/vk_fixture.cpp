@@ -45,6 +45,23 @@ void VkTest::TearDown() {
   EXPECT_EQ(device().validation_errors(), errors_before_) << "Vulkan validation reported errors in this test";
 }
 
+SmallBindingDevice::SmallBindingDevice(uint64_t max_binding_bytes) {
+  vk::ContextOptions o = vk::options_from_environment();
+  o.max_binding_bytes_override = max_binding_bytes;
+  auto c = vk::Context::create(o);
+  if (!c) {
+    error = c.status().message();
+    return;
+  }
+  auto kc = vk::KernelCache::create(**c);
+  if (!kc) {
+    error = kc.status().message();
+    return;
+  }
+  ctx = std::move(c).value();
+  kernels = std::move(kc).value();
+}
+
 std::vector<float> random_floats(size_t n, uint32_t seed, float lo, float hi) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> dist(lo, hi);

@@ -8,6 +8,7 @@
 #include <memory>
 #include <random>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "embodied/vk/context.h"
@@ -26,6 +27,16 @@ class VkTest : public ::testing::Test {
 
  private:
   uint64_t errors_before_ = 0;
+};
+
+// A device of its own whose bindings pretend to stop at `max_binding_bytes`, for the ops that
+// split what does not fit one binding; ok() is false (the reason in `error`) when it cannot be made.
+struct SmallBindingDevice {
+  explicit SmallBindingDevice(uint64_t max_binding_bytes);
+  bool ok() const { return ctx && kernels; }
+  std::unique_ptr<vk::Context> ctx;
+  std::unique_ptr<vk::KernelCache> kernels;
+  std::string error;
 };
 
 std::vector<float> random_floats(size_t n, uint32_t seed, float lo = -1.f, float hi = 1.f);

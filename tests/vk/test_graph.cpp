@@ -75,13 +75,9 @@ TEST_F(GraphTest, PlansActivationsAndPinsTheFootprint) {
 }
 
 TEST_F(GraphTest, RefusesBindingsLargerThanTheDeviceAllows) {
-  ContextOptions o = options_from_environment();
-  o.max_binding_bytes_override = 1 << 16;  // pretend a 64 KiB maxStorageBufferRange
-  auto small = Context::create(o);
-  ASSERT_TRUE(small.has_value());
-  auto kc = KernelCache::create(**small);
-  ASSERT_TRUE(kc.has_value());
-  GraphBuilder g(**small, **kc);
+  test::SmallBindingDevice small(1 << 16);  // pretend a 64 KiB maxStorageBufferRange
+  ASSERT_TRUE(small.ok()) << small.error;
+  GraphBuilder g(*small.ctx, *small.kernels);
   const uint32_t n = 1 << 15;  // 128 KiB
   TensorId a = g.tensor("big", n * 4, MemoryCategory::kState);
   ASSERT_TRUE(ops::record_elementwise(g, add(n), a, a, a).is_ok());

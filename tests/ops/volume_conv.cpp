@@ -1,0 +1,71 @@
+#include "ops/volume_conv.h"
+
+#include <gtest/gtest.h>
+
+#include "embodied/ops/conv2d.h"
+#include "embodied/ops/half.h"
+#include "support/vk_fixture.h"
+
+namespace ep::test {
+
+using ops::Conv3dChunks;
+using ops::Conv3dShape;
+
+Conv3dShape volume_shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout, uint32_t kernel,
+                         uint32_t stride, uint32_t pad) {
+  Conv3dShape s;
+  s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = kernel, s.stride = stride, s.pad = pad;
+  return s;
+}
+
+std::vector<std::vector<float>> weight_chunks(std::span<const float> packed, const Conv3dChunks& chunks,
+                                              uint64_t block_floats, bool fp16) {
+  std::vector<std::vector<float>> out;
+  for (size_t i = 0; i < chunks.size(); ++i) {
+    const float* src = packed.data() + chunks.first[i] * block_floats;
+    const uint64_t n = chunks.count[i] * block_floats;
+    if (fp16) {
+      std::vector<float> words(n / 2);
+      ops::floats_to_halves(src, n, reinterpret_cast<uint16_t*>(words.data()));
+      out.push_back(std::move(words));
+    } else {
+      out.emplace_back(src, src + n);
+    }
+  }
+  return out;
+}
+
+VolumeRun run_volume_op(vk::Context& ctx, vk::KernelCache& kc, const Conv3dShape& s, std::span<const float> x,
+                        std::span<const float> res, std::span<const float> packed_bias,
+                        const std::vector<std::vector<float>>& weights, const RecordVolumeOp& record) {
+  const uint64_t cells_in = uint64_t(s.x) * s.y * s.z;
+  const uint64_t cells_out = uint64_t(s.out_x()) * s.out_y() * s.out_z();
+  std::vector<float> x4(ops::conv3d_input_bytes(s) / 4), r4(ops::conv3d_output_bytes(s) / 4);
+  ops::cxyz_to_c4(s.cin, cells_in, x.data(), x4.data());
+  ops::cxyz_to_c4(s.cout, cells_out, res.data(), r4.data());
+
+  VolumeRun r;
+  vk::GraphBuilder g(ctx, kc);
+  GuardedBuffer gx(g, "x", x4.size(), x4.data()), gb(g, "b", packed_bias.size(), packed_bias.data());
+  GuardedBuffer gr(g, "res", r4.size(), r4.data()), go(g, "out", r4.size());
+  std::vector<GuardedBuffer> gw;
+  std::vector<vk::View> wv;
+  for (const std::vector<float>& d : weights) gw.emplace_back(g, "w", d.size(), d.data());
+  for (const GuardedBuffer& b : gw) wv.push_back(b.view());
+  EXPECT_TRUE(record(g, gx.view(), wv, gb.view(), gr.view(), go.view()).is_ok());
+  auto graph = g.build();
+  EXPECT_TRUE(graph.has_value()) << graph.status().message();
+  if (!graph) return r;
+  EXPECT_TRUE((*graph)->run(0).is_ok());
+  r.dispatches = (*graph)->footprint().dispatches;
+  const std::vector<float> got4 = go.read(**graph);
+  r.got.resize(cells_out * s.cout);
+  ops::c4_to_cxyz(s.cout, cells_out, got4.data(), r.got.data());
+  for (uint32_t o = s.cout; o < ops::c4(s.cout) * 4; ++o)
+    for (uint64_t p = 0; p < cells_out; ++p) EXPECT_EQ(got4[((o / 4) * cells_out + p) * 4 + o % 4], 0.f);
+  r.guards = go.guards_intact(**graph);
+  for (const GuardedBuffer& b : gw) r.guards = r.guards && b.guards_intact(**graph);
+  return r;
+}
+
+}  // namespace ep::test

@@ -1,36 +1,19 @@
 #include "embodied/vk/graph.h"
 
 #include <algorithm>
-#include <map>
-#include <tuple>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <cstring>
 
 #include "embodied/core/alloc_stats.h"
-#include "embodied/core/log.h"
-#include "embodied/plan/lifetime_planner.h"
+#include "embodied/vk/graph_limits.h"
 #include "embodied/vk/vk_status.h"
 
 namespace ep::vk {
 
 namespace {
 
-constexpr uint64_t kTensorAlignment = 256;      // >= minStorageBufferOffsetAlignment everywhere
 constexpr uint64_t kUploadWindowBytes = 8ull << 20;
-
-uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
-
-uint64_t texel_alignment(const DeviceLimits& l) { return std::max<uint64_t>(l.min_texel_offset_alignment, 16); }
-
-struct Range {
-  uint32_t block;
-  uint64_t begin, end;
-  bool overlaps(const Range& o) const { return block == o.block && begin < o.end && o.begin < end; }
-};
-
-bool is_host_visible_category(MemoryCategory c) { return c == MemoryCategory::kStaging; }
 
 }  // namespace
 
@@ -218,130 +201,6 @@ void GraphBuilder::add_transfer(Status checks, Kind kind, TensorId dst, uint64_t
   commands_.push_back(c);
 }
 
-Status GraphBuilder::place(std::vector<PlannedBlock>* blocks, uint64_t* activations_unplanned) {
-  const DeviceLimits& lim = ctx_.limits();
-  const uint64_t align =
-      std::max({kTensorAlignment, lim.min_storage_offset_alignment, texel_alignment(lim)});
-
-  // 1. Lifetimes in the global command order.
-  auto touch = [&](TensorId t, int i) {
-    TensorInfo& ti = tensors_[t];
-    if (ti.first_use < 0) ti.first_use = i;
-    ti.last_use = i;
-  };
-  // Commands are recorded per segment in segment order; number them that way.
-  std::vector<uint32_t> order(commands_.size());
-  {
-    uint32_t n = 0;
-    for (uint32_t s = 0; s < segments_.size(); ++s) {
-      for (uint32_t i = 0; i < commands_.size(); ++i) {
-        if (commands_[i].segment == s) order[n++] = i;
-      }
-    }
-  }
-  for (int pos = 0; pos < static_cast<int>(order.size()); ++pos) {
-    const Command& c = commands_[order[pos]];
-    for (uint32_t a = 0; a < c.arg_count; ++a) touch(args_[c.first_arg + a].tensor, pos);
-    if (c.aux != kNoTensor) touch(c.aux, pos);
-    if (c.dst != kNoTensor) touch(c.dst, pos);
-  }
-
-  // 2. Placement. Activations: planned arena (one block). Others: packed into blocks.
-  {
-    std::vector<plan::BufferRequest> reqs;
-    std::vector<TensorId> ids;
-    for (TensorId t = 0; t < tensors_.size(); ++t) {
-      TensorInfo& ti = tensors_[t];
-      if (ti.category != MemoryCategory::kActivations) continue;
-      if (ti.first_use < 0) ti.first_use = ti.last_use = 0;  // declared, unused: still backed
-      reqs.push_back({ti.bytes, ti.first_use, ti.last_use});
-      ids.push_back(t);
-    }
-    EP_ASSIGN_OR_RETURN(plan::ArenaPlan p, plan::plan_greedy_by_size(reqs, align));
-    *activations_unplanned = p.naive_bytes;
-    if (p.arena_bytes > lim.max_allocation_bytes) {
-      return Status::error(StatusCode::kOutOfMemory,
-                           "activation arena of %llu bytes exceeds one allocation (%llu bytes) on this device",
-                           static_cast<unsigned long long>(p.arena_bytes),
-                           static_cast<unsigned long long>(lim.max_allocation_bytes));
-    }
-    if (!ids.empty()) {
-      PlannedBlock b;
-      b.bytes = std::max<uint64_t>(p.arena_bytes, align);
-      b.category = MemoryCategory::kActivations;
-      b.tensors = static_cast<uint32_t>(ids.size());
-      blocks->push_back(b);
-      for (size_t i = 0; i < ids.size(); ++i) {
-        tensors_[ids[i]].block = static_cast<uint32_t>(blocks->size() - 1);
-        tensors_[ids[i]].offset = p.offsets[i];
-      }
-    }
-  }
-  for (MemoryCategory cat : {MemoryCategory::kWeights, MemoryCategory::kState, MemoryCategory::kStaging}) {
-    int open = -1;
-    for (TensorInfo& ti : tensors_) {
-      if (ti.category != cat) continue;
-      const uint64_t size = align_up(std::max<uint64_t>(ti.bytes, 1), align);
-      if (size > lim.max_allocation_bytes) {
-        return Status::error(StatusCode::kOutOfMemory,
-                             "tensor '%s' (%llu bytes) exceeds one allocation (%llu bytes): split it", ti.name.c_str(),
-                             static_cast<unsigned long long>(ti.bytes),
-                             static_cast<unsigned long long>(lim.max_allocation_bytes));
-      }
-      if (open < 0 || (*blocks)[open].bytes + size > lim.max_allocation_bytes) {
-        PlannedBlock b;
-        b.category = cat;
-        blocks->push_back(b);
-        open = static_cast<int>(blocks->size() - 1);
-      }
-      ti.block = static_cast<uint32_t>(open);
-      ti.offset = (*blocks)[open].bytes;
-      (*blocks)[open].bytes += size;
-      (*blocks)[open].tensors += 1;
-    }
-  }
-  return Status::ok();
-}
-
-Status GraphBuilder::check_binding(const Command& c, uint32_t b, uint64_t* range_out) const {
-  const DeviceLimits& lim = ctx_.limits();
-  const Arg& a = args_[c.first_arg + b];
-  const TensorInfo& ti = tensors_[a.tensor];
-  const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
-  const DescriptorKind kind = c.kernel->iface.bindings[b];
-  if (is_texel(kind)) {
-    // 16-byte texels: offset and range in whole texels, within the device's view limit.
-    const uint64_t offset = ti.offset + a.offset;
-    const uint64_t texels = range / 16;
-    if (offset % texel_alignment(lim) || range % 16 || texels == 0 || texels > lim.max_texel_buffer_elements) {
-      return Status::error(StatusCode::kInvalidArgument,
-                           "kernel '%s' binding %u: texel view of '%s' at offset %llu, %llu texels (alignment %llu, "
-                           "at most %llu texels)",
-                           c.kernel->name.c_str(), b, ti.name.c_str(), static_cast<unsigned long long>(a.offset),
-                           static_cast<unsigned long long>(texels), static_cast<unsigned long long>(texel_alignment(lim)),
-                           static_cast<unsigned long long>(lim.max_texel_buffer_elements));
-    }
-    *range_out = 0;
-    return Status::ok();
-  }
-  const bool uniform = kind == DescriptorKind::kUniformBuffer;
-  if (!uniform && range > lim.max_storage_buffer_range) {
-    return Status::error(StatusCode::kUnsupported,
-                         "kernel '%s' binding %u: %llu bytes of '%s' exceed maxStorageBufferRange (%llu); the op must split it",
-                         c.kernel->name.c_str(), b, static_cast<unsigned long long>(range), ti.name.c_str(),
-                         static_cast<unsigned long long>(lim.max_storage_buffer_range));
-  }
-  const uint64_t offset = ti.offset + a.offset;
-  if (offset % lim.min_storage_offset_alignment) {
-    return Status::error(StatusCode::kInvalidArgument,
-                         "kernel '%s' binding %u: offset %llu into '%s' is not %llu-byte aligned",
-                         c.kernel->name.c_str(), b, static_cast<unsigned long long>(a.offset), ti.name.c_str(),
-                         static_cast<unsigned long long>(lim.min_storage_offset_alignment));
-  }
-  *range_out = uniform ? 0 : range;
-  return Status::ok();
-}
-
 Expected<MemoryPlan> GraphBuilder::plan() {
   EP_RETURN_IF_ERROR(deferred_);
   if (built_) return Status(StatusCode::kFailedPrecondition, "graph already built");
@@ -384,7 +243,6 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   EP_RETURN_IF_ERROR(deferred_);
   if (built_) return Status(StatusCode::kFailedPrecondition, "graph already built");
   built_ = true;
-  const DeviceLimits& lim = ctx_.limits();
 
   // Every graph carries a small host-visible window for upload()/download() and initial data.
   uint64_t init_bytes = 0;
@@ -395,336 +253,18 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
                                  MemoryCategory::kStaging);
 
   auto graph = std::unique_ptr<Graph>(new Graph(ctx_));
-  Footprint& fp = graph->footprint_;
-  {
-    std::vector<PlannedBlock> planned;
-    EP_RETURN_IF_ERROR(place(&planned, &fp.activations_unplanned_bytes));
-    for (const PlannedBlock& p : planned) {
-      Graph::Block b;
-      b.bytes = p.bytes;
-      b.category = p.category;
-      graph->blocks_.push_back(b);
-    }
-  }
-
-  // 3. Memory and buffers.
-  VkDevice dev = ctx_.device();
-  for (Graph::Block& b : graph->blocks_) {
-    VkBufferCreateInfo bi{};
-    bi.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
-    bi.size = b.bytes;
-    bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
-               VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
-               VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT;
-    bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-    EP_ASSIGN_OR_RETURN(b.buffer, ctx_.create_buffer(bi, category_name(b.category)));
-    VkMemoryRequirements req;
-    vkGetBufferMemoryRequirements(dev, b.buffer, &req);
-    EP_ASSIGN_OR_RETURN(uint32_t type, ctx_.find_memory_type(req.memoryTypeBits, is_host_visible_category(b.category)));
-    VkMemoryAllocateInfo ai{};
-    ai.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
-    ai.allocationSize = req.size;
-    ai.memoryTypeIndex = type;
-    auto mem = ctx_.allocate_memory(ai, category_name(b.category));
-    if (!mem) {
-      return mem.status().with_context("allocating %llu bytes of %s memory",
-                                       static_cast<unsigned long long>(req.size), category_name(b.category));
-    }
-    b.memory = *mem;
-    EP_VK_RETURN_IF_ERROR(vkBindBufferMemory(dev, b.buffer, b.memory, 0), "vkBindBufferMemory");
-    const VkMemoryPropertyFlags flags = ctx_.memory_properties().memoryTypes[type].propertyFlags;
-    if ((flags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) && (flags & VK_MEMORY_PROPERTY_HOST_COHERENT_BIT)) {
-      void* p = nullptr;
-      EP_VK_RETURN_IF_ERROR(vkMapMemory(dev, b.memory, 0, VK_WHOLE_SIZE, 0, &p), "vkMapMemory");
-      b.mapped = static_cast<uint8_t*>(p);
-    }
-    const int c = static_cast<int>(b.category);
-    fp.bytes[c] += b.bytes;
-    fp.blocks[c] += 1;
-  }
-  fp.tensors = static_cast<uint32_t>(tensors_.size());
-
-  // 4. Command pool, fence, timestamps, descriptor sets.
-  VkCommandPoolCreateInfo cpi{};
-  cpi.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
-  cpi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-  cpi.queueFamilyIndex = ctx_.queue_family();
-  EP_ASSIGN_OR_RETURN(graph->pool_, ctx_.create_command_pool(cpi, "command pool"));
-  VkFenceCreateInfo fi{};
-  fi.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO;
-  EP_ASSIGN_OR_RETURN(graph->fence_, ctx_.create_fence(fi, "fence"));
-  std::vector<VkCommandBuffer> cmds(segments_.size() + 1);
-  VkCommandBufferAllocateInfo cai{};
-  cai.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
-  cai.commandPool = graph->pool_;
-  cai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  cai.commandBufferCount = static_cast<uint32_t>(cmds.size());
-  EP_RETURN_IF_ERROR(ctx_.allocate_command_buffers(cai, cmds.data(), "command buffers"));
-  graph->transfer_cmd_ = cmds.back();
-
-  const bool timestamps = lim.timestamps && !stages_.empty();
-  if (timestamps) {
-    VkQueryPoolCreateInfo qi{};
-    qi.sType = VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO;
-    qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
-    qi.queryCount = static_cast<uint32_t>(stages_.size() * 2);
-    EP_ASSIGN_OR_RETURN(graph->query_pool_, ctx_.create_query_pool(qi, "timestamp queries"));
-  }
-  graph->timings_.resize(stages_.size());
-  if (profile_) graph->profile_ms_.assign(stages_.size(), 0.0);
-  for (size_t i = 0; i < stages_.size(); ++i) graph->timings_[i] = {stages_[i].name, stages_[i].segment, 0.0};
-  graph->query_results_.resize(stages_.size() * 2);
-
-  uint32_t n_storage = 0, n_uniform = 0, n_texel = 0, n_sets = 0;
-  for (const Command& c : commands_) {
-    if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
-    ++n_sets;
-    for (uint32_t b = 0; b < c.arg_count; ++b) {
-      const DescriptorKind k = c.kernel->iface.bindings[b];
-      (k == DescriptorKind::kUniformBuffer ? n_uniform : is_texel(k) ? n_texel : n_storage) += 1;
-    }
-  }
-  std::vector<VkDescriptorSet> sets(commands_.size(), VK_NULL_HANDLE);
-  if (n_sets) {
-    VkDescriptorPoolSize sizes[3];
-    uint32_t ns = 0;
-    if (n_storage) sizes[ns++] = {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, n_storage};
-    if (n_uniform) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, n_uniform};
-    if (n_texel) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, n_texel};
-    VkDescriptorPoolCreateInfo dpi{};
-    dpi.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
-    dpi.maxSets = n_sets;
-    dpi.poolSizeCount = ns;
-    dpi.pPoolSizes = sizes;
-    EP_ASSIGN_OR_RETURN(graph->descriptor_pool_, ctx_.create_descriptor_pool(dpi, "descriptor pool"));
-    std::vector<VkDescriptorBufferInfo> infos;
-    std::vector<VkBufferView> texels;
-    std::vector<VkWriteDescriptorSet> writes;
-    // Texel-buffer views, one per distinct (block, offset, range, format).
-    std::map<std::tuple<uint32_t, uint64_t, uint64_t, bool>, VkBufferView> views;
-    for (size_t i = 0; i < commands_.size(); ++i) {
-      const Command& c = commands_[i];
-      if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
-      VkDescriptorSetAllocateInfo sai{};
-      sai.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO;
-      sai.descriptorPool = graph->descriptor_pool_;
-      sai.descriptorSetCount = 1;
-      sai.pSetLayouts = &c.kernel->set_layout;
-      EP_RETURN_IF_ERROR(ctx_.allocate_descriptor_sets(sai, &sets[i], "descriptor set"));
-      infos.clear();
-      texels.clear();
-      writes.clear();
-      infos.reserve(c.arg_count);
-      texels.reserve(c.arg_count);
-      for (uint32_t b = 0; b < c.arg_count; ++b) {
-        const Arg& a = args_[c.first_arg + b];
-        const TensorInfo& ti = tensors_[a.tensor];
-        const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
-        const DescriptorKind kind = c.kernel->iface.bindings[b];
-        uint64_t checked = 0;
-        EP_RETURN_IF_ERROR(check_binding(c, b, &checked));
-        VkWriteDescriptorSet w{};
-        w.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
-        w.dstSet = sets[i];
-        w.dstBinding = b;
-        w.descriptorCount = 1;
-        w.descriptorType = descriptor_type(kind);
-        if (is_texel(kind)) {
-          // 16-byte texels: offset and range in whole texels (check_binding held them to the limits).
-          const uint64_t offset = ti.offset + a.offset;
-          const uint64_t texels_in_range = range / 16;
-          const bool uint_texels = kind == DescriptorKind::kUniformTexelBufferUint;
-          const auto key = std::make_tuple(ti.block, offset, texels_in_range * 16, uint_texels);
-          auto it = views.find(key);
-          if (it == views.end()) {
-            VkBufferViewCreateInfo vi{};
-            vi.sType = VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO;
-            vi.buffer = graph->blocks_[ti.block].buffer;
-            vi.format = uint_texels ? VK_FORMAT_R32G32B32A32_UINT : VK_FORMAT_R32G32B32A32_SFLOAT;
-            vi.offset = offset;
-            vi.range = texels_in_range * 16;
-            EP_ASSIGN_OR_RETURN(VkBufferView view, ctx_.create_buffer_view(vi, "texel buffer view"));
-            graph->buffer_views_.push_back(view);
-            it = views.emplace(key, view).first;
-          }
-          texels.push_back(it->second);
-          w.pTexelBufferView = &texels.back();
-          writes.push_back(w);
-          continue;
-        }
-        const uint64_t offset = ti.offset + a.offset;
-        infos.push_back({graph->blocks_[ti.block].buffer, offset, range});
-        w.pBufferInfo = &infos.back();
-        writes.push_back(w);
-      }
-      alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
-      vkUpdateDescriptorSets(dev, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
-    }
-  }
-  fp.descriptor_sets = n_sets;
-  fp.texel_views = static_cast<uint32_t>(graph->buffer_views_.size());
+  EP_RETURN_IF_ERROR(allocate_blocks(*graph));
+  const bool timestamps = ctx_.limits().timestamps && !stages_.empty();
+  std::vector<VkCommandBuffer> cmds;
+  EP_RETURN_IF_ERROR(create_command_objects(*graph, timestamps, &cmds));
+  std::vector<VkDescriptorSet> sets;
+  EP_RETURN_IF_ERROR(create_descriptor_sets(*graph, &sets));
 
   graph->tensors_ = tensors_;
   for (TensorInfo& ti : graph->tensors_) ti.produce = nullptr;  // the builder's copies produce, once
   graph->upload_window_ = window;
-
-  // 5. Every block starts zeroed (Vulkan does not clear new memory; state such as running sums
-  // and counters relies on it), then initial data (weights, initial state) goes through the
-  // upload window.
-  EP_RETURN_IF_ERROR(graph->zero_blocks());
-  for (TensorId t = 0; t < tensors_.size(); ++t) {
-    TensorInfo& ti = tensors_[t];
-    if (ti.produce) {
-      std::vector<uint8_t> bytes(ti.bytes);  // start-up only; freed before the next tensor
-      EP_RETURN_IF_ERROR(ti.produce(bytes).with_context("producing '%s'", ti.name.c_str()));
-      ti.produce = nullptr;  // what it captured (packed weights shared by chunks) goes now
-      EP_RETURN_IF_ERROR(graph->upload(t, bytes.data(), ti.bytes).with_context("uploading '%s'", ti.name.c_str()));
-      continue;
-    }
-    if (!ti.init) continue;
-    EP_RETURN_IF_ERROR(graph->upload(t, ti.init, ti.bytes).with_context("uploading '%s'", ti.name.c_str()));
-  }
-
-  // 6. Recording, with barriers only on real hazards.
-  const VkMemoryBarrier full_barrier{
-      VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT,
-      VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT |
-          VK_ACCESS_INDIRECT_COMMAND_READ_BIT | VK_ACCESS_UNIFORM_READ_BIT};
-  const VkPipelineStageFlags src_stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-  const VkPipelineStageFlags dst_stages =
-      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT;
-
-  std::vector<Range> pending_reads, pending_writes;
-  auto range_of = [&](TensorId t, uint64_t off, uint64_t bytes) {
-    const TensorInfo& ti = tensors_[t];
-    const uint64_t n = bytes == kWholeTensor ? ti.bytes - off : bytes;
-    return Range{ti.block, ti.offset + off, ti.offset + off + n};
-  };
-  uint32_t query = 0;
-  for (uint32_t s = 0; s < segments_.size(); ++s) {
-    Graph::Segment seg;
-    seg.name = segments_[s];
-    seg.cmd = cmds[s];
-    alloc::ScopeGuard driver_scope(alloc::Scope::kDriver);
-    VkCommandBufferBeginInfo bi{};
-    bi.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
-    EP_VK_RETURN_IF_ERROR(vkBeginCommandBuffer(seg.cmd, &bi), "vkBeginCommandBuffer");
-    seg.first_query = query;
-    for (const Stage& st : stages_) seg.query_count += st.segment == s ? 2 : 0;
-    if (timestamps && seg.query_count) vkCmdResetQueryPool(seg.cmd, graph->query_pool_, seg.first_query, seg.query_count);
-    // Work of earlier submissions is complete and visible from here (host writes made before
-    // the submit are visible by the submission itself).
-    VkMemoryBarrier host_in = full_barrier;
-    vkCmdPipelineBarrier(seg.cmd, src_stages, dst_stages, 0, 1, &host_in, 0, nullptr, 0, nullptr);
-    pending_reads.clear();
-    pending_writes.clear();
-    VkPipeline bound = VK_NULL_HANDLE;
-    int open_stage = -1;
-    auto close_stage = [&]() {
-      if (open_stage >= 0 && timestamps) {
-        vkCmdWriteTimestamp(seg.cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, graph->query_pool_, 2 * open_stage + 1);
-      }
-      open_stage = -1;
-    };
-    for (uint32_t i = 0; i < commands_.size(); ++i) {
-      const Command& c = commands_[i];
-      if (c.segment != s) continue;
-      if (c.stage != open_stage) {
-        close_stage();
-        if (c.stage >= 0 && timestamps) {
-          vkCmdWriteTimestamp(seg.cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, graph->query_pool_, 2 * c.stage);
-        }
-        open_stage = c.stage;
-      }
-      // Hazards against the accesses since the last barrier.
-      Range reads[ShaderInterface::kMaxBindings + 1], writes[ShaderInterface::kMaxBindings + 1];
-      uint32_t nr = 0, nw = 0;
-      if (c.kind == Kind::kCopy) {
-        reads[nr++] = range_of(c.aux, c.aux_offset, c.bytes);
-        writes[nw++] = range_of(c.dst, c.dst_offset, c.bytes);
-      } else if (c.kind == Kind::kFill) {
-        writes[nw++] = range_of(c.dst, c.dst_offset, c.bytes);
-      } else {
-        for (uint32_t a = 0; a < c.arg_count; ++a) {
-          const Arg& arg = args_[c.first_arg + a];
-          const Range r = range_of(arg.tensor, arg.offset, arg.range);
-          if (static_cast<uint8_t>(arg.access) & static_cast<uint8_t>(Access::kRead)) reads[nr++] = r;
-          if (static_cast<uint8_t>(arg.access) & static_cast<uint8_t>(Access::kWrite)) writes[nw++] = r;
-        }
-        if (c.kind == Kind::kDispatchIndirect) reads[nr++] = range_of(c.aux, c.aux_offset, 12);
-      }
-      bool hazard = false;
-      for (uint32_t r = 0; r < nr && !hazard; ++r) {
-        for (const Range& w : pending_writes) hazard |= reads[r].overlaps(w);
-      }
-      for (uint32_t w = 0; w < nw && !hazard; ++w) {
-        for (const Range& p : pending_writes) hazard |= writes[w].overlaps(p);
-        for (const Range& p : pending_reads) hazard |= writes[w].overlaps(p);
-      }
-      if (hazard) {
-        vkCmdPipelineBarrier(seg.cmd, src_stages, dst_stages, 0, 1, &full_barrier, 0, nullptr, 0, nullptr);
-        ++seg.barriers;
-        pending_reads.clear();
-        pending_writes.clear();
-      }
-      pending_reads.insert(pending_reads.end(), reads, reads + nr);
-      pending_writes.insert(pending_writes.end(), writes, writes + nw);
-
-      switch (c.kind) {
-        case Kind::kDispatch:
-        case Kind::kDispatchIndirect:
-          if (bound != c.kernel->pipeline) {
-            vkCmdBindPipeline(seg.cmd, VK_PIPELINE_BIND_POINT_COMPUTE, c.kernel->pipeline);
-            bound = c.kernel->pipeline;
-          }
-          vkCmdBindDescriptorSets(seg.cmd, VK_PIPELINE_BIND_POINT_COMPUTE, c.kernel->layout, 0, 1, &sets[i], 0, nullptr);
-          if (c.push_bytes) {
-            vkCmdPushConstants(seg.cmd, c.kernel->layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, c.push_bytes,
-                               push_data_.data() + c.push_offset);
-          }
-          if (c.kind == Kind::kDispatch) {
-            vkCmdDispatch(seg.cmd, c.groups.x, c.groups.y, c.groups.z);
-          } else {
-            const TensorInfo& ct = tensors_[c.aux];
-            vkCmdDispatchIndirect(seg.cmd, graph->blocks_[ct.block].buffer, ct.offset + c.aux_offset);
-          }
-          ++fp.dispatches;
-          break;
-        case Kind::kCopy: {
-          const TensorInfo& st = tensors_[c.aux];
-          const TensorInfo& dt = tensors_[c.dst];
-          VkBufferCopy region{st.offset + c.aux_offset, dt.offset + c.dst_offset, c.bytes};
-          vkCmdCopyBuffer(seg.cmd, graph->blocks_[st.block].buffer, graph->blocks_[dt.block].buffer, 1, &region);
-          break;
-        }
-        case Kind::kFill: {
-          const TensorInfo& dt = tensors_[c.dst];
-          vkCmdFillBuffer(seg.cmd, graph->blocks_[dt.block].buffer, dt.offset + c.dst_offset, c.bytes, c.value);
-          break;
-        }
-      }
-    }
-    close_stage();
-    // A stage that recorded no command still gets its two timestamps (an unwritten query
-    // would make the whole segment's results "not ready").
-    if (timestamps) {
-      for (size_t st = 0; st < stages_.size(); ++st) {
-        if (stages_[st].segment != s) continue;
-        bool used = false;
-        for (const Command& c : commands_) used |= c.segment == s && c.stage == static_cast<int>(st);
-        if (used) continue;
-        vkCmdWriteTimestamp(seg.cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, graph->query_pool_, 2 * uint32_t(st));
-        vkCmdWriteTimestamp(seg.cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, graph->query_pool_, 2 * uint32_t(st) + 1);
-      }
-    }
-    const VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr,
-                                  VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT};
-    vkCmdPipelineBarrier(seg.cmd, src_stages, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
-    EP_VK_RETURN_IF_ERROR(vkEndCommandBuffer(seg.cmd), "vkEndCommandBuffer");
-    query += seg.query_count;
-    fp.barriers += seg.barriers;
-    graph->segments_.push_back(std::move(seg));
-  }
+  EP_RETURN_IF_ERROR(upload_initial_data(*graph));
+  EP_RETURN_IF_ERROR(record_segments(*graph, cmds, sets, timestamps));
   return graph;
 }
 

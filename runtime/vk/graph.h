@@ -2,7 +2,8 @@
 //
 // Build phase (GraphBuilder): declare tensors (name, bytes, memory category) and commands
 // (dispatches, indirect dispatches, copies, fills) grouped into segments (one command buffer
-// each) and timed stages. build() then, once:
+// each) and timed stages. build() then, once (graph_memory.cpp, graph_descriptors.cpp,
+// graph_record.cpp with hazard_tracker.h):
 //   1. computes each activation tensor's lifetime and places activations in one shared arena
 //      with the greedy-by-size planner; weights, state and staging are packed as they come;
 //   2. allocates one VkDeviceMemory + VkBuffer per block (a category takes several blocks only
@@ -180,10 +181,21 @@ class GraphBuilder {
     std::string name;
     uint32_t segment = 0;
   };
-  // Steps 1-2 of build(): lifetimes and placement of every tensor into blocks.
+  // The parts of build(), in that order.
+  // graph_memory.cpp: lifetimes and placement of every tensor into blocks (plan() too), the
+  // blocks' buffers and memory, the initial data.
   Status place(std::vector<PlannedBlock>* blocks, uint64_t* activations_unplanned);
-  // Binding `b` of dispatch `c` against the device's range and alignment limits.
+  Status allocate_blocks(Graph& graph);
+  Status upload_initial_data(Graph& graph);
+  // graph_descriptors.cpp: binding `b` of dispatch `c` against the device's range and
+  // alignment limits; one descriptor set per dispatch (by command index).
   Status check_binding(const Command& c, uint32_t b, uint64_t* range) const;
+  Status create_descriptor_sets(Graph& graph, std::vector<VkDescriptorSet>* sets);
+  // graph_record.cpp: command pool, fence, command buffers (one per segment, then the transfer
+  // buffer) and timestamp queries; every segment recorded, barriers where hazard_tracker.h says.
+  Status create_command_objects(Graph& graph, bool timestamps, std::vector<VkCommandBuffer>* cmds);
+  Status record_segments(Graph& graph, std::span<const VkCommandBuffer> cmds, std::span<const VkDescriptorSet> sets,
+                         bool timestamps);
   Status add_dispatch(Kind kind, std::string_view shader, const SpecConstants& spec, std::span<const Arg> args,
                       const void* push, uint32_t push_bytes, Groups groups, TensorId counts, uint64_t offset);
   Status check_tensor(TensorId t, uint64_t offset, uint64_t bytes, const char* what) const;

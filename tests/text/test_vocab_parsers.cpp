@@ -14,6 +14,13 @@ void expect_error(const Status& st, const char* says) {
   EXPECT_NE(std::string(st.message()).find(says), std::string::npos) << st.message();
 }
 
+// The same, and the message ends naming the byte offset.
+void expect_error(const Status& st, const char* says, size_t at) {
+  expect_error(st, says);
+  const std::string m = st.message(), end = " at byte " + std::to_string(at);
+  EXPECT_TRUE(m.size() >= end.size() && m.compare(m.size() - end.size(), end.size(), end) == 0) << m << " / " << end;
+}
+
 TEST(VocabJson, ResolvesEveryEscapeAndSurrogatePairs) {
   auto v = parse_vocab_json(
       " {\"a\": 0, \"\\u00e9\":1,\"\\ud83d\\ude00\" : 2, \"\\\"\\\\\\/\\b\\f\\n\\r\\t\": 3,\n"
@@ -33,25 +40,52 @@ TEST(VocabJson, ResolvesEveryEscapeAndSurrogatePairs) {
 }
 
 TEST(VocabJson, RefusesMalformedInputWithTheByteOffset) {
-  expect_error(parse_vocab_json("{\"\\udc00\": 1}").status(), "lone low surrogate");
-  expect_error(parse_vocab_json("{\"\\ud800x\": 1}").status(), "high surrogate not followed");
-  expect_error(parse_vocab_json("{\"\\ud800\\u0041\": 1}").status(), "not followed by a low surrogate");
-  expect_error(parse_vocab_json("{\"\\u12g4\": 1}").status(), "bad hex digit");
-  expect_error(parse_vocab_json("{\"\\q\": 1}").status(), "unknown escape");
-  expect_error(parse_vocab_json("{\"a\" 1}").status(), "expected ':' after a key at byte 5");
-  expect_error(parse_vocab_json("{\"a\": -1}").status(), "non-negative integer");
-  expect_error(parse_vocab_json("{\"a\": 1.5}").status(), "not an integer");
-  expect_error(parse_vocab_json("{\"a\": 01}").status(), "leading zero");
-  expect_error(parse_vocab_json("{\"a\": 2147483648}").status(), "above 2^31");
+  // JSON syntax, as the JSON parser words it, at the byte where it stopped.
+  expect_error(parse_vocab_json("{\"\\udc00\": 1}").status(), "surrogate U+DC00..U+DFFF must follow U+D800..U+DBFF");
+  expect_error(parse_vocab_json("{\"\\ud800x\": 1}").status(), "must be followed by U+DC00..U+DFFF");
+  expect_error(parse_vocab_json("{\"\\ud800\\u0041\": 1}").status(), "must be followed by U+DC00..U+DFFF");
+  expect_error(parse_vocab_json("{\"\\u12g4\": 1}").status(), "must be followed by 4 hex digits", 6);
+  expect_error(parse_vocab_json("{\"\\q\": 1}").status(), "forbidden character after backslash", 3);
+  expect_error(parse_vocab_json("{\"a\" 1}").status(), "unexpected number literal; expected ':' at byte 5");
+  expect_error(parse_vocab_json("{\"a\": 01}").status(), "unexpected number literal; expected '}' at byte 7");
+  expect_error(parse_vocab_json("{\"\xFF\": 1}").status(), "ill-formed UTF-8 byte", 2);
+  expect_error(parse_vocab_json("{\"\xC0\xAF\": 1}").status(), "ill-formed UTF-8 byte");       // overlong '/'
+  expect_error(parse_vocab_json("{\"\xED\xA0\x80\": 1}").status(), "ill-formed UTF-8 byte");   // a surrogate
+  expect_error(parse_vocab_json("{\"a\nb\": 1}").status(), "control character U+000A (LF) must be escaped", 3);
+  expect_error(parse_vocab_json("{\"abc").status(), "missing closing quote", 5);
+  expect_error(parse_vocab_json("{\"a\": 1,}").status(), "unexpected '}'; expected string literal at byte 8");
+  // What a vocabulary must be, in its own words.
+  expect_error(parse_vocab_json("{\"a\": -1}").status(), "expected a non-negative integer id at byte 6");
+  expect_error(parse_vocab_json("{\"a\": 1.5}").status(), "id is not an integer at byte 6");
+  expect_error(parse_vocab_json("{\"a\": 1e3}").status(), "id is not an integer");
+  expect_error(parse_vocab_json("{\"a\": 2147483648}").status(), "id above 2^31 - 1 at byte 6");
+  expect_error(parse_vocab_json("{\"a\": 99999999999999999999999}").status(), "id above 2^31 - 1");
   expect_error(parse_vocab_json("{\"a\": 1, \"a\": 2}").status(), "duplicate key at byte 9");
-  expect_error(parse_vocab_json("{\"\xFF\": 1}").status(), "invalid UTF-8");
-  expect_error(parse_vocab_json("{\"a\nb\": 1}").status(), "control character");
-  expect_error(parse_vocab_json("{\"abc").status(), "string not closed");
-  expect_error(parse_vocab_json("{\"a\": {}}").status(), "non-negative integer");
-  expect_error(parse_vocab_json("{\"a\": 1} x").status(), "unexpected bytes after the object");
-  expect_error(parse_vocab_json("[1]").status(), "expected '{'");
-  expect_error(parse_vocab_json("{\"a\": 1,}").status(), "expected '\"'");
-  expect_error(parse_vocab_json("").status(), "expected '{'");
+  expect_error(parse_vocab_json("{\"a\\\"\": 1, \"a\\u0022\": 2}").status(), "duplicate key at byte 11");
+  expect_error(parse_vocab_json("{\"a\": {}}").status(), "expected a non-negative integer id at byte 6");
+  expect_error(parse_vocab_json("{\"a\":\"1\"}").status(), "expected a non-negative integer id at byte 5");
+  expect_error(parse_vocab_json("{\"a\": true}").status(), "expected a non-negative integer id");
+  expect_error(parse_vocab_json("{\"a\": 1} x").status(), "unexpected bytes after the object at byte 9");
+  expect_error(parse_vocab_json("{\"a\": 1} {}").status(), "unexpected bytes after the object");
+  expect_error(parse_vocab_json("  [1]").status(), "expected '{' to open the object at byte 2");
+  expect_error(parse_vocab_json("7").status(), "expected '{' to open the object");
+  expect_error(parse_vocab_json("").status(), "expected '{' to open the object at byte 0");
+  EXPECT_EQ(parse_vocab_json("{\"a\": 2147483647}")->at(0).id, 2147483647);
+}
+
+TEST(VocabJson, HostileNestingStopsAtTheFirstInnerValue) {
+  // A value that opens a million arrays or objects is refused where it starts: nothing of it
+  // is held, and no exception leaves the parser.
+  for (const char open : {'[', '{'}) {
+    std::string deep = "{\"a\": " + std::string(1 << 20, open);
+    expect_error(parse_vocab_json(deep).status(), "expected a non-negative integer id at byte 6");
+  }
+  expect_error(parse_vocab_json(std::string(1 << 20, '[')).status(), "expected '{' to open the object at byte 0");
+  // An error message never carries the input's bytes, however long the string it stopped in.
+  const std::string long_key = "{\"" + std::string(1 << 16, 'k') + "\x01\": 1}";
+  auto st = parse_vocab_json(long_key).status();
+  expect_error(st, "control character U+0001");
+  EXPECT_LT(std::string(st.message()).size(), 200u) << st.message();
 }
 
 TEST(MergesTxt, SkipsTheVersionLineAndBlankLinesAndAcceptsCrLf) {

@@ -1,7 +1,8 @@
-// A minimal parser for vocab.json: one JSON object mapping strings to non-negative integers,
-// as RoBERTa and GPT-2 tokenizer folders publish it. Strings may use every JSON escape,
-// \uXXXX with surrogate pairs included; the raw bytes must be valid UTF-8. Anything else
-// (nesting, other value types, fractions, duplicate keys) is refused with the byte offset.
+// The reader of vocab.json (nlohmann's SAX parser, no document built): one JSON object mapping
+// strings to non-negative integers, as RoBERTa and GPT-2 tokenizer folders publish it. Strings
+// may use every JSON escape, \uXXXX with surrogate pairs included; the raw bytes must be valid
+// UTF-8. Anything else (nesting, other value types, fractions, duplicate keys) is refused with
+// the byte offset.
 // Used at start-up only; it allocates.
 #pragma once
 

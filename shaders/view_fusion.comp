@@ -8,18 +8,19 @@
 // views whose rounded index lands inside the map although the point is invalid (the official
 // quirk); the fused feature is sum / count, 0 when the count is 0.
 //
-// One dispatch per window slot (the slot's maps are one binding). Per-frame parameters come
-// from a block the host writes before each submit (params[]): the new view's slot, the evicted
-// slot, the entry holding the evicted view's projection, and per slot an active flag, its
-// projection and scale factors. Rows below counts[old_rows] existed before this frame; with
+// One update dispatch per frame whatever the window length: the window's maps are one texel
+// view ([slots][C4][H][W]) and each row loops over the slots in slot order. Per-frame parameters
+// come from a block the host writes before each submit (params[]): the new view's slot, the
+// evicted slot, the entry holding the evicted view's projection, and per slot an active flag,
+// its projection and scale factors. Rows below counts[old_rows] existed before this frame; with
 // FRESH the rows new this frame are those flagged in fresh[] instead (a set whose rows were
 // carried over in another order, ops/row_carry.h).
-//   MODE 0: a view left the window: clear the old rows' sums and counts (in the evicted slot's
-//           dispatch). Subtracting its samples would round differently from summing the views
-//           that remain; clearing and re-adding keeps the sums bit-equal to a rebuild from the
-//           window (the full recompute), whatever order the views arrived in.
-//   MODE 1: add the new view to the old rows, and every active view to the new rows and, on a
-//           frame whose view left the window, to every row (slot order, as a rebuild adds them)
+//   MODE 1: the frame's update. An old row gains the new view; on a frame whose view left the
+//           window it is cleared and every active view re-added in slot order instead (as are
+//           the new rows on every frame). Subtracting the leaving view's samples would round
+//           differently from summing the views that remain; clearing and re-adding keeps the
+//           sums bit-equal to a rebuild from the window (the full recompute), whatever order
+//           the views arrived in.
 //   MODE 2: fused[r] = [sparse[r], count > 0 ? sum / count : 0] (channel concatenation)
 //   MODE 3: fused[ch][r] = count > 0 ? sum / count : 0, channel planes of `capacity` rows (the
 //           image channels of a dense C4 volume whose cells are the rows)
@@ -32,7 +33,7 @@ layout(constant_id = 1) const uint CENTRES = 0;
 layout(constant_id = 2) const uint FRESH = 0;
 
 layout(std430, binding = 0) readonly buffer Coords { ivec4 coords[]; };
-layout(std430, binding = 1) readonly buffer Map { vec4 map[]; };        // this slot: [C4][H][W]
+layout(binding = 1) uniform samplerBuffer window;                       // [slots][C4][H][W]
 layout(std430, binding = 2) buffer Sums { vec4 sums[]; };               // [rows][C4]
 layout(std430, binding = 3) buffer Views { uint views[]; };             // [rows] valid-view counts
 layout(std430, binding = 4) readonly buffer Params { uint params[]; };
@@ -43,7 +44,7 @@ layout(std430, binding = 8) readonly buffer Fresh { uint fresh[]; };    // FRESH
 layout(push_constant) uniform Push {
   uint c4;            // image channels / 4
   uint map_h, map_w;
-  uint slot;          // the window slot this dispatch reads
+  uint slots;         // the window length
   uint rows, old_rows;  // counts[] slots
   uint capacity;
   float voxel_size;
@@ -64,11 +65,9 @@ float div(float a, float b) {
 #endif
 }
 
-// Adds (sign = 1) or subtracts (sign = -1) the sample of row r in this slot's map, projected
-// with parameter entry `entry` (the slot's own, or the evicted view's: its slot already holds
-// the new view's parameters when the frame is submitted).
-void accumulate(uint r, float sign, uint entry) {
-  const uint base = kHeader + entry * kSlotWords;
+// Adds the sample of row r in the view of window slot `slot` (projected with its parameters).
+void accumulate(uint r, uint slot) {
+  const uint base = kHeader + slot * kSlotWords;
   const ivec3 c = coords[r].xyz;
   precise vec3 pt = CENTRES != 0 ? intBitsToFloat(c) : vec3(c) * p.voxel_size;
   float proj[3];
@@ -89,10 +88,10 @@ void accumulate(uint r, float sign, uint entry) {
   precise float fx = ((gx + 1.0) / 2.0) * float(p.map_w - 1);
   precise float fy = ((gy + 1.0) / 2.0) * float(p.map_h - 1);
   const float ix = roundEven(fx), iy = roundEven(fy);  // nearbyint, half to even
-  if (valid) views[r] = sign > 0.0 ? views[r] + 1u : views[r] - 1u;
+  if (valid) views[r] += 1u;
   if (ix < 0.0 || iy < 0.0 || ix >= float(p.map_w) || iy >= float(p.map_h)) return;
-  const uint pix = uint(iy) * p.map_w + uint(ix), plane = p.map_h * p.map_w;
-  for (uint ch = 0; ch < p.c4; ++ch) sums[r * p.c4 + ch] += sign * map[ch * plane + pix];
+  const uint plane = p.map_h * p.map_w, at = slot * p.c4 * plane + uint(iy) * p.map_w + uint(ix);
+  for (uint ch = 0; ch < p.c4; ++ch) sums[r * p.c4 + ch] += texelFetch(window, int(at + ch * plane));
 }
 
 void main() {
@@ -112,15 +111,17 @@ void main() {
     for (uint ch = 0; ch < p.c4; ++ch) fused[ch * p.capacity + r] = n > 0u ? sums[r * p.c4 + ch] / float(n) : vec4(0.0);
     return;
   }
-  const bool slot_active = params[kHeader + p.slot * kSlotWords] != 0u;
   const bool new_row = FRESH != 0 ? fresh[r] != 0u : r >= old_rows;
   const bool view_left = params[1] != kNone;
-  if (MODE == 0) {
-    if (params[1] != p.slot || new_row) return;
-    for (uint ch = 0; ch < p.c4; ++ch) sums[r * p.c4 + ch] = vec4(0.0);
-    views[r] = 0u;
-  } else {
-    const bool is_new_view = params[0] == p.slot;
-    if (new_row || view_left ? slot_active : is_new_view) accumulate(r, 1.0, p.slot);
+  if (new_row || view_left) {
+    if (!new_row) {
+      for (uint ch = 0; ch < p.c4; ++ch) sums[r * p.c4 + ch] = vec4(0.0);
+      views[r] = 0u;
+    }
+    for (uint s = 0; s < p.slots; ++s) {
+      if (params[kHeader + s * kSlotWords] != 0u) accumulate(r, s);
+    }
+  } else if (params[0] < p.slots) {
+    accumulate(r, params[0]);
   }
 }

@@ -11,7 +11,7 @@ namespace ep::ops {
 namespace {
 
 struct Push {
-  uint32_t c4, map_h, map_w, slot, rows, old_rows, capacity;
+  uint32_t c4, map_h, map_w, slots, rows, old_rows, capacity;
   float voxel_size, input_size;
   uint32_t c4_sparse;
 };
@@ -24,17 +24,17 @@ uint32_t bits(float f) {
   return u;
 }
 
-Status dispatch(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t mode, uint32_t slot, uint32_t c4_sparse,
-                vk::View coords, vk::View map, vk::View sums, vk::View views, vk::View params, vk::View sparse,
+Status dispatch(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t mode, uint32_t slots, uint32_t c4_sparse,
+                vk::View coords, vk::View window, vk::View sums, vk::View views, vk::View params, vk::View sparse,
                 vk::View fused, vk::View counts, vk::View fresh = {}) {
-  const Push push{c4of(l.channels), l.map_h, l.map_w, slot, l.rows_count, l.old_rows_count, l.capacity, l.voxel_size,
+  const Push push{c4of(l.channels), l.map_h, l.map_w, slots, l.rows_count, l.old_rows_count, l.capacity, l.voxel_size,
                   l.input_size, c4_sparse};
   const uint64_t sums_bytes = uint64_t(l.capacity) * c4of(l.channels) * 16;
   const uint64_t pbytes = g.tensor_bytes(params.tensor) - params.offset;
-  const bool reads = mode >= 2;  // modes 2 and 3 read the sums and write `fused`
+  const bool reads = mode >= 2;  // modes 2 and 3 read the sums and write `fused` (the window binding: the sums)
   const vk::Arg a[] = {
       vk::in(coords, uint64_t(l.capacity) * 16),
-      vk::in(map, reads ? sums_bytes : l.map_bytes()),
+      vk::in(window, reads ? sums_bytes : view_window_bytes(l, slots)),
       reads ? vk::in(sums, sums_bytes) : vk::inout(sums, sums_bytes),
       reads ? vk::in(views, uint64_t(l.capacity) * 4) : vk::inout(views, uint64_t(l.capacity) * 4),
       vk::in(params, pbytes),
@@ -69,11 +69,13 @@ void write_view_params_slot(std::span<uint32_t> params, uint32_t slot, const Vie
   s[19] = 0;
 }
 
-Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, bool evict, uint32_t slot, vk::View coords,
-                          vk::View slot_map, vk::View sums, vk::View views, vk::View params, vk::View counts,
+Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t slots, vk::View coords,
+                          vk::View window, vk::View sums, vk::View views, vk::View params, vk::View counts,
                           vk::View fresh) {
-  if (!l.channels || !l.map_h || !l.map_w || !l.capacity) return Status(StatusCode::kInvalidArgument, "view fusion: empty shape");
-  return dispatch(g, l, evict ? 0 : 1, slot, 0, coords, slot_map, sums, views, params, sums, sums, counts, fresh);
+  if (!l.channels || !l.map_h || !l.map_w || !l.capacity || !slots) {
+    return Status(StatusCode::kInvalidArgument, "view fusion: empty shape");
+  }
+  return dispatch(g, l, 1, slots, 0, coords, window, sums, views, params, sums, sums, counts, fresh);
 }
 
 Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t sparse_channels,
@@ -81,20 +83,21 @@ Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, 
   if (!sparse_channels || sparse_channels % 4) {
     return Status(StatusCode::kInvalidArgument, "view fusion: sparse channels must be a multiple of 4");
   }
-  return dispatch(g, l, 2, 0, sparse_channels / 4, sparse, sums, sums, views, sums, sparse, fused, counts);
+  return dispatch(g, l, 2, 1, sparse_channels / 4, sparse, sums, sums, views, sums, sparse, fused, counts);
 }
 
 Status record_view_fusion_volume(vk::GraphBuilder& g, const ViewFusionLevel& l, vk::View sums, vk::View views,
                                  vk::View volume, vk::View counts) {
   if (!l.channels || !l.capacity) return Status(StatusCode::kInvalidArgument, "view fusion: empty shape");
-  return dispatch(g, l, 3, 0, 0, sums, sums, sums, views, sums, sums, volume, counts);
+  return dispatch(g, l, 3, 1, 0, sums, sums, sums, views, sums, sums, volume, counts);
 }
 
-Status record_window_store(vk::GraphBuilder& g, uint64_t bytes, uint32_t slot, vk::View latest, vk::View slot_map,
-                           vk::View params) {
-  if (!bytes || bytes % 16) return Status(StatusCode::kInvalidArgument, "window store: size must be whole vec4s");
-  const uint32_t push[2] = {slot, static_cast<uint32_t>(bytes / 16)};
-  const vk::Arg a[] = {vk::in(latest, bytes), vk::out(slot_map, bytes), vk::in(params, 4)};
+Status record_window_store(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t slots, vk::View latest,
+                           vk::View window, vk::View params) {
+  const uint64_t bytes = l.map_bytes();
+  if (!bytes || !slots) return Status(StatusCode::kInvalidArgument, "window store: empty window");
+  const uint32_t push[2] = {slots, static_cast<uint32_t>(bytes / 16)};
+  const vk::Arg a[] = {vk::in(latest, bytes), vk::out(window, view_window_bytes(l, slots)), vk::in(params, 4)};
   return g.dispatch("window_store", {}, a, push, sizeof(push), grid_1d(bytes / 16, 64));
 }
 

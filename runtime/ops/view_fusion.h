@@ -1,9 +1,11 @@
 // EmbodiedScan's isomorphic point/image fusion on the device, incremental over a window of
 // views (shaders/view_fusion.comp): per sparse row, the running sum of nearest samples of the
-// views at the row's min corner and the number of strictly valid views; an evicted view is
-// subtracted exactly the way it was added; the fused row is [sparse, sum / count]. With
-// `centres` the rows are given points instead (the occupancy grid's cell centres, the same
-// projection and averaging), and the result can go to the channel planes of a dense volume.
+// views at the row's min corner and the number of strictly valid views; when a view leaves the
+// window the rows it touched are rebuilt from the views that remain, in slot order (bit-equal
+// to a full recompute); the fused row is [sparse, sum / count]. With `centres` the rows are
+// given points instead (the occupancy grid's cell centres, the same projection and averaging),
+// and the result can go to the channel planes of a dense volume. The window's maps are one
+// tensor, so a frame costs the same dispatches whatever the window length.
 //
 // The per-frame parameter block (host-written, uint32 words): word 0 the new view's slot, word
 // 1 the evicted slot (kNoSlot for none), word 2 the entry with the evicted view's parameters,
@@ -52,11 +54,17 @@ struct ViewFusionLevel {
   uint64_t map_bytes() const { return uint64_t((channels + 3) / 4) * map_h * map_w * 16; }
 };
 
-// MODE 0 (subtract the evicted slot) or 1 (add) for one window slot. The rows new this frame
-// (every window view added, nothing subtracted) are those from counts[old_rows_count] on, or
-// with `fresh` (a word per row) those flagged 1.
-Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, bool evict, uint32_t slot, vk::View coords,
-                          vk::View slot_map, vk::View sums, vk::View views, vk::View params, vk::View counts,
+// The window of a level: the maps of `slots` views in one tensor, [slots][C4][H][W] vec4, read
+// through one texel view and written (the new view's slot) through one storage texel view.
+inline uint64_t view_window_bytes(const ViewFusionLevel& l, uint32_t slots) { return uint64_t(slots) * l.map_bytes(); }
+
+// The frame's update of the sums and counts (MODE 1), one dispatch whatever the window length:
+// the rows that existed before the frame (below counts[old_rows_count], or with `fresh`, a word
+// per row, those not flagged 1) gain the new view (params[0]); on a frame whose view left the
+// window (params[1]) they are cleared and rebuilt from every active view in slot order, as are
+// the new rows on every frame. Record it after the window store.
+Status record_view_fusion(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t slots, vk::View coords,
+                          vk::View window, vk::View sums, vk::View views, vk::View params, vk::View counts,
                           vk::View fresh = {});
 // fused [rows][C4s + C4] = [sparse, sums / views].
 Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t sparse_channels,
@@ -67,10 +75,10 @@ Status record_view_fusion_concat(vk::GraphBuilder& g, const ViewFusionLevel& l, 
 Status record_view_fusion_volume(vk::GraphBuilder& g, const ViewFusionLevel& l, vk::View sums, vk::View views,
                                  vk::View volume, vk::View counts);
 
-// Copies `latest` into `slot_map` when the parameter block names `slot` as the new view's
-// (record one per slot: the slot changes every frame, the command buffers do not).
-Status record_window_store(vk::GraphBuilder& g, uint64_t bytes, uint32_t slot, vk::View latest, vk::View slot_map,
-                           vk::View params);
+// Copies `latest` into the window slot the parameter block names as the new view's (params[0];
+// nothing for kNoSlot): one dispatch, the slot is chosen on the device.
+Status record_window_store(vk::GraphBuilder& g, const ViewFusionLevel& l, uint32_t slots, vk::View latest,
+                           vk::View window, vk::View params);
 
 // Batch reference over views (maps in C4 layout per view).
 struct ViewReference {

@@ -7,8 +7,8 @@
 //
 // Continuous mode keeps an incremental voxel feature volume: each frame runs the image encoder
 // on the new view only, inserts its points into the persistent voxel set, and updates per-voxel
-// image sums and valid-view counts from a window of the last N views' feature maps (a view
-// leaving the window is subtracted exactly as it was added); the sparse backbone and the head
+// image sums and valid-view counts from a window of the last N views' feature maps (when a view
+// leaves the window the sums are rebuilt from the views that remain); the sparse backbone and the head
 // are recomputed on the current set (the network has no recurrent state). Multi-view mode stores
 // every pushed view and answers once for the set (finish()).
 //

@@ -8,8 +8,8 @@
 //
 // Per frame (continuous): ResNet-50 + FPN P2 on the new view only; every cell centre projected
 // into that view, its nearest sample and validity added to per-cell running sums and counts
-// (the official averaging, border quirk included) over a window of the last N views (a view
-// leaving the window is subtracted exactly as it was added); the frame's in-range points (strict
+// (the official averaging, border quirk included) over a window of the last N views (when a view
+// leaves the window the sums are rebuilt from the views that remain); the frame's in-range points (strict
 // range filter; all points while fewer than 100 of them are in range) inserted into the
 // persistent 2.5 mm voxel set; MinkResNet-34 on the set, its 16 cm level densified; the
 // [image, points] volume through the 3D neck and the occupancy head, argmax. Multi-view mode

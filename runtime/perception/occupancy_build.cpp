@@ -164,7 +164,7 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   const uint32_t c4i = p2.channels / 4;
   sums = g.tensor("image volume sums", cells * c4i * 16, vk::MemoryCategory::kState);
   views = g.tensor("image volume counts", cells * 4, vk::MemoryCategory::kState);
-  for (uint32_t s = 0; s < N; ++s) window_slots.push_back(g.tensor("window slot", fusion.map_bytes(), vk::MemoryCategory::kState));
+  window_maps = g.tensor("view window", ops::view_window_bytes(fusion, N), vk::MemoryCategory::kState);
 
   // --- staging ------------------------------------------------------------------------------
   image.plan(g, kOccInputSize);
@@ -200,11 +200,8 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   }
 
   // --- recording ----------------------------------------------------------------------------
-  auto record_fusion_add = [&](const ops::ViewFusionLevel& fl) -> Status {
-    for (uint32_t s = 0; s < N; ++s) {
-      EP_RETURN_IF_ERROR(ops::record_view_fusion(g, fl, false, s, centres, window_slots[s], sums, views, view_params, counts));
-    }
-    return Status::ok();
+  auto record_fusion_update = [&]() -> Status {
+    return ops::record_view_fusion(g, fusion, N, centres, window_maps, sums, views, view_params, counts);
   };
 
   // Segment 0, start-up: the empty voxel set, the cell count, zero.
@@ -222,20 +219,13 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
   EP_ASSIGN_OR_RETURN(nets::FeatureMap latest, fpn->record(g, levels));
   if (opt.dump) g.copy(latest.view.tensor, latest.view.offset, dumps.p2, 0, p2.bytes());
   g.begin_stage("fusion");
-  if (continuous && !opt.recompute_image_volume) {
-    for (uint32_t s = 0; s < N; ++s) {
-      EP_RETURN_IF_ERROR(ops::record_view_fusion(g, fusion, true, s, centres, window_slots[s], sums, views, view_params, counts));
-    }
-  }
-  for (uint32_t s = 0; s < N; ++s) {
-    EP_RETURN_IF_ERROR(ops::record_window_store(g, fusion.map_bytes(), s, latest.view, window_slots[s], view_params));
-  }
+  EP_RETURN_IF_ERROR(ops::record_window_store(g, fusion, N, latest.view, window_maps, view_params));
   if (continuous) {
     if (opt.recompute_image_volume) {
       g.fill(sums, 0, g.tensor_bytes(sums), 0);
       g.fill(views, 0, g.tensor_bytes(views), 0);
     }
-    EP_RETURN_IF_ERROR(record_fusion_add(fusion));
+    EP_RETURN_IF_ERROR(record_fusion_update());
   }
   if (!opt.explicit_points) {
     g.begin_stage("points");
@@ -274,7 +264,7 @@ Status OccupancyPredictor::Impl::build(const nets::TensorSource& src, bool plan_
     }
   }
   g.begin_stage("volume");
-  if (!continuous) EP_RETURN_IF_ERROR(record_fusion_add(fusion));
+  if (!continuous) EP_RETURN_IF_ERROR(record_fusion_update());
   vk::View volume = g.tensor("neck input", neck->input_bytes(), vk::MemoryCategory::kActivations);
   EP_RETURN_IF_ERROR(ops::record_view_fusion_volume(g, fusion, sums, views, volume, counts));
   ops::DensifyParams dp;

@@ -72,7 +72,7 @@ struct OccupancyPredictor::Impl {
   vk::TensorId counts = vk::kNoTensor;       // state: device counters
   vk::TensorId centres = vk::kNoTensor;      // weights: cell centres (vec4)
   vk::TensorId sums = vk::kNoTensor, views = vk::kNoTensor;  // state: the image volume's sums and counts
-  std::vector<vk::TensorId> window_slots;    // state: P2 of each window view
+  vk::TensorId window_maps = vk::kNoTensor;  // state: P2 of each window view, one tensor
   ops::ViewFusionLevel fusion;
   VoxelSet voxels;                           // the 2.5 mm voxel set (persistent)
   uint32_t c_depth_chunks = 0, c_depth_valid = 0, c_cells = 0, c_zero = 0;

@@ -79,7 +79,7 @@ Status SceneEncoder::load(vk::GraphBuilder& g, nets::WeightStore& store, const n
     const uint32_t c4i = (f.level.channels + 3) / 4;
     f.sums = g.tensor("fusion sums", uint64_t(sp.capacity) * c4i * 16, vk::MemoryCategory::kState);
     f.views = g.tensor("fusion views", uint64_t(sp.capacity) * 4, vk::MemoryCategory::kState);
-    for (uint32_t s = 0; s < N; ++s) f.slots.push_back(g.tensor("window slot", f.level.map_bytes(), vk::MemoryCategory::kState));
+    f.window = g.tensor("view window", ops::view_window_bytes(f.level, N), vk::MemoryCategory::kState);
     if (carry) {
       f.carry.prev_coords = g.tensor("fusion previous coords", uint64_t(sp.capacity) * 16, vk::MemoryCategory::kState);
       f.carry.scratch_state = g.tensor("fusion carried sums", uint64_t(sp.capacity) * c4i * 16, vk::MemoryCategory::kActivations);
@@ -125,10 +125,11 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
     return depth_.record(g, points, counts_, {c_depth_chunks_, c_depth_valid_, c_points});
   };
   // Continuous, incremental: the sums follow the level's rows (carried by coordinate: eviction
-  // may reorder them), the view leaving the window is subtracted from the rows that had it, the
-  // new one stored and added, the fresh rows get every window view. Full recompute: the sums
-  // are rebuilt from every window view. Multi-view: every view was stored already.
-  auto record_fusion = [&](const std::array<nets::FeatureMap, 4>* latest, bool evict) -> Status {
+  // may reorder them), the new view is stored and added; on a frame whose view left the window
+  // the old rows are rebuilt from the window's views; the fresh rows get every window view. Full
+  // recompute: the sums are rebuilt from every window view. Multi-view: every view was stored
+  // already. A constant number of dispatches per level, whatever the window length.
+  auto record_fusion = [&](const std::array<nets::FeatureMap, 4>* latest) -> Status {
     g.begin_stage("fusion");
     for (int l = 0; l < 4; ++l) {
       FusionLevel& f = fusion_[l];
@@ -141,21 +142,9 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
         g.fill(f.sums, 0, g.tensor_bytes(f.sums), 0);
         g.fill(f.views, 0, g.tensor_bytes(f.views), 0);
       }
-      if (evict && carry) {
-        for (uint32_t s = 0; s < N; ++s) {
-          EP_RETURN_IF_ERROR(ops::record_view_fusion(g, f.level, true, s, sp.coords, f.slots[s], f.sums, f.views,
-                                                     view_params_, counts_, f.carry.fresh));
-        }
-      }
-      if (latest) {
-        for (uint32_t s = 0; s < N; ++s) {
-          EP_RETURN_IF_ERROR(ops::record_window_store(g, f.level.map_bytes(), s, (*latest)[l].view, f.slots[s], view_params_));
-        }
-      }
-      for (uint32_t s = 0; s < N; ++s) {
-        EP_RETURN_IF_ERROR(ops::record_view_fusion(g, f.level, false, s, sp.coords, f.slots[s], f.sums, f.views,
-                                                   view_params_, counts_, carry ? f.carry.fresh : vk::View{}));
-      }
+      if (latest) EP_RETURN_IF_ERROR(ops::record_window_store(g, f.level, N, (*latest)[l].view, f.window, view_params_));
+      EP_RETURN_IF_ERROR(ops::record_view_fusion(g, f.level, N, sp.coords, f.window, f.sums, f.views, view_params_, counts_,
+                                                 carry ? f.carry.fresh : vk::View{}));
       EP_RETURN_IF_ERROR(ops::record_view_fusion_concat(g, f.level, ((sp.channels + 3) / 4) * 4, sp.feats, f.sums,
                                                         f.views, f.fused, counts_));
       if (opt_.dump) {
@@ -182,8 +171,8 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
     g.begin_stage("backbone3d");
     return mink_->record(g, voxels_.rows(), counts_);
   };
-  auto record_fused_network = [&](const std::array<nets::FeatureMap, 4>* latest, bool evict) -> Status {
-    EP_RETURN_IF_ERROR(record_fusion(latest, evict));
+  auto record_fused_network = [&](const std::array<nets::FeatureMap, 4>* latest) -> Status {
+    EP_RETURN_IF_ERROR(record_fusion(latest));
     EP_RETURN_IF_ERROR(network());
     return g.status();
   };
@@ -202,15 +191,13 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
     seg_backbone_ = g.begin_segment("backbone");
     EP_RETURN_IF_ERROR(record_backbone());
     seg_scene_ = g.begin_segment("scene");
-    EP_RETURN_IF_ERROR(record_fused_network(&latest, true));
+    EP_RETURN_IF_ERROR(record_fused_network(&latest));
   } else {
     seg_view_ = g.begin_segment("view");
     EP_ASSIGN_OR_RETURN(auto latest, record_image());
     g.begin_stage("store");
     for (int l = 0; l < 4; ++l)
-      for (uint32_t s = 0; s < N; ++s)
-        EP_RETURN_IF_ERROR(ops::record_window_store(g, fusion_[l].level.map_bytes(), s, latest[l].view, fusion_[l].slots[s],
-                                                    view_params_));
+      EP_RETURN_IF_ERROR(ops::record_window_store(g, fusion_[l].level, N, latest[l].view, fusion_[l].window, view_params_));
     if (!opt_.explicit_points) {
       EP_RETURN_IF_ERROR(record_device_points(depth_.points_read_back()));
     }
@@ -227,7 +214,7 @@ Status SceneEncoder::record(vk::GraphBuilder& g, const std::function<Status()>& 
     }
     EP_RETURN_IF_ERROR(record_voxelize(points, cap.scene_points));
     EP_RETURN_IF_ERROR(record_backbone());
-    EP_RETURN_IF_ERROR(record_fused_network(nullptr, false));
+    EP_RETURN_IF_ERROR(record_fused_network(nullptr));
   }
   return g.status();
 }

@@ -4,8 +4,8 @@
 //
 // Continuous mode keeps an incremental voxel feature volume: each frame runs the image encoder
 // on the new view only, inserts its points into the persistent voxel set, and updates per-voxel
-// image sums and valid-view counts from a window of the last N views' feature maps (a view
-// leaving the window is subtracted exactly as it was added); the sparse backbone is recomputed
+// image sums and valid-view counts from a window of the last N views' feature maps (when a view
+// leaves the window the sums are rebuilt from the views that remain); the sparse backbone is recomputed
 // on the current set. Multi-view mode stores every pushed view and computes the levels once
 // for the set (finish()).
 //
@@ -136,7 +136,7 @@ class SceneEncoder {
     ops::ViewFusionLevel level;
     vk::TensorId sums = vk::kNoTensor, views = vk::kNoTensor;
     ops::RowCarryBuffers carry;  // continuous, incremental: the sums follow the level's rows
-    std::vector<vk::TensorId> slots;  // one feature map per window slot
+    vk::TensorId window = vk::kNoTensor;  // the window slots' feature maps, one tensor
     vk::View fused;
     // dump copies
     vk::TensorId dump_coords = vk::kNoTensor, dump_sparse = vk::kNoTensor, dump_fused = vk::kNoTensor;

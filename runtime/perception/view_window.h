@@ -1,7 +1,8 @@
 // The window of views an incremental pipeline fuses (ops/view_fusion.h): N slots used round
 // robin, the new view's slot, the slot whose view leaves the window (continuous mode, once the
 // window is full), and the host copy of the parameter block the fusion shaders read. The
-// evicted view's parameters move to the extra entry N: its subtraction still needs them.
+// evicted view's parameters move to the extra entry N (the fusion rebuilds instead of subtracting,
+// so no shader reads it today).
 #pragma once
 
 #include <cstdint>

@@ -117,11 +117,13 @@ Status GraphBuilder::add_dispatch(Kind kind, std::string_view shader, const Spec
     const TensorInfo& ti = tensors_[a.tensor];
     const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
     const DeviceLimits& l = ctx_.limits();
-    if (kind == DescriptorKind::kUniformTexelBuffer ? !ctx_.features().texel_rgba32f : !ctx_.features().texel_rgba32ui) {
+    // RGBA32F storage texel buffers are required of every Vulkan device (as RGBA32F storage images).
+    const bool storage = kind == DescriptorKind::kStorageTexelBuffer;
+    if (!storage && (kind == DescriptorKind::kUniformTexelBuffer ? !ctx_.features().texel_rgba32f : !ctx_.features().texel_rgba32ui)) {
       return Status::error(StatusCode::kUnsupported, "kernel '%s': the device has no %s uniform texel buffers",
                            k->name.c_str(), kind == DescriptorKind::kUniformTexelBuffer ? "RGBA32F" : "RGBA32UI");
     }
-    if (a.access != Access::kRead) {
+    if (!storage && a.access != Access::kRead) {
       return Status::error(StatusCode::kInvalidArgument, "kernel '%s' binding %u: a texel buffer is read-only",
                            k->name.c_str(), b);
     }
@@ -414,7 +416,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
     bi.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
     bi.size = b.bytes;
     bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
-               VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
+               VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
                VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT;
     bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
     EP_ASSIGN_OR_RETURN(b.buffer, ctx_.create_buffer(bi, category_name(b.category)));
@@ -475,22 +477,26 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   for (size_t i = 0; i < stages_.size(); ++i) graph->timings_[i] = {stages_[i].name, stages_[i].segment, 0.0};
   graph->query_results_.resize(stages_.size() * 2);
 
-  uint32_t n_storage = 0, n_uniform = 0, n_texel = 0, n_sets = 0;
+  uint32_t n_storage = 0, n_uniform = 0, n_texel = 0, n_storage_texel = 0, n_sets = 0;
   for (const Command& c : commands_) {
     if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
     ++n_sets;
     for (uint32_t b = 0; b < c.arg_count; ++b) {
       const DescriptorKind k = c.kernel->iface.bindings[b];
-      (k == DescriptorKind::kUniformBuffer ? n_uniform : is_texel(k) ? n_texel : n_storage) += 1;
+      (k == DescriptorKind::kUniformBuffer        ? n_uniform
+       : k == DescriptorKind::kStorageTexelBuffer ? n_storage_texel
+       : is_texel(k)                              ? n_texel
+                                                  : n_storage) += 1;
     }
   }
   std::vector<VkDescriptorSet> sets(commands_.size(), VK_NULL_HANDLE);
   if (n_sets) {
-    VkDescriptorPoolSize sizes[3];
+    VkDescriptorPoolSize sizes[4];
     uint32_t ns = 0;
     if (n_storage) sizes[ns++] = {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, n_storage};
     if (n_uniform) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, n_uniform};
     if (n_texel) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, n_texel};
+    if (n_storage_texel) sizes[ns++] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, n_storage_texel};
     VkDescriptorPoolCreateInfo dpi{};
     dpi.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
     dpi.maxSets = n_sets;

@@ -15,6 +15,7 @@ VkDescriptorType descriptor_type(DescriptorKind k) {
     case DescriptorKind::kUniformBuffer: return VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
     case DescriptorKind::kUniformTexelBuffer:
     case DescriptorKind::kUniformTexelBufferUint: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+    case DescriptorKind::kStorageTexelBuffer: return VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER;
     default: return VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
   }
 }

@@ -19,12 +19,12 @@ enum : uint32_t {
   kDecBinding = 33, kDecDescriptorSet = 34, kDecOffset = 35,
 };
 enum : uint32_t { kScUniformConstant = 0, kScUniform = 2, kScPushConstant = 9, kScStorageBuffer = 12 };
-enum : uint32_t { kDimBuffer = 5 };
+enum : uint32_t { kDimBuffer = 5, kImageFormatRgba32f = 1 };
 enum : uint32_t { kModeLocalSize = 17, kModeLocalSizeId = 38, kBuiltInWorkgroupSize = 25 };
 
 struct Type {
   uint32_t op = 0;
-  uint32_t a = 0, b = 0, c = 0;  // meaning depends on op
+  uint32_t a = 0, b = 0, c = 0, d = 0;  // meaning depends on op
   std::vector<uint32_t> members;
 };
 
@@ -116,6 +116,7 @@ class Reader {
         t.a = a[2];
         t.b = a[6];
         t.c = a[1];
+        t.d = a[7];
         types_[a[0]] = std::move(t);
         break;
       }
@@ -228,8 +229,20 @@ class Reader {
       const uint32_t b = static_cast<uint32_t>(d->second.binding);
       if (b >= ShaderInterface::kMaxBindings) return Status(StatusCode::kUnsupported, "shader binding index too high");
       if (v.storage == kScUniformConstant) {
-        // Only samplerBuffer / usamplerBuffer (a sampled image of Dim Buffer, sampled = 1).
+        // samplerBuffer / usamplerBuffer (a sampled image of Dim Buffer, sampled = 1), or an
+        // rgba32f imageBuffer (an image of Dim Buffer, sampled = 2).
         auto st = types_.find(pointee);
+        if (st != types_.end() && st->second.op == kOpTypeImage && st->second.a == kDimBuffer && st->second.b == 2) {
+          if (st->second.d != kImageFormatRgba32f) {
+            return Status::error(StatusCode::kUnsupported, "binding %u: only rgba32f storage texel buffers are supported", b);
+          }
+          if (out->bindings[b] != DescriptorKind::kNone) {
+            return Status::error(StatusCode::kCorruptData, "SPIR-V binding %u declared twice", b);
+          }
+          out->bindings[b] = DescriptorKind::kStorageTexelBuffer;
+          if (b + 1 > out->binding_count) out->binding_count = b + 1;
+          continue;
+        }
         if (st == types_.end() || st->second.op != kOpTypeSampledImage) {
           return Status::error(StatusCode::kUnsupported, "binding %u: only samplerBuffer texel buffers are supported", b);
         }

@@ -14,10 +14,15 @@ namespace ep::vk {
 // kUniformTexelBuffer: a samplerBuffer read with texelFetch (vec4 texels, R32G32B32A32_SFLOAT
 // views): on lavapipe a texel fetch is a vector gather, cheaper than per-lane buffer loads.
 // kUniformTexelBufferUint: a usamplerBuffer (uvec4 texels, R32G32B32A32_UINT views), for packed
-// data such as halves.
-enum class DescriptorKind : uint8_t { kNone = 0, kStorageBuffer, kUniformBuffer, kUniformTexelBuffer, kUniformTexelBufferUint };
+// data such as halves. kStorageTexelBuffer: an rgba32f imageBuffer (imageStore of vec4 texels):
+// writes whose place is chosen on the device within one view larger than a storage binding may
+// span (ops/view_fusion's window store).
+enum class DescriptorKind : uint8_t {
+  kNone = 0, kStorageBuffer, kUniformBuffer, kUniformTexelBuffer, kUniformTexelBufferUint, kStorageTexelBuffer
+};
 inline bool is_texel(DescriptorKind k) {
-  return k == DescriptorKind::kUniformTexelBuffer || k == DescriptorKind::kUniformTexelBufferUint;
+  return k == DescriptorKind::kUniformTexelBuffer || k == DescriptorKind::kUniformTexelBufferUint ||
+         k == DescriptorKind::kStorageTexelBuffer;
 }
 
 struct ShaderInterface {

@@ -1,7 +1,8 @@
 // View fusion at given points (the occupancy grid's cell centres): a window of views updated
 // incrementally on the device (a new view added; when one leaves, the sums cleared and rebuilt
 // from the window) equals the batch reference over the views in the window after every frame, through
-// several wrap-arounds, written to the image channels of a dense volume (MODE 3).
+// several wrap-arounds, written to the image channels of a dense volume (MODE 3). The window's
+// maps are one tensor: a frame's dispatches do not depend on the window length.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -87,16 +88,10 @@ TEST_F(GridFusion, WindowedIncrementalVolumeEqualsBatch) {
   auto params = g.tensor("params", view_params_bytes(slots), vk::MemoryCategory::kStaging);
   auto sums = g.tensor("sums", uint64_t(cells) * c4(C) * 16, vk::MemoryCategory::kState);
   auto views = g.tensor("views", uint64_t(cells) * 4, vk::MemoryCategory::kState);
-  std::vector<vk::TensorId> slot_maps;
-  for (uint32_t s = 0; s < slots; ++s) slot_maps.push_back(g.tensor("slot", l.map_bytes(), vk::MemoryCategory::kState));
+  auto window = g.tensor("window", view_window_bytes(l, slots), vk::MemoryCategory::kState);
   GuardedBuffer volume(g, "volume", size_t(c4(C) + extra_channels / 4) * cells * 4);
-  for (uint32_t s = 0; s < slots; ++s) {
-    ASSERT_TRUE(record_view_fusion(g, l, true, s, tpts, slot_maps[s], sums, views, params, tc).is_ok());
-  }
-  for (uint32_t s = 0; s < slots; ++s) ASSERT_TRUE(record_window_store(g, l.map_bytes(), s, latest, slot_maps[s], params).is_ok());
-  for (uint32_t s = 0; s < slots; ++s) {
-    ASSERT_TRUE(record_view_fusion(g, l, false, s, tpts, slot_maps[s], sums, views, params, tc).is_ok());
-  }
+  ASSERT_TRUE(record_window_store(g, l, slots, latest, window, params).is_ok());
+  ASSERT_TRUE(record_view_fusion(g, l, slots, tpts, window, sums, views, params, tc).is_ok());
   ASSERT_TRUE(record_view_fusion_volume(g, l, sums, views, volume.view(), tc).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
@@ -170,10 +165,10 @@ TEST_F(GridFusion, BorderBandViewIsSummedButNotCounted) {
   auto sums = g.tensor("sums", 16, vk::MemoryCategory::kState);
   auto views = g.tensor("views", 4, vk::MemoryCategory::kState);
   auto vol = g.tensor("volume", 16, vk::MemoryCategory::kState);
-  for (uint32_t s = 0; s < 2; ++s) {
-    auto m = g.tensor("map", l.map_bytes(), vk::MemoryCategory::kState, maps[s].data());
-    ASSERT_TRUE(record_view_fusion(g, l, false, s, tp, m, sums, views, params, tc).is_ok());
-  }
+  std::vector<float> both(maps[0]);
+  both.insert(both.end(), maps[1].begin(), maps[1].end());
+  auto window = g.tensor("window", view_window_bytes(l, 2), vk::MemoryCategory::kState, both.data());
+  ASSERT_TRUE(record_view_fusion(g, l, 2, tp, window, sums, views, params, tc).is_ok());
   ASSERT_TRUE(record_view_fusion_volume(g, l, sums, views, vol, tc).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
@@ -229,8 +224,7 @@ TEST_F(SparseFusion, CarriedRowsWithFreshFlagsEqualBatchOverTheWindow) {
   auto sums = g.tensor("sums", zero_sums.size() * 4, vk::MemoryCategory::kState, zero_sums.data());
   std::vector<uint32_t> zero_views(capacity, 0);
   auto views = g.tensor("views", uint64_t(capacity) * 4, vk::MemoryCategory::kState, zero_views.data());
-  std::vector<vk::TensorId> slot_maps;
-  for (uint32_t s = 0; s < slots; ++s) slot_maps.push_back(g.tensor("slot", l.map_bytes(), vk::MemoryCategory::kState));
+  auto window = g.tensor("window", view_window_bytes(l, slots), vk::MemoryCategory::kState);
   VoxelTable t;
   t.slots = voxel_table_slots(capacity, capacity);
   t.keys = g.tensor("keys", VoxelTable::key_bytes(t.slots), vk::MemoryCategory::kActivations);
@@ -246,13 +240,8 @@ TEST_F(SparseFusion, CarriedRowsWithFreshFlagsEqualBatchOverTheWindow) {
   g.copy(count_in, 0, tc, kRows * 4, 4);
   ASSERT_TRUE(record_index_rows(g, coords, capacity, t, tc, kRows, kOverflow).is_ok());
   ASSERT_TRUE(record_row_carry(g, {C, capacity, kRows, kPrev}, coords, t, sums, views, b, tc).is_ok());
-  for (uint32_t s = 0; s < slots; ++s) {
-    ASSERT_TRUE(record_view_fusion(g, l, true, s, coords, slot_maps[s], sums, views, params, tc, b.fresh).is_ok());
-  }
-  for (uint32_t s = 0; s < slots; ++s) ASSERT_TRUE(record_window_store(g, l.map_bytes(), s, latest, slot_maps[s], params).is_ok());
-  for (uint32_t s = 0; s < slots; ++s) {
-    ASSERT_TRUE(record_view_fusion(g, l, false, s, coords, slot_maps[s], sums, views, params, tc, b.fresh).is_ok());
-  }
+  ASSERT_TRUE(record_window_store(g, l, slots, latest, window, params).is_ok());
+  ASSERT_TRUE(record_view_fusion(g, l, slots, coords, window, sums, views, params, tc, b.fresh).is_ok());
   ASSERT_TRUE(record_view_fusion_concat(g, l, sparse_c, sparse, sums, views, fused.view(), tc).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
@@ -311,6 +300,37 @@ TEST_F(SparseFusion, CarriedRowsWithFreshFlagsEqualBatchOverTheWindow) {
     for (uint32_t r = 0; r < n; ++r) seen += want_counts[r] > 0;
     EXPECT_GT(seen, n / 8) << "frame " << f << ": the views should see part of the rows";
   }
+}
+
+// One frame's fusion of a level (store, update, concat) records the same dispatches for a
+// window of 4 views and of 16: the window is one tensor and the update loops over its slots.
+uint32_t fusion_dispatches(uint32_t slots) {
+  ViewFusionLevel l;
+  l.channels = 8, l.map_h = 9, l.map_w = 7, l.capacity = 100, l.rows_count = 0, l.old_rows_count = 1;
+  vk::GraphBuilder g(test::device(), test::kernels());
+  auto tc = g.tensor("counts", 8, vk::MemoryCategory::kState);
+  auto coords = g.tensor("coords", uint64_t(l.capacity) * 16, vk::MemoryCategory::kState);
+  auto latest = g.tensor("latest", l.map_bytes(), vk::MemoryCategory::kState);
+  auto window = g.tensor("window", view_window_bytes(l, slots), vk::MemoryCategory::kState);
+  auto params = g.tensor("params", view_params_bytes(slots), vk::MemoryCategory::kStaging);
+  auto sums = g.tensor("sums", uint64_t(l.capacity) * c4(l.channels) * 16, vk::MemoryCategory::kState);
+  auto views = g.tensor("views", uint64_t(l.capacity) * 4, vk::MemoryCategory::kState);
+  auto sparse = g.tensor("sparse", uint64_t(l.capacity) * 16, vk::MemoryCategory::kState);
+  auto fused = g.tensor("fused", uint64_t(l.capacity) * (4 + l.channels) * 4, vk::MemoryCategory::kState);
+  auto fresh = g.tensor("fresh", uint64_t(l.capacity) * 4, vk::MemoryCategory::kState);
+  EXPECT_TRUE(record_window_store(g, l, slots, latest, window, params).is_ok());
+  EXPECT_TRUE(record_view_fusion(g, l, slots, coords, window, sums, views, params, tc, fresh).is_ok());
+  EXPECT_TRUE(record_view_fusion_concat(g, l, 4, sparse, sums, views, fused, tc).is_ok());
+  auto plan = g.plan();
+  EXPECT_TRUE(plan.has_value()) << plan.status().message();
+  return plan ? plan->footprint.dispatches : 0;
+}
+
+TEST_F(SparseFusion, DispatchesPerFrameDoNotDependOnTheWindowLength) {
+  const uint32_t four = fusion_dispatches(4), sixteen = fusion_dispatches(16);
+  EXPECT_GT(four, 0u);
+  EXPECT_EQ(four, sixteen);
+  EXPECT_LE(four, 5u);  // store; indirect arguments and update; indirect arguments and concat
 }
 
 }  // namespace

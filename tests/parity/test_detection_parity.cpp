@@ -169,7 +169,7 @@ TEST_F(DetectionParity, FusionMatchesReferencePerLevel) {
     auto sp4 = test::pad_rows(sparse.data, rows, cs_ch, cap);
     auto tsp = g.tensor("sparse", sp4.size() * 4, vk::MemoryCategory::kState, sp4.data());
     auto tpar = g.tensor("params", params.size() * 4, vk::MemoryCategory::kState, params.data());
-    std::vector<vk::TensorId> tmaps;
+    std::vector<float> window;  // the window's maps, slot after slot
     for (uint32_t s = 0; s < slots; ++s) {
       test::NpyF32 m = test::load_f32(view_dirs[s] + "/image_level" + L + ".npy");
       fl.channels = static_cast<uint32_t>(m.shape[0]);
@@ -177,14 +177,13 @@ TEST_F(DetectionParity, FusionMatchesReferencePerLevel) {
       fl.map_w = static_cast<uint32_t>(m.shape[2]);
       maps[s].resize(fl.map_bytes() / 4);
       ops::nchw_to_c4(1, fl.channels, fl.map_h, fl.map_w, m.data.data(), maps[s].data());
-      tmaps.push_back(g.tensor("slot map", maps[s].size() * 4, vk::MemoryCategory::kState, maps[s].data()));
+      window.insert(window.end(), maps[s].begin(), maps[s].end());
     }
+    auto twin = g.tensor("view window", window.size() * 4, vk::MemoryCategory::kState, window.data());
     auto sums = g.tensor("sums", uint64_t(cap) * ((fl.channels + 3) / 4) * 16, vk::MemoryCategory::kState);
     auto views = g.tensor("views", uint64_t(cap) * 4, vk::MemoryCategory::kState);
     auto fused = g.tensor("fused", uint64_t(cap) * ((cs_ch + fl.channels + 3) / 4) * 16, vk::MemoryCategory::kState);
-    for (uint32_t s = 0; s < slots; ++s) {
-      ASSERT_TRUE(ops::record_view_fusion(g, fl, false, s, tco, tmaps[s], sums, views, tpar, tc).is_ok());
-    }
+    ASSERT_TRUE(ops::record_view_fusion(g, fl, slots, tco, twin, sums, views, tpar, tc).is_ok());
     ASSERT_TRUE(ops::record_view_fusion_concat(g, fl, cs_ch, tsp, sums, views, fused, tc).is_ok());
     auto graph = g.build();
     ASSERT_TRUE(graph.has_value()) << graph.status().message();

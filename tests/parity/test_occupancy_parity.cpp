@@ -144,20 +144,19 @@ TEST_F(OccupancyParity, GridImageVolumeMatchesReference) {
   auto tce = g.tensor("centres", centres.size() * 4, vk::MemoryCategory::kState, centres.data());
   auto tpar = g.tensor("params", params.size() * 4, vk::MemoryCategory::kState, params.data());
   std::vector<std::vector<float>> maps(slots);
-  std::vector<vk::TensorId> tmaps;
+  std::vector<float> window;  // the window's maps, slot after slot
   for (uint32_t s = 0; s < slots; ++s) {
     test::NpyF32 m = test::load_f32(views[s] + "/fpn_p2.npy");
     fl.channels = uint32_t(m.shape[0]), fl.map_h = uint32_t(m.shape[1]), fl.map_w = uint32_t(m.shape[2]);
     maps[s].resize(fl.map_bytes() / 4);
     ops::nchw_to_c4(1, fl.channels, fl.map_h, fl.map_w, m.data.data(), maps[s].data());
-    tmaps.push_back(g.tensor("map", maps[s].size() * 4, vk::MemoryCategory::kState, maps[s].data()));
+    window.insert(window.end(), maps[s].begin(), maps[s].end());
   }
+  auto twin = g.tensor("view window", window.size() * 4, vk::MemoryCategory::kState, window.data());
   auto sums = g.tensor("sums", uint64_t(kCells) * (fl.channels / 4) * 16, vk::MemoryCategory::kState);
   auto views_t = g.tensor("views", uint64_t(kCells) * 4, vk::MemoryCategory::kState);
   auto vol = g.tensor("volume", ops::conv3d_volume_bytes(fl.channels, X, Y, Z), vk::MemoryCategory::kState);
-  for (uint32_t s = 0; s < slots; ++s) {
-    ASSERT_TRUE(ops::record_view_fusion(g, fl, false, s, tce, tmaps[s], sums, views_t, tpar, tc).is_ok());
-  }
+  ASSERT_TRUE(ops::record_view_fusion(g, fl, slots, tce, twin, sums, views_t, tpar, tc).is_ok());
   ASSERT_TRUE(ops::record_view_fusion_volume(g, fl, sums, views_t, vol, tc).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();

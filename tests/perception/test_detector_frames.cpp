@@ -246,6 +246,17 @@ TEST_F(DetectorFrames, BadFramesAreRefusedAndChangeNothing) {
   EXPECT_EQ(clean->counters().refused_frames, 0u);
 }
 
+// The window fusion's dispatches do not grow with the window: the whole recorded pipeline has
+// as many dispatches for a 4-view window as for a 16-view one (the window's maps are one tensor
+// per level, the update loops over the slots on the device).
+TEST_F(DetectorFrames, DispatchCountDoesNotDependOnTheWindowLength) {
+  auto four = make(4);
+  auto sixteen = make(16);
+  ASSERT_TRUE(four && sixteen);
+  EXPECT_GT(four->device_footprint().dispatches, 0u);
+  EXPECT_EQ(four->device_footprint().dispatches, sixteen->device_footprint().dispatches);
+}
+
 TEST_F(DetectorFrames, FrameWithoutValidDepthIsAcceptedAndCounted) {
   auto det = make(4);
   ASSERT_TRUE(det);

@@ -100,11 +100,13 @@ Status GraphBuilder::add_dispatch(Kind kind, std::string_view shader, const Spec
     const TensorInfo& ti = tensors_[a.tensor];
     const uint64_t range = a.range == kWholeTensor ? ti.bytes - a.offset : a.range;
     const DeviceLimits& l = ctx_.limits();
-    if (kind == DescriptorKind::kUniformTexelBuffer ? !ctx_.features().texel_rgba32f : !ctx_.features().texel_rgba32ui) {
+    // RGBA32F storage texel buffers are required of every Vulkan device (as RGBA32F storage images).
+    const bool storage = kind == DescriptorKind::kStorageTexelBuffer;
+    if (!storage && (kind == DescriptorKind::kUniformTexelBuffer ? !ctx_.features().texel_rgba32f : !ctx_.features().texel_rgba32ui)) {
       return Status::error(StatusCode::kUnsupported, "kernel '%s': the device has no %s uniform texel buffers",
                            k->name.c_str(), kind == DescriptorKind::kUniformTexelBuffer ? "RGBA32F" : "RGBA32UI");
     }
-    if (a.access != Access::kRead) {
+    if (!storage && a.access != Access::kRead) {
       return Status::error(StatusCode::kInvalidArgument, "kernel '%s' binding %u: a texel buffer is read-only",
                            k->name.c_str(), b);
     }

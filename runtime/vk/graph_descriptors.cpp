@@ -53,23 +53,27 @@ Status GraphBuilder::check_binding(const Command& c, uint32_t b, uint64_t* range
 Status GraphBuilder::create_descriptor_sets(Graph& graph, std::vector<VkDescriptorSet>* sets_out) {
   VkDevice dev = ctx_.device();
   Footprint& fp = graph.footprint_;
-  uint32_t n_storage = 0, n_uniform = 0, n_texel = 0, n_sets = 0;
+  uint32_t n_storage = 0, n_uniform = 0, n_texel = 0, n_storage_texel = 0, n_sets = 0;
   for (const Command& c : commands_) {
     if (c.kind != Kind::kDispatch && c.kind != Kind::kDispatchIndirect) continue;
     ++n_sets;
     for (uint32_t b = 0; b < c.arg_count; ++b) {
       const DescriptorKind k = c.kernel->iface.bindings[b];
-      (k == DescriptorKind::kUniformBuffer ? n_uniform : is_texel(k) ? n_texel : n_storage) += 1;
+      (k == DescriptorKind::kUniformBuffer        ? n_uniform
+       : k == DescriptorKind::kStorageTexelBuffer ? n_storage_texel
+       : is_texel(k)                              ? n_texel
+                                                  : n_storage) += 1;
     }
   }
   std::vector<VkDescriptorSet>& sets = *sets_out;  // by command index; dispatches only
   sets.assign(commands_.size(), VK_NULL_HANDLE);
   if (n_sets) {
-    VkDescriptorPoolSize sizes[3];
+    VkDescriptorPoolSize sizes[4];
     uint32_t ns = 0;
     if (n_storage) sizes[ns++] = {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, n_storage};
     if (n_uniform) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, n_uniform};
     if (n_texel) sizes[ns++] = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, n_texel};
+    if (n_storage_texel) sizes[ns++] = {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, n_storage_texel};
     VkDescriptorPoolCreateInfo dpi{};
     dpi.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
     dpi.maxSets = n_sets;

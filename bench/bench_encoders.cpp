@@ -59,6 +59,7 @@ Status time_graph(vk::Graph& graph, int repeat, Run* run) {
     totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     for (size_t i = 0; i < stages.size(); ++i) stages[i].push_back(graph.timings()[i].gpu_ms);
   }
+  vk::write_profile_report(graph.profile_report(), stderr);  // EP_PROFILE_DISPATCHES
   run->total_ms = median(totals);
   run->cpu_ms = median(cpu);
   for (size_t i = 0; i < stages.size(); ++i) {

@@ -134,6 +134,7 @@ int main(int argc, char** argv) {
     for (const perception::StageTime& t : last->stages) std::printf(" %s %.1f", t.name, t.ms);
     std::printf(" (ms, device timestamps)\n");
   }
+  vk::write_profile_report((*gr)->profile_report(), stderr);  // EP_PROFILE_DISPATCHES
   const vk::Footprint& fp = (*gr)->device_footprint();
   const perception::GrounderMemory& m = (*gr)->memory();
   auto mib = [](uint64_t b) { return double(b) / (1 << 20); };

@@ -16,6 +16,7 @@ const DetectionResult& Detector::answer() const { return impl_->answer; }
 const DetectorCounters& Detector::counters() const { return impl_->scene.counters(); }
 const std::vector<std::string>& Detector::class_names() const { return impl_->names; }
 const vk::Footprint& Detector::device_footprint() const { return impl_->graph->footprint(); }
+vk::ProfileReport Detector::profile_report() const { return impl_->graph->profile_report(); }
 uint64_t Detector::host_bytes() const { return impl_->arena.total_bytes(); }
 
 Expected<std::unique_ptr<Detector>> Detector::create(vk::Context& ctx, vk::KernelCache& kernels,

@@ -103,6 +103,8 @@ class Detector {
 
   // Bytes planned on the device (per category) and on the host.
   const vk::Footprint& device_footprint() const;
+  // GPU time per stage and kernel (vk::ContextOptions::profile_dispatches); empty when off.
+  vk::ProfileReport profile_report() const;
   uint64_t host_bytes() const;
   // Copies the xyz of the voxel set's representatives (the points the network sees) into `out`
   // (3 floats per voxel); returns how many were copied.

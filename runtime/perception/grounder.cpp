@@ -278,6 +278,7 @@ uint64_t Grounder::scene_rows_recomputed() const { return impl_->rows_recomputed
 std::span<const StageTime> Grounder::scene_latency() const { return impl_->scene.latency(); }
 const DetectorCounters& Grounder::counters() const { return impl_->scene.counters(); }
 const vk::Footprint& Grounder::device_footprint() const { return impl_->graph->footprint(); }
+vk::ProfileReport Grounder::profile_report() const { return impl_->graph->profile_report(); }
 uint64_t Grounder::host_bytes() const { return impl_->arena.total_bytes(); }
 const GrounderMemory& Grounder::memory() const { return impl_->memory; }
 uint32_t Grounder::queries() const { return impl_->decoder->queries(); }

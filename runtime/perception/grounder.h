@@ -116,6 +116,8 @@ class Grounder {
 
   const DetectorCounters& counters() const;
   const vk::Footprint& device_footprint() const;
+  // GPU time per stage and kernel (vk::ContextOptions::profile_dispatches); empty when off.
+  vk::ProfileReport profile_report() const;
   uint64_t host_bytes() const;
   const GrounderMemory& memory() const;
   uint32_t queries() const;

@@ -39,6 +39,7 @@ const OccupancyCounters& OccupancyPredictor::counters() const { return impl_->co
 const std::vector<std::string>& OccupancyPredictor::class_names() const { return impl_->names; }
 const OccupancyGrid& OccupancyPredictor::grid() const { return impl_->rules.grid; }
 const vk::Footprint& OccupancyPredictor::device_footprint() const { return impl_->graph->footprint(); }
+vk::ProfileReport OccupancyPredictor::profile_report() const { return impl_->graph->profile_report(); }
 uint64_t OccupancyPredictor::host_bytes() const { return impl_->arena.total_bytes(); }
 double OccupancyPredictor::neck_macs() const { return impl_->macs[2]; }
 

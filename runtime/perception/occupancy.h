@@ -120,6 +120,8 @@ class OccupancyPredictor {
   const OccupancyGrid& grid() const;
 
   const vk::Footprint& device_footprint() const;
+  // GPU time per stage and kernel (vk::ContextOptions::profile_dispatches); empty when off.
+  vk::ProfileReport profile_report() const;
   uint64_t host_bytes() const;
   double neck_macs() const;
   // Writes the last answer's intermediate tensors (docs/dump-names.md, occupancy) under `dir`.

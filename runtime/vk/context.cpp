@@ -111,6 +111,7 @@ ContextOptions options_from_environment() {
     if (end != t && *end == '\0' && s > 0 && s < 1000000) o.fence_timeout_ns = s * 1000ull * 1000 * 1000;
   }
   if (const char* k = std::getenv("EP_KERNEL_PROFILE")) o.kernel_profile = k;
+  if (const char* p = std::getenv("EP_PROFILE_DISPATCHES")) o.profile_dispatches = *p && std::strcmp(p, "0") != 0;
   return o;
 }
 

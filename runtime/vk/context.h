@@ -30,11 +30,14 @@ struct ContextOptions {
   uint64_t max_binding_bytes_override = 0;
   uint64_t max_allocation_bytes_override = 0;
   std::string kernel_profile;  // EP_KERNEL_PROFILE syntax (vk/kernel_profile.h); "" = the device's choice
+  // Every dispatch of a graph built here is timed on its own; Graph::profile_report() sums them.
+  bool profile_dispatches = false;
 };
 
 // Options from the environment: EP_VK_DEVICE (name), EP_VK_VALIDATION=1, EP_VK_FENCE_TIMEOUT_S
 // (seconds a submission may run; default 300: a full-size occupancy answer on a CPU driver
-// takes longer), EP_KERNEL_PROFILE (the shader variants, vk/kernel_profile.h).
+// takes longer), EP_KERNEL_PROFILE (the shader variants, vk/kernel_profile.h),
+// EP_PROFILE_DISPATCHES=1 (profile_dispatches).
 ContextOptions options_from_environment();
 
 struct DeviceLimits {

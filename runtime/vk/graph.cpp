@@ -29,8 +29,7 @@ const char* category_name(MemoryCategory c) {
 
 GraphBuilder::GraphBuilder(Context& ctx, KernelCache& kernels) : ctx_(ctx), kernels_(kernels) {
   segments_.push_back("main");
-  const char* p = std::getenv("EP_PROFILE_DISPATCHES");
-  profile_ = p && *p && std::strcmp(p, "0") != 0;
+  profile_ = ctx.options().profile_dispatches;
 }
 
 TensorId GraphBuilder::tensor(std::string_view name, uint64_t bytes, MemoryCategory category, const void* init) {
@@ -270,24 +269,36 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   return graph;
 }
 
-Graph::~Graph() {
-  if (profile_runs_ && !profile_ms_.empty()) {
-    std::vector<std::pair<std::string, double>> by_name;
-    for (size_t i = 0; i < timings_.size(); ++i) {
-      auto it = std::find_if(by_name.begin(), by_name.end(), [&](const auto& p) { return p.first == timings_[i].name; });
-      if (it == by_name.end()) by_name.push_back({timings_[i].name, profile_ms_[i]});
-      else it->second += profile_ms_[i];
-    }
-    std::sort(by_name.begin(), by_name.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
-    double total = 0;
-    for (const auto& p : by_name) total += p.second;
-    std::fprintf(stderr, "EP_PROFILE_DISPATCHES: %llu runs, %.1f ms of GPU time per run; by stage/kernel (ms per run):\n",
-                 static_cast<unsigned long long>(profile_runs_), total / double(profile_runs_));
-    for (size_t i = 0; i < by_name.size() && i < 60; ++i) {
-      std::fprintf(stderr, "  %9.2f  %5.1f%%  %s\n", by_name[i].second / double(profile_runs_),
-                   total > 0 ? 100.0 * by_name[i].second / total : 0.0, by_name[i].first.c_str());
-    }
+ProfileReport Graph::profile_report() const {
+  ProfileReport r;
+  if (!profile_runs_ || profile_ms_.empty()) return r;
+  r.runs = profile_runs_;
+  for (size_t i = 0; i < timings_.size() && i < profile_ms_.size(); ++i) {
+    auto it = std::find_if(r.entries.begin(), r.entries.end(), [&](const auto& e) { return e.name == timings_[i].name; });
+    if (it == r.entries.end()) r.entries.push_back({timings_[i].name, profile_ms_[i], 0.0});
+    else it->ms_per_run += profile_ms_[i];
   }
+  std::sort(r.entries.begin(), r.entries.end(), [](const auto& a, const auto& b) { return a.ms_per_run > b.ms_per_run; });
+  double total = 0;
+  for (const auto& e : r.entries) total += e.ms_per_run;
+  for (auto& e : r.entries) {
+    e.share = total > 0 ? e.ms_per_run / total : 0.0;
+    e.ms_per_run /= double(profile_runs_);
+  }
+  r.ms_per_run = total / double(profile_runs_);
+  return r;
+}
+
+void write_profile_report(const ProfileReport& r, std::FILE* out, size_t max_entries) {
+  if (r.empty()) return;
+  std::fprintf(out, "dispatch profile: %llu runs, %.1f ms of GPU time per run; by stage/kernel (ms per run):\n",
+               static_cast<unsigned long long>(r.runs), r.ms_per_run);
+  for (size_t i = 0; i < r.entries.size() && i < max_entries; ++i) {
+    std::fprintf(out, "  %9.2f  %5.1f%%  %s\n", r.entries[i].ms_per_run, 100.0 * r.entries[i].share, r.entries[i].name.c_str());
+  }
+}
+
+Graph::~Graph() {
   VkDevice dev = ctx_.device();
   vkDeviceWaitIdle(dev);
   if (fence_) vkDestroyFence(dev, fence_, nullptr);

@@ -25,6 +25,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <memory>
 #include <span>
@@ -80,6 +81,24 @@ struct StageTiming {
   uint32_t segment = 0;
   double gpu_ms = 0;  // from timestamps; 0 when the device has none
 };
+
+// Per-dispatch GPU time of a graph built with ContextOptions::profile_dispatches: one entry per
+// "<stage>/<kernel>" name, summed over the graph's runs, largest first. Empty when profiling is off
+// or nothing ran yet.
+struct ProfileReport {
+  struct Entry {
+    std::string name;
+    double ms_per_run = 0;
+    double share = 0;  // of the total, 0..1
+  };
+  uint64_t runs = 0;  // segment runs that were timed
+  double ms_per_run = 0;
+  std::vector<Entry> entries;
+  bool empty() const { return entries.empty(); }
+};
+
+// Writes `r` as a small table (at most `max_entries` rows); nothing when it is empty.
+void write_profile_report(const ProfileReport& r, std::FILE* out, size_t max_entries = 60);
 
 struct Footprint {
   uint64_t bytes[kCategoryCount] = {};
@@ -216,8 +235,8 @@ class GraphBuilder {
   int current_stage_ = -1;
   Status deferred_;
   bool built_ = false;
-  // EP_PROFILE_DISPATCHES=1: every dispatch gets its own timed stage, "<stage>/<kernel>", and
-  // the graph prints the GPU time per stage and kernel, summed over its runs, when destroyed.
+  // ContextOptions::profile_dispatches: every dispatch gets its own timed stage,
+  // "<stage>/<kernel>", and Graph::profile_report() sums their GPU time over the runs.
   bool profile_ = false;
   std::string parent_stage_;
 };
@@ -246,6 +265,8 @@ class Graph {
   const Footprint& footprint() const { return footprint_; }
   std::span<const StageTiming> timings() const { return timings_; }
   uint32_t barriers_in_segment(uint32_t s) const { return segments_[s].barriers; }
+  // The GPU time per stage and kernel so far (ContextOptions::profile_dispatches); empty when off.
+  ProfileReport profile_report() const;
 
  private:
   friend class GraphBuilder;
@@ -280,7 +301,7 @@ class Graph {
   std::vector<VkBufferView> buffer_views_;  // texel-buffer bindings
   TensorId upload_window_ = kNoTensor;
   Footprint footprint_;
-  std::vector<double> profile_ms_;  // EP_PROFILE_DISPATCHES: per stage, summed over runs
+  std::vector<double> profile_ms_;  // profile_dispatches: per stage, summed over runs
   uint64_t profile_runs_ = 0;
 };
 

@@ -1,65 +1,48 @@
 # End-to-end parity with the PyTorch reference (tools/reference) on real views of ../shared/data:
 # a fixture writes a tiny random checkpoint, its model file and the reference's dumps; the gtest
 # binary runs the networks on the device and compares level by level.
-set(EP_PARITY_DIR ${CMAKE_CURRENT_BINARY_DIR}/detection_fixture)
-add_test(NAME parity_detection_fixture
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_detection_fixture.py --out ${EP_PARITY_DIR})
-set_tests_properties(parity_detection_fixture PROPERTIES FIXTURES_SETUP detection_fixture SKIP_RETURN_CODE 77
-                     TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
+# One model stage's parity: parity_<stage>_fixture runs make_<stage>_fixture.py into
+# <stage>_fixture/ (FIXTURES_SETUP <stage>_fixture), parity_<stage> runs the gtest
+# test_<stage>_parity (the fixture's folder in the environment variable DIR_ENV), and RUN_TEST
+# runs check_<stage>_run.py on the whole `embodied run` against the reference's answers.
+function(ep_parity_fixture stage)
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "FIXTURE_TIMEOUT;DIR_ENV;RUN_TEST" "SOURCES")
+  set(dir ${CMAKE_CURRENT_BINARY_DIR}/${stage}_fixture)
+  add_test(NAME parity_${stage}_fixture
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_${stage}_fixture.py --out ${dir})
+  set_tests_properties(parity_${stage}_fixture PROPERTIES FIXTURES_SETUP ${stage}_fixture SKIP_RETURN_CODE 77
+                       TIMEOUT ${ARG_FIXTURE_TIMEOUT} ENVIRONMENT "OMP_NUM_THREADS=1")
 
-add_executable(test_detection_parity test_detection_parity.cpp npy_rows.cpp model_fixture.cpp fused_levels.cpp)
-target_link_libraries(test_detection_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
-add_test(NAME parity_detection COMMAND test_detection_parity)
-set_tests_properties(parity_detection PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900
-  ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};EP_PARITY_DIR=${EP_PARITY_DIR}")
+  add_executable(test_${stage}_parity test_${stage}_parity.cpp ${ARG_SOURCES})
+  target_link_libraries(test_${stage}_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
+  add_test(NAME parity_${stage} COMMAND test_${stage}_parity)
+  set_tests_properties(parity_${stage} PROPERTIES FIXTURES_REQUIRED ${stage}_fixture TIMEOUT 900
+    ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};${ARG_DIR_ENV}=${dir}")
 
-# The whole `embodied run` (depth -> points, both encoders, fusion, head, NMS) against the
-# reference's answers: multi-view, and continuous with a 2-view window (evictions included).
-add_test(NAME parity_embodied_run
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_detection_run.py $<TARGET_FILE:embodied> ${EP_PARITY_DIR})
-set_tests_properties(parity_embodied_run PROPERTIES FIXTURES_REQUIRED detection_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
-  ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+  add_test(NAME ${ARG_RUN_TEST}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_${stage}_run.py $<TARGET_FILE:embodied> ${dir})
+  set_tests_properties(${ARG_RUN_TEST} PROPERTIES FIXTURES_REQUIRED ${stage}_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
+    ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+endfunction()
+
+# Detection; parity_embodied_run is the whole `embodied run` (depth -> points, both encoders,
+# fusion, head, NMS) against the reference's answers: multi-view, and continuous with a 2-view
+# window (evictions included).
+ep_parity_fixture(detection FIXTURE_TIMEOUT 600 DIR_ENV EP_PARITY_DIR RUN_TEST parity_embodied_run
+                  SOURCES npy_rows.cpp model_fixture.cpp fused_levels.cpp)
 
 # Grounding: a tiny random grounding checkpoint with the RoBERTa vocabulary, the reference's
 # answers and dumps for a few prompts on real views; the gtest compares the neck, the text
 # encoder and the decoder stage by stage and checks that prompts allocate nothing; the script
 # compares `embodied run --task ground` with the reference's answers.
-set(EP_GROUNDING_DIR ${CMAKE_CURRENT_BINARY_DIR}/grounding_fixture)
-add_test(NAME parity_grounding_fixture
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_grounding_fixture.py --out ${EP_GROUNDING_DIR})
-set_tests_properties(parity_grounding_fixture PROPERTIES FIXTURES_SETUP grounding_fixture SKIP_RETURN_CODE 77
-                     TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
-
-add_executable(test_grounding_parity test_grounding_parity.cpp npy_rows.cpp model_fixture.cpp fused_levels.cpp)
-target_link_libraries(test_grounding_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
-add_test(NAME parity_grounding COMMAND test_grounding_parity)
-set_tests_properties(parity_grounding PROPERTIES FIXTURES_REQUIRED grounding_fixture TIMEOUT 900
-  ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};EP_GROUNDING_DIR=${EP_GROUNDING_DIR}")
-
-add_test(NAME parity_embodied_ground
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_grounding_run.py $<TARGET_FILE:embodied> ${EP_GROUNDING_DIR})
-set_tests_properties(parity_embodied_ground PROPERTIES FIXTURES_REQUIRED grounding_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
-  ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+ep_parity_fixture(grounding FIXTURE_TIMEOUT 600 DIR_ENV EP_GROUNDING_DIR RUN_TEST parity_embodied_ground
+                  SOURCES npy_rows.cpp model_fixture.cpp fused_levels.cpp)
 
 # Occupancy: a tiny random checkpoint, its model file and the reference's dumps (multi-view on
 # 3 views, continuous on 5 with a 2-view image window), then the layers on the device and the
 # whole `embodied run --task occupancy` against them.
-set(EP_OCC_PARITY_DIR ${CMAKE_CURRENT_BINARY_DIR}/occupancy_fixture)
-add_test(NAME parity_occupancy_fixture
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_occupancy_fixture.py --out ${EP_OCC_PARITY_DIR})
-set_tests_properties(parity_occupancy_fixture PROPERTIES FIXTURES_SETUP occupancy_fixture SKIP_RETURN_CODE 77
-                     TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")
-
-add_executable(test_occupancy_parity test_occupancy_parity.cpp npy_rows.cpp model_fixture.cpp)
-target_link_libraries(test_occupancy_parity PRIVATE ep_test_support ep_alloc_accounting GTest::gtest_main)
-add_test(NAME parity_occupancy COMMAND test_occupancy_parity)
-set_tests_properties(parity_occupancy PROPERTIES FIXTURES_REQUIRED occupancy_fixture TIMEOUT 900
-  ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_VK_VALIDATION=1;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR};EP_PARITY_DIR=${EP_OCC_PARITY_DIR}")
-
-add_test(NAME parity_occupancy_run
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_occupancy_run.py $<TARGET_FILE:embodied> ${EP_OCC_PARITY_DIR})
-set_tests_properties(parity_occupancy_run PROPERTIES FIXTURES_REQUIRED occupancy_fixture TIMEOUT 900 SKIP_RETURN_CODE 77
-  ENVIRONMENT "EP_VK_DEVICE=llvmpipe")
+ep_parity_fixture(occupancy FIXTURE_TIMEOUT 900 DIR_ENV EP_PARITY_DIR RUN_TEST parity_occupancy_run
+                  SOURCES npy_rows.cpp model_fixture.cpp)
 
 # Many frames through the whole occupancy predictor at micro widths on generated views (no data
 # set needed): no allocation after start-up over 100+ frames; incremental against recomputed.

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "embodied/ops/elementwise.h"
@@ -139,6 +141,66 @@ TEST_F(GraphTest, TensorsLargerThanOneAllocationAreReportedNotCrashed) {
   ASSERT_FALSE(graph.has_value());
   EXPECT_EQ(graph.status().code(), StatusCode::kOutOfMemory);
   EXPECT_NE(std::string(graph.status().message()).find("huge weights"), std::string::npos);
+}
+
+// A graph of two elementwise dispatches in stage "sum", run twice, and its profile report.
+ProfileReport profile_of_two_adds(bool profile_dispatches, bool* timestamps) {
+  ContextOptions o = options_from_environment();
+  o.profile_dispatches = profile_dispatches;
+  auto ctx = Context::create(o);
+  EXPECT_TRUE(ctx.has_value());
+  if (!ctx.has_value()) return {};
+  *timestamps = (*ctx)->limits().timestamps;
+  auto kc = KernelCache::create(**ctx);
+  EXPECT_TRUE(kc.has_value());
+  if (!kc.has_value()) return {};
+  GraphBuilder g(**ctx, **kc);
+  TensorId a = g.tensor("a", 256, MemoryCategory::kState);
+  TensorId b = g.tensor("b", 256, MemoryCategory::kState);
+  ops::ElementwiseParams p{ops::ElementwiseOp::kAdd, ops::Activation::kNone, 64, 0};
+  g.begin_stage("sum");
+  EXPECT_TRUE(ops::record_elementwise(g, p, a, a, b).is_ok());
+  EXPECT_TRUE(ops::record_elementwise(g, p, b, b, a).is_ok());
+  auto graph = g.build();
+  EXPECT_TRUE(graph.has_value()) << graph.status().message();
+  if (!graph.has_value()) return {};
+  EXPECT_TRUE((*graph)->run(0).is_ok());
+  EXPECT_TRUE((*graph)->run(0).is_ok());
+  return (*graph)->profile_report();
+}
+
+TEST_F(GraphTest, ProfileReportListsTheKernelsOnlyWhenProfiling) {
+  bool timestamps = false;
+  const ProfileReport off = profile_of_two_adds(false, &timestamps);
+  EXPECT_TRUE(off.empty());
+  EXPECT_EQ(off.runs, 0u);
+  const ProfileReport on = profile_of_two_adds(true, &timestamps);
+  if (!timestamps) GTEST_SKIP() << "the device has no timestamps";
+  ASSERT_FALSE(on.empty());
+  EXPECT_EQ(on.runs, 2u);
+  double share = 0;
+  size_t kernels = 0;
+  for (const ProfileReport::Entry& e : on.entries) {
+    EXPECT_TRUE(e.name == "sum" || e.name.rfind("sum/", 0) == 0) << e.name;  // the stage, then "<stage>/<kernel>"
+    if (e.name.rfind("sum/", 0) == 0) ++kernels;
+    EXPECT_GE(e.ms_per_run, 0.0);
+    share += e.share;
+  }
+  EXPECT_GE(kernels, 1u);
+  if (on.ms_per_run > 0) {
+    EXPECT_NEAR(share, 1.0, 1e-9);
+  }
+  char* text = nullptr;
+  size_t size = 0;
+  std::FILE* out = open_memstream(&text, &size);
+  ASSERT_NE(out, nullptr);
+  write_profile_report(off, out);
+  std::fflush(out);
+  EXPECT_EQ(size, 0u);
+  write_profile_report(on, out);
+  std::fclose(out);
+  EXPECT_NE(std::string(text, size).find("sum/"), std::string::npos);
+  std::free(text);
 }
 
 TEST_F(GraphTest, WeightsSpreadOverSeveralAllocationsWhenNeeded) {

@@ -38,6 +38,7 @@ void add_loop_figures(const BenchOptions& o, const perception::Detector& det, co
                       std::vector<std::string>* stage_names, BenchReport& r) {
   add_feed_figures(loop.feed, r);
   r.device_bytes = det.device_footprint();
+  vk::write_profile_report(det.profile_report(), stderr);  // EP_PROFILE_DISPATCHES
   r.host_arena = det.host_bytes();
   r.last_boxes = det.answer().boxes.size();
   r.voxels = det.answer().voxels;

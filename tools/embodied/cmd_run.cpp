@@ -135,6 +135,7 @@ class DetectTask : public Task {
   }
   uint64_t refused_frames() const override { return det_->counters().refused_frames; }
   uint64_t device_bytes() const override { return det_->device_footprint().total(); }
+  vk::ProfileReport profile_report() const override { return det_->profile_report(); }
   uint64_t host_bytes() const override { return det_->host_bytes(); }
 
  private:
@@ -226,6 +227,7 @@ class GroundTask : public Task {
   }
   uint64_t refused_frames() const override { return gr_->counters().refused_frames; }
   uint64_t device_bytes() const override { return gr_->device_footprint().total(); }
+  vk::ProfileReport profile_report() const override { return gr_->profile_report(); }
   uint64_t host_bytes() const override { return gr_->host_bytes(); }
 
  private:
@@ -448,6 +450,7 @@ int cmd_run(int argc, char** argv) {
                    c.tracked, c.lost, c.resets, double(pose_stage.device_bytes()) / (1 << 20));
     }
   }
+  vk::write_profile_report(task->profile_report(), stderr);
   return exit_code;
 }
 

@@ -220,6 +220,7 @@ class OccupancyTask : public Task {
   }
   uint64_t refused_frames() const override { return occ_->counters().refused_frames; }
   uint64_t device_bytes() const override { return occ_->device_footprint().total(); }
+  vk::ProfileReport profile_report() const override { return occ_->profile_report(); }
   uint64_t host_bytes() const override { return occ_->host_bytes(); }
 
  private:

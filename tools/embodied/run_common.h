@@ -47,6 +47,7 @@ class Task {
   virtual void describe_answer(std::span<char> out) const = 0;
   virtual uint64_t refused_frames() const = 0;
   virtual uint64_t device_bytes() const = 0;
+  virtual vk::ProfileReport profile_report() const = 0;  // empty unless EP_PROFILE_DISPATCHES
   virtual uint64_t host_bytes() const = 0;
 };
 

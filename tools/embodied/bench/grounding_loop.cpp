@@ -177,6 +177,7 @@ Status bench_grounding(const BenchOptions& o, Session& session, const model::Mod
   report.latency.push_back({"scene_state", summarise(measure.scene_state())});
   report.latency.push_back({"total", summarise(measure.totals())});
   report.device_bytes = (*gr)->device_footprint();
+  vk::write_profile_report((*gr)->profile_report(), stderr);  // EP_PROFILE_DISPATCHES
   report.host_arena = (*gr)->host_bytes();
   report.voxels = (*gr)->scene_voxels();
   report.voxel_overflow = (*gr)->counters().voxel_overflow;

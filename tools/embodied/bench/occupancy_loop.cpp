@@ -136,6 +136,7 @@ Status bench_occupancy(const BenchOptions& o, Session& session, const model::Mod
   report.latency.push_back({"total", summarise(measure.totals())});
   const perception::OccupancyResult& a = (*occ)->answer();
   report.device_bytes = (*occ)->device_footprint();
+  vk::write_profile_report((*occ)->profile_report(), stderr);  // EP_PROFILE_DISPATCHES
   report.host_arena = (*occ)->host_bytes();
   report.voxels = a.voxels;
   report.voxel_overflow = (*occ)->counters().voxel_overflow;

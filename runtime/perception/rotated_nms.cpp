@@ -4,82 +4,16 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
-#include <type_traits>
 
 #include "embodied/perception/bev_iou.h"
 #include "embodied/perception/box_decode.h"
+#include "embodied/perception/radix_sort.h"
+#include "embodied/perception/rotated_nms_workspace.h"
 
 namespace ep::perception {
 namespace {
 
-// Classes are gathered this many at a time: one pass over the score rows reads a cache line
-// per candidate and fills this many member lists.
-constexpr uint32_t kClassBlock = 16;
-constexpr size_t kAlignment = 64;
-
-// Bounds of a box in sweep order, kept together for a sequential scan.
-struct SweepBounds {
-  double min_x, max_x, min_y, max_y, area;
-};
-
-// A class member: its sort key (descending score as an ascending unsigned key) and its row.
-struct Member {
-  uint32_t key;
-  uint32_t id;
-};
-
-size_t align_up(size_t v) { return (v + kAlignment - 1) / kAlignment * kAlignment; }
-
-// Byte offsets of every scratch array inside the workspace, for one capacity.
-struct Layout {
-  size_t geometry = 0;    // BevBox[M]
-  size_t signature = 0;   // uint64_t[M]: bit (c mod 64) for every class c the row is in
-  size_t active = 0;      // uint32_t[M]: rows above the threshold in some class, ascending
-  size_t sweep = 0;       // uint32_t[M]: active rows with finite geometry, by min_x
-  size_t bounds = 0;      // SweepBounds[M]: their bounds, in the same order
-  size_t pair_start = 0;  // uint64_t[M + 1]: first verdict bit of each swept box
-  size_t verdicts = 0;    // uint64_t bits, one per pair of the sweep: IoU above the threshold?
-  size_t offsets = 0;     // uint64_t[M + 1]: adjacency list starts
-  size_t adjacency = 0;   // uint16_t[2P]: each overlapping pair in both rows' lists
-  size_t members = 0;     // Member[kClassBlock][M]
-  size_t sort_tmp = 0;    // Member[M]
-  size_t stamp = 0;       // uint32_t[M]: class + 1 when suppressed in that class
-  size_t kept = 0;        // uint32_t[M * C]: kept rows, class after class
-  size_t class_end = 0;   // uint32_t[C]: end of each class's run in `kept`
-  size_t selection = 0;   // float[M * C]: scores for the output limit
-  size_t total = 0;
-};
-
-Layout layout_for(const NmsCapacity& c) {
-  const size_t m = c.max_candidates;
-  const size_t mc = m * size_t(c.num_classes);
-  const size_t p = size_t(c.max_overlap_pairs);
-  Layout l;
-  size_t at = 0;
-  auto take = [&at](size_t bytes) {
-    const size_t here = at;
-    at = align_up(at + bytes);
-    return here;
-  };
-  l.geometry = take(m * sizeof(BevBox));
-  l.signature = take(m * sizeof(uint64_t));
-  l.active = take(m * sizeof(uint32_t));
-  l.sweep = take(m * sizeof(uint32_t));
-  l.bounds = take(m * sizeof(SweepBounds));
-  l.pair_start = take((m + 1) * sizeof(uint64_t));
-  const size_t all_pairs = m * (m > 0 ? m - 1 : 0) / 2;
-  l.verdicts = take((all_pairs + 63) / 64 * sizeof(uint64_t));
-  l.offsets = take((m + 1) * sizeof(uint64_t));
-  l.adjacency = take(2 * p * sizeof(uint16_t));
-  l.members = take(kClassBlock * m * sizeof(Member));
-  l.sort_tmp = take(m * sizeof(Member));
-  l.stamp = take(m * sizeof(uint32_t));
-  l.kept = take(mc * sizeof(uint32_t));
-  l.class_end = take(size_t(c.num_classes) * sizeof(uint32_t));
-  l.selection = take(mc * sizeof(float));
-  l.total = at + kAlignment;  // slack to align the caller's base address
-  return l;
-}
+using namespace nms_internal;
 
 // Ascending unsigned key for descending float order; +0 and -0 tie, as they compare equal.
 uint32_t descending_key(float v) {
@@ -87,79 +21,6 @@ uint32_t descending_key(float v) {
   const uint32_t bits = std::bit_cast<uint32_t>(v);
   const uint32_t ascending = (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);
   return ~ascending;
-}
-
-// One stable counting pass over the byte of the key at `shift`; h holds the byte's histogram.
-template <int shift>
-void radix_pass(const Member* src, Member* dst, uint32_t n, uint32_t* h) {
-  uint32_t start = 0;
-  for (int b = 0; b < 256; ++b) {
-    const uint32_t count = h[b];
-    h[b] = start;
-    start += count;
-  }
-  for (uint32_t i = 0; i < n; ++i) dst[h[(src[i].key >> shift) & 0xff]++] = src[i];
-}
-
-// Stable LSD radix sort by key, 8 bits a pass; passes where every key has the same byte are
-// skipped. Returns the buffer holding the result (data or tmp).
-Member* radix_sort(Member* data, Member* tmp, uint32_t n) {
-  if (n == 0) return data;
-  uint32_t histogram[4][256] = {};
-  for (uint32_t i = 0; i < n; ++i) {
-    const uint32_t k = data[i].key;
-    ++histogram[0][k & 0xff];
-    ++histogram[1][(k >> 8) & 0xff];
-    ++histogram[2][(k >> 16) & 0xff];
-    ++histogram[3][k >> 24];
-  }
-  Member* src = data;
-  Member* dst = tmp;
-  auto pass = [&](auto shift_constant) {
-    constexpr int shift = decltype(shift_constant)::value;
-    uint32_t* h = histogram[shift / 8];
-    if (h[(src[0].key >> shift) & 0xff] == n) return;
-    radix_pass<shift>(src, dst, n, h);
-    std::swap(src, dst);
-  };
-  pass(std::integral_constant<int, 0>{});
-  pass(std::integral_constant<int, 8>{});
-  pass(std::integral_constant<int, 16>{});
-  pass(std::integral_constant<int, 24>{});
-  return src;
-}
-
-// Everything one call works on, carved from the workspace.
-struct Scratch {
-  BevBox* geometry;
-  uint64_t* signature;
-  uint32_t* active;
-  uint32_t* sweep;
-  SweepBounds* bounds;
-  uint64_t* pair_start;
-  uint64_t* verdicts;
-  uint64_t* offsets;
-  uint16_t* adjacency;
-  Member* members;
-  Member* sort_tmp;
-  uint32_t* stamp;
-  uint32_t* kept;
-  uint32_t* class_end;
-  float* selection;
-};
-
-Scratch carve(const Layout& l, std::span<std::byte> memory) {
-  const uintptr_t raw = reinterpret_cast<uintptr_t>(memory.data());
-  std::byte* base = memory.data() + (align_up(raw) - raw);
-  auto at = [base](size_t offset) { return static_cast<void*>(base + offset); };
-  return Scratch{static_cast<BevBox*>(at(l.geometry)),   static_cast<uint64_t*>(at(l.signature)),
-                 static_cast<uint32_t*>(at(l.active)),   static_cast<uint32_t*>(at(l.sweep)),
-                 static_cast<SweepBounds*>(at(l.bounds)), static_cast<uint64_t*>(at(l.pair_start)),
-                 static_cast<uint64_t*>(at(l.verdicts)), static_cast<uint64_t*>(at(l.offsets)),
-                 static_cast<uint16_t*>(at(l.adjacency)), static_cast<Member*>(at(l.members)),
-                 static_cast<Member*>(at(l.sort_tmp)),   static_cast<uint32_t*>(at(l.stamp)),
-                 static_cast<uint32_t*>(at(l.kept)),     static_cast<uint32_t*>(at(l.class_end)),
-                 static_cast<float*>(at(l.selection))};
 }
 
 class Nms {

@@ -3,6 +3,7 @@ find_package(nlohmann_json 3 REQUIRED)
 ep_test(test_perception
   test_box_decode.cpp
   test_rotated_nms.cpp
+  test_radix_sort.cpp
   test_detection_json.cpp
   test_occupancy_json.cpp
   nms_case.cpp

@@ -2,22 +2,12 @@
 
 #include <algorithm>
 
+#include "embodied/nets/build_helpers.h"
 #include "embodied/ops/compact_rows.h"
 #include "embodied/ops/generative_conv.h"
 #include "embodied/ops/prefix_scan.h"
 
 namespace ep::nets {
-namespace {
-
-std::string key(const std::string& prefix, const char* block, int level, const char* rest) {
-  return prefix + "." + block + std::to_string(level) + rest;
-}
-
-vk::View act(vk::GraphBuilder& g, const char* name, uint64_t bytes) {
-  return g.tensor(name, bytes, vk::MemoryCategory::kActivations);
-}
-
-}  // namespace
 
 uint32_t pred_row_floats(uint32_t classes) { return (kPredCls + classes + 3) / 4 * 4; }
 
@@ -25,7 +15,7 @@ Expected<HeadSpec> infer_head_spec(const TensorSource& src, const std::string& p
   HeadSpec spec;
   spec.prefix = prefix;
   for (int l = 0; l < 4; ++l) {
-    EP_ASSIGN_OR_RETURN(auto s, src.shape(key(prefix, "out_block_", l, ".0.kernel")));
+    EP_ASSIGN_OR_RETURN(auto s, src.shape(level_key(prefix, "out_block_", l, ".0.kernel")));
     if (s.size() != 3 || s[0] != 27) {
       return Status::error(StatusCode::kInvalidArgument, "%s.out_block_%d.0.kernel has shape %s, expected [27, C, O]",
                            prefix.c_str(), l, shape_string(s).c_str());
@@ -102,14 +92,14 @@ Status Fcaf3dHead::record(vk::GraphBuilder& g, const std::array<SparseTensor, 4>
     const SparseTensor* x = lv.rows;
     const uint32_t sel = static_cast<uint32_t>(g.tensor_bytes(out.source) / 4);
     const uint64_t rw = uint64_t(x->capacity) * 4;
-    vk::View keep = act(g, "nms_pre keep", rw);
-    ops::TopKScratch ts{act(g, "nms_pre hist", ops::TopKScratch::hist_state_bytes()), act(g, "nms_pre equal", rw),
-                        act(g, "nms_pre equal prefix", rw), act(g, "nms_pre blocks", ops::prefix_scan_scratch_bytes(x->capacity))};
+    vk::View keep = activation(g, "nms_pre keep", rw);
+    ops::TopKScratch ts{activation(g, "nms_pre hist", ops::TopKScratch::hist_state_bytes()), activation(g, "nms_pre equal", rw),
+                        activation(g, "nms_pre equal prefix", rw), activation(g, "nms_pre blocks", ops::prefix_scan_scratch_bytes(x->capacity))};
     EP_RETURN_IF_ERROR(ops::record_topk_select(g, {spec_.nms_pre, x->capacity, x->count_index, scratch_counts_}, lv.nms_key,
                                                ts, keep, counts));
     ops::CompactParams cp{P, x->capacity, sel, x->count_index, out.count_index, scratch_counts_ + 1};
     // Predictor rows are plain floats: compact them as P-channel "features".
-    return ops::record_compact_rows(g, cp, keep, act(g, "nms_pre prefix", rw), ts.scan_blocks, x->coords, lv.pred,
+    return ops::record_compact_rows(g, cp, keep, activation(g, "nms_pre prefix", rw), ts.scan_blocks, x->coords, lv.pred,
                                     out.coords, out.pred, out.source, counts);
   };
   return top_down_.record(g, in, counts, {}, nms_pre);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "embodied/nets/build_helpers.h"
 #include "embodied/ops/compact_rows.h"
 #include "embodied/ops/head_scores.h"
 #include "embodied/ops/prefix_scan.h"
@@ -11,14 +12,6 @@
 namespace ep::nets {
 namespace {
 
-std::string key(const std::string& prefix, const char* block, int level, const char* rest) {
-  return prefix + "." + block + std::to_string(level) + rest;
-}
-
-vk::View act(vk::GraphBuilder& g, const char* name, uint64_t bytes) {
-  return g.tensor(name, bytes, vk::MemoryCategory::kActivations);
-}
-
 SparseTensor make_set(vk::GraphBuilder& g, const char* name, uint32_t channels, uint32_t capacity, int32_t stride,
                       CountSlots& counts, bool with_table) {
   SparseTensor t;
@@ -27,8 +20,8 @@ SparseTensor make_set(vk::GraphBuilder& g, const char* name, uint32_t channels, 
   t.stride = stride;
   t.count_index = counts.take();
   const std::string n(name);
-  t.coords = act(g, (n + " coords").c_str(), uint64_t(capacity) * 16);
-  t.feats = act(g, (n + " feats").c_str(), ops::sparse_feature_bytes(capacity, channels));
+  t.coords = activation(g, (n + " coords").c_str(), uint64_t(capacity) * 16);
+  t.feats = activation(g, (n + " feats").c_str(), ops::sparse_feature_bytes(capacity, channels));
   if (with_table) t.table = make_voxel_table(g, name, ops::voxel_table_slots(capacity, capacity), vk::MemoryCategory::kActivations);
   return t;
 }
@@ -68,7 +61,7 @@ Expected<TopDown> TopDown::load(vk::GraphBuilder& g, WeightStore& store, const T
       L.up_params = {spec.in_channels[l + 1], c, ops::Activation::kElu, above_capacity, 0, 0, in[l + 1].stride, children,
                      h.overflow_};
       const uint64_t ws[] = {8, spec.in_channels[l + 1], c}, bs[] = {c};
-      const std::string up = key(spec.prefix, "up_block_", l + 1, ".0");
+      const std::string up = level_key(spec.prefix, "up_block_", l + 1, ".0");
       EP_ASSIGN_OR_RETURN(HostTensor w, src.get_shaped(up + ".kernel", ws));
       std::vector<float> bias(c, 0.f);
       if (src.has(up + ".bias")) {
@@ -80,7 +73,7 @@ Expected<TopDown> TopDown::load(vk::GraphBuilder& g, WeightStore& store, const T
       EP_RETURN_IF_ERROR(ops::pack_generative_conv_weights(L.up_params, w.data.data(), bias.data(), pw, pb));
       L.up_weights = store.add(g, up + ".kernel", std::move(pw));
       L.up_bias = store.add(g, up + ".bias", std::move(pb));
-      EP_ASSIGN_OR_RETURN(L.up_conv, load_sparse_conv(g, store, src, key(spec.prefix, "up_block_", l + 1, ".3"), 27, c, c,
+      EP_ASSIGN_OR_RETURN(L.up_conv, load_sparse_conv(g, store, src, level_key(spec.prefix, "up_block_", l + 1, ".3"), 27, c, c,
                                                       ops::Activation::kElu, false, children));
       L.children = make_set(g, "top-down children", c, children, in[l].stride, counts, true);
       L.united = make_set(g, "top-down union", c, united, in[l].stride, counts, false);
@@ -91,7 +84,7 @@ Expected<TopDown> TopDown::load(vk::GraphBuilder& g, WeightStore& store, const T
       L.up_params.in_count_index = 0;  // set per record from the level above
       L.up_params.out_count_index = L.children.count_index;
     }
-    EP_ASSIGN_OR_RETURN(L.out_block, load_sparse_conv(g, store, src, key(spec.prefix, "out_block_", l, ".0"), 27, c, o,
+    EP_ASSIGN_OR_RETURN(L.out_block, load_sparse_conv(g, store, src, level_key(spec.prefix, "out_block_", l, ".0"), 27, c, o,
                                                       ops::Activation::kElu, false, rows_capacity));
     h.rows_capacity_[l] = rows_capacity;
     above_capacity = rows_capacity;
@@ -117,30 +110,30 @@ Status TopDown::record(vk::GraphBuilder& g, const std::array<SparseTensor, 4>& i
       ops::GenerativeConvParams up = L.up_params;
       up.in_capacity = above->capacity;
       up.in_count_index = above->count_index;
-      vk::View up0 = act(g, "top-down up0", ops::sparse_feature_bytes(L.children.capacity, L.children.channels));
+      vk::View up0 = activation(g, "top-down up0", ops::sparse_feature_bytes(L.children.capacity, L.children.channels));
       EP_RETURN_IF_ERROR(ops::record_generative_conv(g, up, above->feats, above->coords, L.up_weights, L.up_bias, up0,
                                                      L.children.coords, counts));
       EP_RETURN_IF_ERROR(ops::record_index_rows(g, L.children.coords, L.children.capacity, L.children.table, counts,
                                                 L.children.count_index, overflow_));
-      vk::View nbr = act(g, "top-down up map", uint64_t(L.children.capacity) * 27 * 4);
+      vk::View nbr = activation(g, "top-down up map", uint64_t(L.children.capacity) * 27 * 4);
       EP_RETURN_IF_ERROR(record_map(g, L.children, L.children, 3, nbr, counts));
       EP_RETURN_IF_ERROR(record_layer(g, L.up_conv, up0, nbr, L.children, L.children.feats, {}, counts));
       // Union with the backbone level (backbone rows first).
       const uint64_t bw = uint64_t(L.children.capacity) * 4;
-      ops::SparseUnionScratch us{act(g, "union dest", bw), act(g, "union flags", bw), act(g, "union prefix", bw),
-                                 act(g, "union blocks", ops::prefix_scan_scratch_bytes(L.children.capacity))};
+      ops::SparseUnionScratch us{activation(g, "union dest", bw), activation(g, "union flags", bw), activation(g, "union prefix", bw),
+                                 activation(g, "union blocks", ops::prefix_scan_scratch_bytes(L.children.capacity))};
       ops::SparseUnionParams up_union{L.children.channels, in[l].capacity, L.children.capacity, L.united.capacity,
                                       in[l].count_index, L.children.count_index, L.united.count_index, L.new_total, overflow_};
       EP_RETURN_IF_ERROR(ops::record_sparse_union(g, up_union, in[l].coords, in[l].feats, in[l].table, L.children.coords,
                                                   L.children.feats, us, L.united.coords, L.united.feats, counts));
       // Prune: interpolated coarse prune score, top budget rows kept in order.
       const uint64_t uw = uint64_t(L.united.capacity) * 4;
-      vk::View score = act(g, "prune score", uw);
+      vk::View score = activation(g, "prune score", uw);
       EP_RETURN_IF_ERROR(ops::record_prune_scores(g, {L.united.capacity, L.united.count_index, above->stride, above->capacity},
                                                   L.united.coords, above->table, above_logit, score, counts));
-      vk::View keep = act(g, "prune keep", uw);
-      ops::TopKScratch ts{act(g, "topk hist", ops::TopKScratch::hist_state_bytes()), act(g, "topk equal", uw),
-                          act(g, "topk equal prefix", uw), act(g, "topk blocks", ops::prefix_scan_scratch_bytes(L.united.capacity))};
+      vk::View keep = activation(g, "prune keep", uw);
+      ops::TopKScratch ts{activation(g, "topk hist", ops::TopKScratch::hist_state_bytes()), activation(g, "topk equal", uw),
+                          activation(g, "topk equal prefix", uw), activation(g, "topk blocks", ops::prefix_scan_scratch_bytes(L.united.capacity))};
       EP_RETURN_IF_ERROR(ops::record_topk_select(g, {spec_.prune_budget, L.united.capacity, L.united.count_index, L.equal_total},
                                                  score, ts, keep, counts));
       if (dump_) {
@@ -158,7 +151,7 @@ Status TopDown::record(vk::GraphBuilder& g, const std::array<SparseTensor, 4>& i
       }
       ops::CompactParams cp{L.united.channels, L.united.capacity, L.kept.capacity, L.united.count_index, L.kept.count_index,
                             L.kept_total};
-      EP_RETURN_IF_ERROR(ops::record_compact_rows(g, cp, keep, act(g, "prune prefix", uw), ts.scan_blocks, L.united.coords,
+      EP_RETURN_IF_ERROR(ops::record_compact_rows(g, cp, keep, activation(g, "prune prefix", uw), ts.scan_blocks, L.united.coords,
                                                   L.united.feats, L.kept.coords, L.kept.feats, {}, counts));
       EP_RETURN_IF_ERROR(ops::record_index_rows(g, L.kept.coords, L.kept.capacity, L.kept.table, counts, L.kept.count_index,
                                                 overflow_));
@@ -167,20 +160,20 @@ Status TopDown::record(vk::GraphBuilder& g, const std::array<SparseTensor, 4>& i
     // out_block and the predictor on this level's rows.
     SparseTensor y = *x;
     y.channels = o;
-    vk::View nbr = act(g, "top-down out map", uint64_t(x->capacity) * 27 * 4);
+    vk::View nbr = activation(g, "top-down out map", uint64_t(x->capacity) * 27 * 4);
     EP_RETURN_IF_ERROR(record_map(g, *x, *x, 3, nbr, counts));
     vk::View out_feats =
-        out_views[l].valid() ? out_views[l] : act(g, "top-down out feats", ops::sparse_feature_bytes(x->capacity, o));
+        out_views[l].valid() ? out_views[l] : activation(g, "top-down out feats", ops::sparse_feature_bytes(x->capacity, o));
     EP_RETURN_IF_ERROR(record_layer(g, L.out_block, x->feats, nbr, y, out_feats, {}, counts));
-    vk::View pred = act(g, "top-down pred", uint64_t(x->capacity) * P * 4);
+    vk::View pred = activation(g, "top-down pred", uint64_t(x->capacity) * P * 4);
     ops::SparseConvParams pp = predictor_.layer.params;
     pp.out_capacity = x->capacity;
     pp.out_count_index = x->count_index;
     EP_RETURN_IF_ERROR(ops::record_sparse_conv(g, pp, out_feats, out_feats, predictor_.layer.weights, predictor_.layer.bias,
                                                {}, pred, counts));
     const uint64_t rw = uint64_t(x->capacity) * 4;
-    vk::View max_logit = act(g, "top-down max logit", rw);
-    vk::View nms_key = act(g, "top-down row key", rw);
+    vk::View max_logit = activation(g, "top-down max logit", rw);
+    vk::View nms_key = activation(g, "top-down row key", rw);
     EP_RETURN_IF_ERROR(ops::record_row_scores(g, {x->capacity, x->count_index, P, predictor_.cls_offset, predictor_.classes},
                                               pred, max_logit, nms_key, counts));
     if (dump_) {

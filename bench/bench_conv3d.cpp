@@ -35,6 +35,24 @@ struct Strided {
   const char* name;
   ops::Conv3dShape s;
 };
+// Each weight chunk's floats (or, with fp16, its halves packed two to a float) as its own buffer.
+std::vector<std::vector<float>> chunk_data(const std::vector<float>& packed, const ops::Conv3dChunks& chunks,
+                                           uint64_t block_floats, bool fp16) {
+  std::vector<std::vector<float>> out;
+  for (size_t i = 0; i < chunks.size(); ++i) {
+    const float* src = packed.data() + chunks.first[i] * block_floats;
+    const uint64_t n = chunks.count[i] * block_floats;
+    if (fp16) {
+      std::vector<float> halves(n / 2);
+      ops::floats_to_halves(src, n, reinterpret_cast<uint16_t*>(halves.data()));
+      out.push_back(std::move(halves));
+    } else {
+      out.emplace_back(src, src + n);
+    }
+  }
+  return out;
+}
+
 ops::Conv3dShape strided(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout) {
   ops::Conv3dShape s;
   s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = 3, s.stride = 2, s.pad = 1;
@@ -70,20 +88,8 @@ void BM_Conv3d(benchmark::State& state, ops::Conv3dShape s, bool texel, bool fp1
   auto x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
   auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
   auto y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
-  std::vector<std::vector<float>> data;
+  const std::vector<std::vector<float>> data = chunk_data(pw, *chunks, ops::conv3d_block_floats(s, t), fp16);
   std::vector<vk::View> wv;
-  const uint64_t block_floats = ops::conv3d_block_floats(s, t);
-  for (size_t i = 0; i < chunks->size(); ++i) {
-    const float* src = pw.data() + chunks->first[i] * block_floats;
-    const uint64_t n = chunks->count[i] * block_floats;
-    if (fp16) {
-      std::vector<float> halves(n / 2);
-      ops::floats_to_halves(src, n, reinterpret_cast<uint16_t*>(halves.data()));
-      data.push_back(std::move(halves));
-    } else {
-      data.emplace_back(src, src + n);
-    }
-  }
   for (auto& d : data) wv.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
   Status st = ops::record_conv3d(g, s, opt, *chunks, x, wv, bt, {}, y);
   if (!st.is_ok()) return state.SkipWithError(st.message());
@@ -118,20 +124,8 @@ void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dT
   auto x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
   auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
   auto y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
-  std::vector<std::vector<float>> data;
+  const std::vector<std::vector<float>> data = chunk_data(pw, plan->chunks, plan->block_floats(), fp16);
   std::vector<vk::View> wv;
-  const uint64_t bf = plan->block_floats();
-  for (size_t i = 0; i < plan->chunks.size(); ++i) {
-    const float* src = pw.data() + plan->chunks.first[i] * bf;
-    const uint64_t n = plan->chunks.count[i] * bf;
-    if (fp16) {
-      std::vector<float> halves(n / 2);
-      ops::floats_to_halves(src, n, reinterpret_cast<uint16_t*>(halves.data()));
-      data.push_back(std::move(halves));
-    } else {
-      data.emplace_back(src, src + n);
-    }
-  }
   for (auto& d : data) wv.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
   // EP_BENCH_WINOGRAD_STAGE=input|gemm|output times that stage alone (flops still the direct op's).
   const char* stage = std::getenv("EP_BENCH_WINOGRAD_STAGE");

@@ -21,8 +21,20 @@ struct GenerativeConvParams {
   int32_t in_stride = 2;  // t; children are at t / 2
   uint32_t out_capacity = 0;      // 0 = 8 x in_capacity; fewer drops the last children, counted
   uint32_t overflow_index = 0;    // counts[] slot for dropped children
+  // Tile: RX parents x OCV output vec4s per invocation ({0, 0} = the widest the output fills, as
+  // ops/sparse_conv picks it); the packed weights follow it. Reads through texel buffers when
+  // `texel` and the views fit; weights shared across a subgroup by shuffles when `shared_weights`
+  // and the device has them.
+  uint32_t tile_rows = 0, tile_ocv = 0;
+  bool texel = true;
+  bool shared_weights = true;
   uint32_t out_rows() const { return out_capacity ? out_capacity : 8 * in_capacity; }
 };
+
+struct GenerativeConvTile {
+  uint32_t rows = 0, ocv = 0;
+};
+GenerativeConvTile generative_conv_tile(const GenerativeConvParams& p);
 
 uint64_t generative_conv_packed_weight_floats(const GenerativeConvParams& p);
 uint64_t generative_conv_packed_bias_floats(const GenerativeConvParams& p);

@@ -67,9 +67,23 @@ VoxelTable table(vk::GraphBuilder& g, uint32_t rows) {
 
 class HeadOps : public test::VkTest {};
 
-TEST_F(HeadOps, GenerativeConvMatchesReference) {
-  const uint32_t rows = 77, cap = 96, cin = 12, cout = 10;
+// Every tile of the generative convolution (a partial last output block and rows past the
+// last full tile included), through texel and storage buffers, with shared and plain weights.
+struct GenerativeCase {
+  uint32_t cin, cout, tile_rows, tile_ocv;
+  bool texel, shared;
+};
+
+class GenerativeConvParity : public test::VkTest, public ::testing::WithParamInterface<GenerativeCase> {};
+
+TEST_P(GenerativeConvParity, MatchesReference) {
+  const GenerativeCase k = GetParam();
+  const uint32_t rows = 77, cap = 96, cin = k.cin, cout = k.cout;
   GenerativeConvParams p{cin, cout, Activation::kElu, cap, 0, 1, 16, 0, 1};
+  p.tile_rows = k.tile_rows;
+  p.tile_ocv = k.tile_ocv;
+  p.texel = k.texel;
+  p.shared_weights = k.shared;
   auto coords = random_coords(rows, 16, 1);
   auto x = test::random_floats(size_t(rows) * cin, 2), w = test::random_floats(8 * cin * cout, 3, -0.4f, 0.4f);
   auto b = test::random_floats(cout, 4);
@@ -82,13 +96,14 @@ TEST_F(HeadOps, GenerativeConvMatchesReference) {
   std::vector<uint32_t> counts = {rows, 0};
   auto xin = pad(x, rows, cin, cap);
   auto cin_dev = to_ivec4(coords, cap);
+  const uint32_t c4out = (cout + 3) / 4;
   vk::GraphBuilder g(test::device(), test::kernels());
   auto tc = g.tensor("counts", 8, vk::MemoryCategory::kState, counts.data());
   auto tx = g.tensor("x", xin.size() * 4, vk::MemoryCategory::kState, xin.data());
   auto tcoords = g.tensor("coords", cin_dev.size() * 4, vk::MemoryCategory::kState, cin_dev.data());
   auto tw = g.tensor("w", pw.size() * 4, vk::MemoryCategory::kState, pw.data());
   auto tb = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kState, pb.data());
-  test::GuardedBuffer gout(g, "out", size_t(cap) * 8 * 12), gco(g, "child coords", size_t(cap) * 8 * 4);
+  test::GuardedBuffer gout(g, "out", size_t(cap) * 8 * c4out * 4), gco(g, "child coords", size_t(cap) * 8 * 4);
   ASSERT_TRUE(record_generative_conv(g, p, tx, tcoords, tw, tb, gout.view(), gco.view(), tc).is_ok());
   auto graph = g.build();
   ASSERT_TRUE(graph.has_value()) << graph.status().message();
@@ -107,6 +122,20 @@ TEST_F(HeadOps, GenerativeConvMatchesReference) {
   EXPECT_TRUE(gout.guards_intact(**graph));
   EXPECT_TRUE(gco.guards_intact(**graph));
 }
+
+std::vector<GenerativeCase> generative_cases(bool texel) {
+  std::vector<GenerativeCase> out;
+  for (bool shared : {true, false}) {
+    out.push_back({12, 10, 0, 0, texel, shared});  // automatic: 2 x 2
+    out.push_back({20, 40, 0, 0, texel, shared});  // automatic: 4 x 8, a partial second block
+    out.push_back({16, 16, 0, 0, texel, shared});  // automatic: 4 x 4
+    out.push_back({8, 4, 0, 0, texel, shared});    // automatic: 4 x 1
+    out.push_back({24, 32, 2, 2, texel, shared});  // forced 2 x 2 on a wide output
+  }
+  return out;
+}
+INSTANTIATE_TEST_SUITE_P(Texel, GenerativeConvParity, ::testing::ValuesIn(generative_cases(true)));
+INSTANTIATE_TEST_SUITE_P(Storage, GenerativeConvParity, ::testing::ValuesIn(generative_cases(false)));
 
 TEST_F(HeadOps, UnionKeepsBackboneRowsFirstAndSumsOverlaps) {
   const uint32_t na = 300, nb = 400, cap_a = 320, cap_b = 420, cap_u = 800, c = 6;

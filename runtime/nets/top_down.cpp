@@ -75,6 +75,7 @@ Expected<TopDown> TopDown::load(vk::GraphBuilder& g, WeightStore& store, const T
       L.up_bias = store.add(g, up + ".bias", std::move(pb));
       EP_ASSIGN_OR_RETURN(L.up_conv, load_sparse_conv(g, store, src, level_key(spec.prefix, "up_block_", l + 1, ".3"), 27, c, c,
                                                       ops::Activation::kElu, false, children));
+      L.up_conv.params.generated_map = true;  // the children of the level above
       L.children = make_set(g, "top-down children", c, children, in[l].stride, counts, true);
       L.united = make_set(g, "top-down union", c, united, in[l].stride, counts, false);
       L.kept = make_set(g, "top-down kept", c, rows_capacity, in[l].stride, counts, true);
@@ -86,6 +87,7 @@ Expected<TopDown> TopDown::load(vk::GraphBuilder& g, WeightStore& store, const T
     }
     EP_ASSIGN_OR_RETURN(L.out_block, load_sparse_conv(g, store, src, level_key(spec.prefix, "out_block_", l, ".0"), 27, c, o,
                                                       ops::Activation::kElu, false, rows_capacity));
+    L.out_block.params.generated_map = l < 3;  // kept rows of the union with the children
     h.rows_capacity_[l] = rows_capacity;
     above_capacity = rows_capacity;
   }

@@ -29,11 +29,12 @@ Status record_prefix_scan(vk::GraphBuilder& g, uint32_t capacity, vk::View value
 }
 
 Status record_indirect_args(vk::GraphBuilder& g, vk::View counts, uint32_t count_index, uint32_t items_per_group,
-                            uint32_t capacity, vk::View args, uint32_t groups_z) {
+                            uint32_t capacity, vk::View args, uint32_t groups_z, uint32_t entries) {
   if (items_per_group == 0 || groups_z == 0) return Status(StatusCode::kInvalidArgument, "indirect args: zero group size");
-  const uint32_t push[5] = {count_index, items_per_group, capacity, 65535, groups_z};
-  const vk::Arg a[] = {vk::in(counts, uint64_t(count_index + 1) * 4), vk::out(args, 12)};
-  return g.dispatch("indirect_args", {}, a, push, sizeof(push), {1, 1, 1});
+  if (entries == 0) return Status(StatusCode::kInvalidArgument, "indirect args: zero entries");
+  const uint32_t push[6] = {count_index, items_per_group, capacity, 65535, groups_z, entries};
+  const vk::Arg a[] = {vk::in(counts, uint64_t(count_index + entries) * 4), vk::out(args, uint64_t(entries) * 12)};
+  return g.dispatch("indirect_args", {}, a, push, sizeof(push), {(entries + 31) / 32, 1, 1});
 }
 
 void prefix_scan_reference(const uint32_t* values, uint32_t n, uint32_t* out, uint32_t* total) {

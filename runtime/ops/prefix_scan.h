@@ -21,9 +21,11 @@ Status record_prefix_scan(vk::GraphBuilder& g, uint32_t capacity, vk::View value
 // args (3 x uint32) = dispatch size for ceil(min(counts[count_index], capacity) / items_per_group)
 // groups; the shader that consumes it must compute its item index as
 // gid.x + gid.y * num_groups.x * local_size_x (see ops/dispatch_grid.h).
-// `groups_z` is a fixed third dimension (e.g. output-channel blocks).
+// `groups_z` is a fixed third dimension (e.g. output-channel blocks). With `entries` > 1, one
+// dispatch writes `entries` consecutive argument triples (args holds 12 x entries bytes) from
+// counts[count_index + e], e < entries, all with the same group size, capacity and groups_z.
 Status record_indirect_args(vk::GraphBuilder& g, vk::View counts, uint32_t count_index, uint32_t items_per_group,
-                            uint32_t capacity, vk::View args, uint32_t groups_z = 1);
+                            uint32_t capacity, vk::View args, uint32_t groups_z = 1, uint32_t entries = 1);
 
 void prefix_scan_reference(const uint32_t* values, uint32_t n, uint32_t* out, uint32_t* total);
 

@@ -87,7 +87,10 @@ SparseConvParams::Algorithm sparse_conv_algorithm(const SparseConvParams& p) {
   // bench/bench_sparse_conv on lavapipe (27 taps, ~11 present per row): the gather-GEMM form is
   // 1.1-1.2x faster at 128 input channels, 1.6x at 256, 2.4x at 512, and 0.85x at 64 (its
   // per-offset read-modify-write of the output rows costs more than the skipped taps save).
-  return p.cin >= 128 ? SparseConvParams::Algorithm::kGatherGemm : SparseConvParams::Algorithm::kFused;
+  // On generated children (~15 taps per row) the fused kernel is 1.15x faster at 128 channels
+  // and level at 256 (head_l*_children).
+  const uint32_t gemm_from = p.generated_map ? 256 : 128;
+  return p.cin >= gemm_from ? SparseConvParams::Algorithm::kGatherGemm : SparseConvParams::Algorithm::kFused;
 }
 
 namespace {
@@ -145,11 +148,12 @@ Status record_gather_gemm(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
   for (uint32_t first = 0; first < total_blocks; first += per_dispatch) {
     const uint32_t count = std::min(per_dispatch, total_blocks - first);
     const auto accum_args = args_for(weights.at(first * block_bytes), count * block_bytes, vk::Access::kReadWrite);
+    // Every offset's group counts in one dispatch (a dispatch costs lavapipe more than its work).
+    vk::View args = g.tensor("sparse gemm args", uint64_t(p.volume) * 12, vk::MemoryCategory::kActivations);
+    EP_RETURN_IF_ERROR(record_indirect_args(g, list_counts, 0, kLocal * t.rows, p.out_capacity, args, count, p.volume));
     for (uint32_t k = 0; k < p.volume; ++k) {
-      vk::View args = g.tensor("sparse gemm args", 12, vk::MemoryCategory::kActivations);
-      EP_RETURN_IF_ERROR(record_indirect_args(g, list_counts, k, kLocal * t.rows, p.out_capacity, args, count));
       const GemmPush push{c4of(p.cin), c4of(p.cout), p.out_count_index, p.out_capacity, first, k};
-      EP_RETURN_IF_ERROR(g.dispatch_indirect(shader, spec, accum_args, &push, sizeof(push), args.tensor, args.offset));
+      EP_RETURN_IF_ERROR(g.dispatch_indirect(shader, spec, accum_args, &push, sizeof(push), args.tensor, args.offset + 12 * k));
     }
   }
   if (p.act == Activation::kNone) return Status::ok();

@@ -34,6 +34,10 @@ struct SparseConvParams {
   // output (shaders/sparse_gemm.comp; 3 + 2 x volume dispatches, a list per offset). Both take
   // the same packed weights. kAuto: the faster per shape (sparse_conv_algorithm).
   enum class Algorithm : uint32_t { kAuto = 0, kFused, kGatherGemm } algorithm = Algorithm::kAuto;
+  // The kernel map is over generated children (2 x 2 x 2 blocks, as the FCAF3D head's levels
+  // are): some 15 of 27 taps per row against a surface's 9 to 11, so the fused kernel, which
+  // walks every tap a subgroup has, wastes less than on a surface. kAuto reads it.
+  bool generated_map = false;
 };
 
 // kAuto resolved (identity convolutions are always fused).

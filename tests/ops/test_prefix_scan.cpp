@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -51,6 +52,47 @@ TEST_P(PrefixScanParity, MatchesReferenceUpToTheDeviceCount) {
   EXPECT_EQ(got_counts[3], 9u);
   EXPECT_EQ(args[0], (n + 63) / 64);
   EXPECT_EQ(args[2], 1u);
+}
+
+// One dispatch writes an argument triple per counter (the gather-GEMM sparse convolution's 27
+// offsets): 40 counters cross a workgroup of 32; empty, over-capacity and y-folded counts; the
+// words after the last triple stay untouched.
+class IndirectArgs : public test::VkTest {};
+
+TEST_F(IndirectArgs, BatchedEntriesMatchOneTriplePerCounter) {
+  const uint32_t entries = 40, first = 3, per_group = 256, capacity = 20000000, groups_z = 5;
+  std::vector<uint32_t> counts(first + entries + 1, 7);
+  std::mt19937 rng(11);
+  for (uint32_t e = 0; e < entries; ++e) counts[first + e] = rng() % 100000;
+  counts[first + 0] = 0;
+  counts[first + 1] = 1;
+  counts[first + 2] = capacity + 5;         // clamped to the capacity, folded into y
+  counts[first + 39] = 65535u * per_group;  // exactly the x limit
+  const uint32_t kSentinel = 0xA5A5A5A5u;
+  std::vector<uint32_t> init((entries + 2) * 3, kSentinel);
+  vk::GraphBuilder g(test::device(), test::kernels());
+  auto tc = g.tensor("counts", counts.size() * 4, vk::MemoryCategory::kState, counts.data());
+  auto targs = g.tensor("args", init.size() * 4, vk::MemoryCategory::kState, init.data());
+  ASSERT_TRUE(record_indirect_args(g, tc, first, per_group, capacity, targs, groups_z, entries).is_ok());
+  auto graph = g.build();
+  ASSERT_TRUE(graph.has_value()) << graph.status().message();
+  ASSERT_TRUE((*graph)->run(0).is_ok());
+  std::vector<uint32_t> got(init.size());
+  ASSERT_TRUE((*graph)->download(targs, got.data(), got.size() * 4).is_ok());
+  for (uint32_t e = 0; e < entries; ++e) {
+    const uint32_t n = std::min(counts[first + e], capacity);
+    uint32_t x = (n + per_group - 1) / per_group, y = 1;
+    if (x > 65535u) {
+      y = (x + 65534u) / 65535u;
+      x = (x + y - 1) / y;
+    }
+    EXPECT_EQ(got[3 * e], x) << "entry " << e;
+    EXPECT_EQ(got[3 * e + 1], x == 0 ? 0u : y) << "entry " << e;
+    EXPECT_EQ(got[3 * e + 2], groups_z) << "entry " << e;
+    EXPECT_GE(uint64_t(x) * y * per_group, n) << "entry " << e;
+  }
+  for (size_t i = entries * 3; i < got.size(); ++i) EXPECT_EQ(got[i], kSentinel) << "wrote past the entries at " << i;
+  EXPECT_FALSE(record_indirect_args(g, tc, first, per_group, capacity, targs, groups_z, 0).is_ok());
 }
 
 INSTANTIATE_TEST_SUITE_P(Ops, PrefixScanParity,

@@ -182,6 +182,27 @@ INSTANTIATE_TEST_SUITE_P(Storage, SparseConvParity, ::testing::ValuesIn(cases(fa
 INSTANTIATE_TEST_SUITE_P(GatherGemmTexel, SparseConvParity, ::testing::ValuesIn(gather_gemm_cases(true)));
 INSTANTIATE_TEST_SUITE_P(GatherGemmStorage, SparseConvParity, ::testing::ValuesIn(gather_gemm_cases(false)));
 
+// kAuto: the gather-GEMM form from 128 input channels on a surface's map, from 256 on a map of
+// generated children; 1x1 and identity convolutions are always fused; a forced form stays.
+TEST(SparseConvAlgorithm, AutomaticChoiceFollowsChannelsAndMapKind) {
+  using A = SparseConvParams::Algorithm;
+  SparseConvParams p;
+  p.volume = 27;
+  p.cin = 64;
+  EXPECT_EQ(sparse_conv_algorithm(p), A::kFused);
+  p.cin = 128;
+  EXPECT_EQ(sparse_conv_algorithm(p), A::kGatherGemm);
+  p.generated_map = true;
+  EXPECT_EQ(sparse_conv_algorithm(p), A::kFused);
+  p.cin = 256;
+  EXPECT_EQ(sparse_conv_algorithm(p), A::kGatherGemm);
+  p.algorithm = A::kFused;
+  EXPECT_EQ(sparse_conv_algorithm(p), A::kFused);
+  p.algorithm = A::kGatherGemm;
+  p.volume = 1;
+  EXPECT_EQ(sparse_conv_algorithm(p), A::kFused);
+}
+
 // The texel path is taken only where it fits; everything else falls back to storage buffers.
 TEST(SparseConvTexelPath, FallsBackWhereTexelViewsDoNotFit) {
   vk::DeviceLimits lim;

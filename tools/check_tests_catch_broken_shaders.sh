@@ -46,7 +46,7 @@ mutations=(
   "shaders/ground_boxes.comp|s/const vec3 size = max(exp(vec3(d0.w, d1.x, d1.y)), vec3(p.min_size));/const vec3 size = exp(vec3(d0.w, d1.x, d1.y));/|*GroundBoxes*"
   "shaders/ground_boxes.comp|s/w_out\[r\] = w_in\[source\[row\] \* p.words + (r - row \* p.words)\];/w_out[r] = w_in[row * p.words + (r - row * p.words)];/|*GroundBoxes*"
   "shaders/indirect_args.comp|s/const uint n = min(counts\[p.count_index + e\], p.capacity);/const uint n = min(counts[p.count_index], p.capacity);/|*IndirectArgs*"
-  "shaders/indirect_args.comp|s/if (e >= p.entries) return;/if (e > p.entries) return;/|*IndirectArgs*"
+  "shaders/indirect_args.comp|s/args\[3 \* e + 1\] = groups == 0 ? 0 : y;/args[3 * e + 1] = y;/|*IndirectArgs*"
   "shaders/indirect_args.comp|s/args\[3 \* e + 2\] = p.groups_z;/args[3 * e + 2] = 1u;/|*IndirectArgs*"
   "shaders/prefix_scan.comp|s/if (i < p.block_count) blocks\[i\] = carry + partial\[t\];/if (i < p.block_count) blocks[i] = partial[t];/|*PrefixScan*"
   "shaders/voxel_hash.comp|s/atomicMin(vals\[s\], counts\[p.point_base\] + i);/atomicMax(vals[s], counts[p.point_base] + i);/|*VoxelHash*"

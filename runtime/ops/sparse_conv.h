@@ -31,7 +31,7 @@ struct SparseConvParams {
   bool texel = true;      // read input rows and weights through texel buffers when they fit
   // kFused: one output-stationary kernel over every offset (shaders/sparse_conv.comp).
   // kGatherGemm: per offset, a GEMM over the rows that have that neighbour, added into the
-  // output (shaders/sparse_gemm.comp; 3 + 2 x volume dispatches, a list per offset). Both take
+  // output (shaders/sparse_gemm.comp; 4 + volume dispatches, a list per offset). Both take
   // the same packed weights. kAuto: the faster per shape (sparse_conv_algorithm).
   enum class Algorithm : uint32_t { kAuto = 0, kFused, kGatherGemm } algorithm = Algorithm::kAuto;
   // The kernel map is over generated children (2 x 2 x 2 blocks, as the FCAF3D head's levels

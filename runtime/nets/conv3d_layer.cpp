@@ -64,69 +64,65 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
     const uint64_t bshape[] = {shape.cout};
     EP_RETURN_IF_ERROR(src.check_shape(bkey, bshape));
   }
-  // The neck's weights are most of the occupancy model (2.8 GB at full width): a layer's kernel
-  // is read when its first chunk is uploaded and freed after its bias (declared last, uploaded
-  // last), so only one layer's copy is ever on the host (nets/weight_store.h). A source that may
-  // not outlive this call is read now.
+  // The neck's weights are most of the occupancy model (2.8 GB at full width, one kernel 1 GB):
+  // they are packed when uploaded, piece by piece (vk::GraphBuilder::PieceProducer), each piece
+  // from the kernels of its own output channels read just then (TensorSource::read_range), so
+  // the host holds one piece and its source rows, never a layer. A source that may not outlive
+  // this call is read whole now.
   struct Staged {
-    std::vector<float> w, bias, pw, pb;  // the kernel as stored, and the direct op's packing
-    bool read = false;
+    std::vector<float> w;  // the whole kernel as stored: only for a source that is not persistent
   };
   auto st = std::make_shared<Staged>();
-  const std::optional<ops::Winograd3dPlan> plan = layer.winograd;
-  const uint64_t weight_floats = plan ? 0 : uint64_t(ops::conv3d_blocks(shape, t)) * block_floats;
-  const uint64_t bias_floats = layer.bias_bytes / 4;
-  auto stage = [st, &src, shape, t, plan, wkey, bkey, has_bias, weight_floats, bias_floats]() -> Status {
-    if (st->read) return Status::ok();
-    st->bias.assign(shape.cout, 0.f);
-    if (has_bias) {
-      EP_ASSIGN_OR_RETURN(HostTensor b, src.get(bkey));
-      st->bias = std::move(b.data);
-    }
+  if (!src.persistent()) {
     EP_ASSIGN_OR_RETURN(HostTensor w, src.get(wkey));
-    st->pb.resize(bias_floats);
-    if (plan) {
-      // Transformed chunk by chunk when uploaded: the transformed kernels are 64/27 of the weights.
-      EP_RETURN_IF_ERROR(ops::pack_winograd3d_bias(*plan, st->bias.data(), st->pb));
-      st->w = std::move(w.data);
-    } else {
-      st->pw.resize(weight_floats);
-      EP_RETURN_IF_ERROR(ops::pack_conv3d_weights(shape, t, w.data.data(), st->bias.data(), st->pw, st->pb));
+    st->w = std::move(w.data);
+  }
+  const std::optional<ops::Winograd3dPlan> plan = layer.winograd;
+  const uint64_t bias_floats = layer.bias_bytes / 4;
+  std::vector<float> pb(bias_floats), bias(shape.cout, 0.f);
+  if (has_bias) {
+    EP_ASSIGN_OR_RETURN(HostTensor b, src.get(bkey));
+    bias = std::move(b.data);
+  }
+  if (plan) EP_RETURN_IF_ERROR(ops::pack_winograd3d_bias(*plan, bias.data(), pb));
+  else EP_RETURN_IF_ERROR(ops::pack_conv3d_bias(shape, t, bias.data(), pb));
+  // Packs blocks [b0, b0 + nb) into `out` from the source rows of their output channels.
+  auto pack_blocks = [st, &src, shape, t, plan, wkey](uint32_t b0, uint32_t nb, std::span<float> out) -> Status {
+    const auto [o0, o1] = plan ? ops::winograd3d_block_channels(*plan, b0, nb) : ops::conv3d_block_channels(shape, t, b0, nb);
+    const uint64_t taps = shape.taps(), n = o1 - o0;
+    std::vector<float> rows(n * shape.cin * taps);
+    // [O][I][taps]: the channels' rows are one range; transposed [I][O][taps]: one per input channel.
+    const bool strided = shape.transposed;
+    const uint64_t runs = strided ? shape.cin : 1, run = strided ? n * taps : rows.size();
+    for (uint64_t r = 0; r < runs; ++r) {
+      const uint64_t first = strided ? (r * shape.cout + o0) * taps : uint64_t(o0) * shape.cin * taps;
+      const std::span<float> to(rows.data() + r * run, run);
+      if (st->w.empty()) EP_RETURN_IF_ERROR(src.read_range(wkey, first, to));
+      else std::copy_n(st->w.data() + first, run, to.data());
     }
-    st->read = true;
-    return Status::ok();
+    if (plan) return ops::pack_winograd3d_weight_rows(*plan, rows.data(), b0, nb, out);
+    return ops::pack_conv3d_weight_blocks(shape, t, rows.data(), b0, nb, out);
   };
-  if (!src.persistent()) EP_RETURN_IF_ERROR(stage());
   for (size_t i = 0; i < layer.chunks.size(); ++i) {
-    const uint64_t first = layer.chunks.first[i], count = layer.chunks.count[i], n = count * block_floats;
-    // Writes chunk i's packed floats into `out` (halves are rounded from them).
-    auto chunk_floats = [st, stage, plan, first, count, block_floats](std::span<float> out) -> Status {
-      EP_RETURN_IF_ERROR(stage());
-      if (plan) {
-        EP_RETURN_IF_ERROR(ops::pack_winograd3d_weights(*plan, st->w.data(), first, count, out));
-      } else {
-        std::copy_n(st->pw.data() + first * block_floats, out.size(), out.data());
-      }
-      return Status::ok();
-    };
+    const uint32_t first = layer.chunks.first[i];
+    const uint64_t n = layer.chunks.count[i] * block_floats;
     if (options.fp16_weights) {
-      layer.weights.push_back(store.add_halves_deferred(g, wkey, n, [chunk_floats, n](std::span<uint16_t> out) {
-        std::vector<float> f(n);
-        EP_RETURN_IF_ERROR(chunk_floats(f));
-        ops::floats_to_halves(f.data(), out.size(), out.data());
-        return Status::ok();
-      }));
+      layer.weights.push_back(store.add_halves_deferred(
+          g, wkey, n, block_floats, [pack_blocks, first, block_floats](uint64_t from, std::span<uint16_t> out) {
+            std::vector<float> f(out.size());
+            EP_RETURN_IF_ERROR(pack_blocks(first + uint32_t(from / block_floats), uint32_t(out.size() / block_floats), f));
+            ops::floats_to_halves(f.data(), out.size(), out.data());
+            return Status::ok();
+          }));
     } else {
-      layer.weights.push_back(store.add_deferred(g, wkey, n, chunk_floats));
+      layer.weights.push_back(store.add_deferred(g, wkey, n, block_floats,
+                                                 [pack_blocks, first, block_floats](uint64_t from, std::span<float> out) {
+                                                   return pack_blocks(first + uint32_t(from / block_floats),
+                                                                      uint32_t(out.size() / block_floats), out);
+                                                 }));
     }
   }
-  layer.bias = store.add_deferred(g, bkey, bias_floats, [st, stage](std::span<float> out) {
-    EP_RETURN_IF_ERROR(stage());
-    std::copy_n(st->pb.data(), out.size(), out.data());
-    *st = Staged{};
-    st->read = true;  // every chunk is uploaded before the bias
-    return Status::ok();
-  });
+  layer.bias = store.add(g, bkey, std::move(pb));
   return layer;
 }
 

@@ -166,20 +166,14 @@ double ImVoxelNeck::macs() const {
 }
 
 uint64_t ImVoxelNeck::weight_bytes() const {
-  uint64_t b = out_block_.weight_bytes();
-  for (const Level& lv : levels_) {
-    for (const ResModule& r : lv.blocks) b += r.conv1.weight_bytes() + r.conv2.weight_bytes() + (r.has_downsample ? r.downsample.weight_bytes() : 0);
-    if (!lv.up_transposed.weights.empty()) b += lv.up_transposed.weight_bytes() + lv.up_conv.weight_bytes();
-  }
+  uint64_t b = 0;
+  for_each_layer([&](const Conv3dLayer& l) { b += l.weight_bytes(); });
   return b;
 }
 
 uint32_t ImVoxelNeck::winograd_layers() const {
-  uint32_t n = out_block_.winograd.has_value();
-  for (const Level& lv : levels_) {
-    for (const ResModule& r : lv.blocks) n += r.conv1.winograd.has_value() + r.conv2.winograd.has_value();
-    n += lv.up_conv.winograd.has_value();
-  }
+  uint32_t n = 0;
+  for_each_layer([&](const Conv3dLayer& l) { n += l.winograd.has_value(); });
   return n;
 }
 

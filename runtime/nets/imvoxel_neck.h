@@ -61,6 +61,22 @@ class ImVoxelNeck {
   double macs() const;
   uint64_t weight_bytes() const;
   uint32_t winograd_layers() const;  // convolutions that take the Winograd path
+  // Every convolution of the neck (the level-0 one has no up block; a strided block's shortcut).
+  template <typename F>
+  void for_each_layer(F&& f) const {
+    for (size_t i = 0; i < levels_.size(); ++i) {
+      for (const ResModule& r : levels_[i].blocks) {
+        f(r.conv1);
+        f(r.conv2);
+        if (r.has_downsample) f(r.downsample);
+      }
+      if (i > 0) {
+        f(levels_[i].up_transposed);
+        f(levels_[i].up_conv);
+      }
+    }
+    f(out_block_);
+  }
 
  private:
   struct ResModule {

@@ -15,6 +15,15 @@ std::string shape_string(std::span<const uint64_t> shape) {
 
 namespace {
 
+Status range_inside(std::string_view name, uint64_t elements, uint64_t first, uint64_t count) {
+  if (first > elements || count > elements - first) {
+    return Status::error(StatusCode::kOutOfRange, "tensor '%.*s': elements [%llu, +%llu) past its %llu",
+                         static_cast<int>(name.size()), name.data(), static_cast<unsigned long long>(first),
+                         static_cast<unsigned long long>(count), static_cast<unsigned long long>(elements));
+  }
+  return Status::ok();
+}
+
 Status shape_matches(std::string_view name, std::span<const uint64_t> got, std::span<const uint64_t> expected) {
   if (got.size() != expected.size() || !std::equal(got.begin(), got.end(), expected.begin())) {
     return Status::error(StatusCode::kInvalidArgument, "tensor '%.*s' has shape %s, expected %s",
@@ -37,6 +46,13 @@ Status TensorSource::check_shape(std::string_view name, std::span<const uint64_t
   return shape_matches(name, got, expected);
 }
 
+Status TensorSource::read_range(std::string_view name, uint64_t first, std::span<float> out) const {
+  EP_ASSIGN_OR_RETURN(HostTensor t, get(name));
+  EP_RETURN_IF_ERROR(range_inside(name, t.data.size(), first, out.size()));
+  std::copy_n(t.data.begin() + first, out.size(), out.begin());
+  return Status::ok();
+}
+
 void MapTensorSource::put(std::string name, std::vector<uint64_t> shape, std::vector<float> data) {
   tensors_[std::move(name)] = HostTensor{std::move(shape), std::move(data)};
 }
@@ -49,6 +65,16 @@ Expected<HostTensor> MapTensorSource::get(std::string_view name) const {
     return Status::error(StatusCode::kNotFound, "no tensor '%.*s'", static_cast<int>(name.size()), name.data());
   }
   return it->second;
+}
+
+Status MapTensorSource::read_range(std::string_view name, uint64_t first, std::span<float> out) const {
+  auto it = tensors_.find(name);
+  if (it == tensors_.end()) {
+    return Status::error(StatusCode::kNotFound, "no tensor '%.*s'", static_cast<int>(name.size()), name.data());
+  }
+  EP_RETURN_IF_ERROR(range_inside(name, it->second.data.size(), first, out.size()));
+  std::copy_n(it->second.data.begin() + first, out.size(), out.begin());
+  return Status::ok();
 }
 
 Expected<std::vector<uint64_t>> MapTensorSource::shape(std::string_view name) const {

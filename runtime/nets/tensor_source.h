@@ -27,6 +27,10 @@ class TensorSource {
   virtual Expected<HostTensor> get(std::string_view name) const = 0;
   // Only the shape (cheap); kNotFound when absent.
   virtual Expected<std::vector<uint64_t>> shape(std::string_view name) const = 0;
+  // Elements [first, first + out.size()) of the tensor in its stored (row-major) order, as fp32,
+  // with no copy of the rest: large layers read their weights piece by piece with it. This
+  // default reads the whole tensor through get(); kOutOfRange past its end.
+  virtual Status read_range(std::string_view name, uint64_t first, std::span<float> out) const;
   // True when the tensors stay readable until the graph is built (a model file's do): weights
   // are then packed when uploaded (nets/weight_store.h). A source that may go away sooner (a
   // map assembled by a loader) has its weights packed at once.
@@ -45,6 +49,7 @@ class MapTensorSource : public TensorSource {
   bool has(std::string_view name) const override;
   Expected<HostTensor> get(std::string_view name) const override;
   Expected<std::vector<uint64_t>> shape(std::string_view name) const override;
+  Status read_range(std::string_view name, uint64_t first, std::span<float> out) const override;
 
  private:
   std::map<std::string, HostTensor, std::less<>> tensors_;

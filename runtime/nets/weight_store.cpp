@@ -23,23 +23,33 @@ vk::TensorId WeightStore::add_halves(vk::GraphBuilder& g, std::string name, std:
   return g.tensor(name, n, vk::MemoryCategory::kWeights, halves_.back().data());
 }
 
-vk::TensorId WeightStore::add_deferred(vk::GraphBuilder& g, std::string name, uint64_t floats, FloatFill fill) {
+vk::TensorId WeightStore::add_deferred(vk::GraphBuilder& g, std::string name, uint64_t floats, uint64_t unit,
+                                       FloatFill fill) {
   const uint64_t n = floats * sizeof(float);
   bytes_ += n;
   if (plan_only_) return g.tensor(name, n, vk::MemoryCategory::kWeights);
-  return g.tensor(name, n, vk::MemoryCategory::kWeights, [fill = std::move(fill), floats](std::span<uint8_t> b) {
-    return fill(std::span<float>(reinterpret_cast<float*>(b.data()), floats));
-  });
+  return g.tensor(name, n, vk::MemoryCategory::kWeights, unit * sizeof(float),
+                  [fill = std::move(fill)](uint64_t offset, std::span<uint8_t> b) {
+                    return fill(offset / sizeof(float), std::span<float>(reinterpret_cast<float*>(b.data()), b.size() / sizeof(float)));
+                  });
 }
 
-vk::TensorId WeightStore::add_halves_deferred(vk::GraphBuilder& g, std::string name, uint64_t halves, HalfFill fill) {
+vk::TensorId WeightStore::add_halves_deferred(vk::GraphBuilder& g, std::string name, uint64_t halves, uint64_t unit,
+                                              HalfFill fill) {
   const uint64_t padded = halves + (halves & 1);
   const uint64_t n = padded * sizeof(uint16_t);
   bytes_ += n;
   if (plan_only_) return g.tensor(name, n, vk::MemoryCategory::kWeights);
-  return g.tensor(name, n, vk::MemoryCategory::kWeights, [fill = std::move(fill), halves](std::span<uint8_t> b) {
-    return fill(std::span<uint16_t>(reinterpret_cast<uint16_t*>(b.data()), halves));
-  });
+  // Pieces of whole 32-bit words (uploads copy words): an odd unit is doubled.
+  const uint64_t unit_bytes = unit * sizeof(uint16_t) * (1 + (unit & 1));
+  return g.tensor(name, n, vk::MemoryCategory::kWeights, unit_bytes,
+                  [fill = std::move(fill), halves](uint64_t offset, std::span<uint8_t> b) {
+                    const uint64_t first = offset / sizeof(uint16_t);
+                    auto* out = reinterpret_cast<uint16_t*>(b.data());
+                    const uint64_t count = std::min<uint64_t>(b.size() / sizeof(uint16_t), halves - first);
+                    std::fill(out + count, out + b.size() / sizeof(uint16_t), uint16_t(0));  // the padding half
+                    return fill(first, std::span<uint16_t>(out, count));
+                  });
 }
 
 Expected<WeightStore::TensorPair> WeightStore::add_packed_pair(vk::GraphBuilder& g, const TensorSource& src,
@@ -74,13 +84,13 @@ Expected<WeightStore::TensorPair> WeightStore::add_packed_pair(vk::GraphBuilder&
   if (!src.persistent()) EP_RETURN_IF_ERROR(p->make(weight_floats, bias_floats));
   TensorPair pair;
   // Uploaded in declaration order: the weights first, then the bias, which frees the copy.
-  pair.weights = add_deferred(g, weights_name, weight_floats, [p, weight_floats, bias_floats](std::span<float> out) {
+  pair.weights = add_deferred(g, weights_name, weight_floats, 0, [p, weight_floats, bias_floats](uint64_t, std::span<float> out) {
     EP_RETURN_IF_ERROR(p->make(weight_floats, bias_floats));
     std::copy(p->w.begin(), p->w.end(), out.begin());
     p->w = {};
     return Status::ok();
   });
-  pair.bias = add_deferred(g, bias_name, bias_floats, [p, weight_floats, bias_floats](std::span<float> out) {
+  pair.bias = add_deferred(g, bias_name, bias_floats, 0, [p, weight_floats, bias_floats](uint64_t, std::span<float> out) {
     EP_RETURN_IF_ERROR(p->make(weight_floats, bias_floats));
     std::copy(p->b.begin(), p->b.end(), out.begin());
     p->b = {};

@@ -29,15 +29,16 @@ class WeightStore {
   vk::TensorId add_halves(vk::GraphBuilder& g, std::string name, std::vector<uint16_t> data);
   // Floats rounded to halves (ops/half.h), padded to a whole word.
   vk::TensorId add_halves(vk::GraphBuilder& g, std::string name, const std::vector<float>& data);
-  // A weights tensor packed when the graph uploads it (vk::GraphBuilder::InitProducer): `fill`
-  // writes `floats` floats (or `halves` IEEE halves, padded to a whole word) and may read the
-  // tensor source, which must outlive the build. Large layers use these so that their packed
-  // copies exist one at a time, not all at once (the host peak at start-up). A plan-only store
-  // reserves the bytes and never calls `fill`.
-  using FloatFill = std::function<Status(std::span<float> out)>;
-  using HalfFill = std::function<Status(std::span<uint16_t> out)>;
-  vk::TensorId add_deferred(vk::GraphBuilder& g, std::string name, uint64_t floats, FloatFill fill);
-  vk::TensorId add_halves_deferred(vk::GraphBuilder& g, std::string name, uint64_t halves, HalfFill fill);
+  // A weights tensor packed when the graph uploads it (vk::GraphBuilder::PieceProducer), piece
+  // by piece: `fill(first, out)` writes floats [first, first + out.size()) of `floats` (or IEEE
+  // halves of `halves`, padded to a whole word), pieces being whole multiples of `unit` values
+  // (0 = the whole tensor at once). It may read the tensor source, which must outlive the build.
+  // Large layers use these so that only one piece of their packed weights is ever on the host
+  // (the host peak at start-up). A plan-only store reserves the bytes and never calls `fill`.
+  using FloatFill = std::function<Status(uint64_t first, std::span<float> out)>;
+  using HalfFill = std::function<Status(uint64_t first, std::span<uint16_t> out)>;
+  vk::TensorId add_deferred(vk::GraphBuilder& g, std::string name, uint64_t floats, uint64_t unit, FloatFill fill);
+  vk::TensorId add_halves_deferred(vk::GraphBuilder& g, std::string name, uint64_t halves, uint64_t unit, HalfFill fill);
   // A layer's packed weights and bias as two tensors made by one `pack` call: deferred (run when
   // the first of the two is uploaded; its output freed after the second) when `src` is
   // persistent, at once otherwise. `pack` may read `src` and nothing else that could go away.

@@ -97,17 +97,24 @@ Expected<Conv3dChunks> conv3d_chunks(const Conv3dShape& s, Conv3dTile t, bool fp
   return c;
 }
 
-Status pack_conv3d_weights(const Conv3dShape& s, Conv3dTile t, const float* wt, const float* bias, std::span<float> pw,
-                           std::span<float> pb) {
-  if (pw.size() != uint64_t(conv3d_blocks(s, t)) * conv3d_block_floats(s, t) || pb.size() != conv3d_packed_bias_floats(s, t)) {
-    return Status(StatusCode::kInvalidArgument, "conv3d: packed weight buffers have the wrong size");
+std::pair<uint32_t, uint32_t> conv3d_block_channels(const Conv3dShape& s, Conv3dTile t, uint32_t first_block,
+                                                    uint32_t block_count) {
+  const uint32_t per = t.ocv * 4;
+  return {std::min(s.cout, first_block * per), std::min(s.cout, (first_block + block_count) * per)};
+}
+
+Status pack_conv3d_weight_blocks(const Conv3dShape& s, Conv3dTile t, const float* rows, uint32_t first_block,
+                                 uint32_t block_count, std::span<float> pw) {
+  const uint64_t bf = conv3d_block_floats(s, t);
+  if (uint64_t(first_block) + block_count > conv3d_blocks(s, t) || pw.size() != block_count * bf) {
+    return Status(StatusCode::kInvalidArgument, "conv3d: packed weight buffer has the wrong size");
   }
   std::memset(pw.data(), 0, pw.size_bytes());
-  std::memset(pb.data(), 0, pb.size_bytes());
   const uint32_t cin4 = c4(s.cin), taps = s.taps();
-  for (uint32_t o = 0; o < s.cout; ++o) {
+  const auto [o_begin, o_end] = conv3d_block_channels(s, t, first_block, block_count);
+  const uint64_t skip = first_block * bf, n = o_end - o_begin;
+  for (uint32_t o = o_begin; o < o_end; ++o) {
     const uint32_t oc4 = o / 4, lane = o % 4, block = oc4 / t.ocv, j = oc4 % t.ocv;
-    pb[oc4 * 4 + lane] = bias ? bias[o] : 0.f;
     for (uint32_t i = 0; i < s.cin; ++i) {
       const uint32_t c = i / 4, ci = i % 4;
       for (uint32_t k = 0; k < taps; ++k) {
@@ -115,16 +122,32 @@ Status pack_conv3d_weights(const Conv3dShape& s, Conv3dTile t, const float* wt, 
         float v;
         if (s.transposed) {  // [I][O][2][2][2] -> [OCB][tap][C4in][OCV][4]
           vec = (((uint64_t(block) * taps + k) * cin4 + c) * t.ocv + j) * 4 + ci;
-          v = wt[(uint64_t(i) * s.cout + o) * taps + k];
+          v = rows[(uint64_t(i) * n + (o - o_begin)) * taps + k];
         } else {  // [O][I][k][k][k] -> [OCB][C4in][k][k][k][OCV][4]
           vec = (((uint64_t(block) * cin4 + c) * taps + k) * t.ocv + j) * 4 + ci;
-          v = wt[(uint64_t(o) * s.cin + i) * taps + k];
+          v = rows[(uint64_t(o - o_begin) * s.cin + i) * taps + k];
         }
-        pw[vec * 4 + lane] = v;
+        pw[vec * 4 + lane - skip] = v;
       }
     }
   }
   return Status::ok();
+}
+
+Status pack_conv3d_bias(const Conv3dShape& s, Conv3dTile t, const float* bias, std::span<float> pb) {
+  if (pb.size() != conv3d_packed_bias_floats(s, t)) return Status(StatusCode::kInvalidArgument, "conv3d: packed bias has the wrong size");
+  std::memset(pb.data(), 0, pb.size_bytes());
+  for (uint32_t o = 0; o < s.cout; ++o) pb[o] = bias ? bias[o] : 0.f;  // [C4][4]: channel o at o
+  return Status::ok();
+}
+
+Status pack_conv3d_weights(const Conv3dShape& s, Conv3dTile t, const float* wt, const float* bias, std::span<float> pw,
+                           std::span<float> pb) {
+  if (pw.size() != uint64_t(conv3d_blocks(s, t)) * conv3d_block_floats(s, t) || pb.size() != conv3d_packed_bias_floats(s, t)) {
+    return Status(StatusCode::kInvalidArgument, "conv3d: packed weight buffers have the wrong size");
+  }
+  EP_RETURN_IF_ERROR(pack_conv3d_bias(s, t, bias, pb));
+  return pack_conv3d_weight_blocks(s, t, wt, 0, conv3d_blocks(s, t), pw);
 }
 
 Status record_conv3d(vk::GraphBuilder& g, const Conv3dShape& s, const Conv3dOptions& opt, const Conv3dChunks& chunks,

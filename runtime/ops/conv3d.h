@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "embodied/core/status.h"
@@ -88,6 +89,15 @@ Expected<Conv3dChunks> conv3d_chunks(const Conv3dShape& s, Conv3dTile t, bool fp
 // block-major, so chunk i is the sub-span [first[i] * block_floats, +count[i] * block_floats).
 Status pack_conv3d_weights(const Conv3dShape& s, Conv3dTile t, const float* weight, const float* bias,
                            std::span<float> packed_weights, std::span<float> packed_bias);
+// The parts of it, for a loader that packs one piece of a layer at a time: blocks
+// [first_block, first_block + block_count) (block_count * conv3d_block_floats() floats) from
+// `rows`, the weights of the blocks' output channels [first, end) = conv3d_block_channels()
+// alone ([end - first][I][taps], or [I][end - first][taps] when transposed); and the bias.
+Status pack_conv3d_weight_blocks(const Conv3dShape& s, Conv3dTile t, const float* rows, uint32_t first_block,
+                                 uint32_t block_count, std::span<float> packed);
+Status pack_conv3d_bias(const Conv3dShape& s, Conv3dTile t, const float* bias, std::span<float> packed_bias);
+std::pair<uint32_t, uint32_t> conv3d_block_channels(const Conv3dShape& s, Conv3dTile t, uint32_t first_block,
+                                                    uint32_t block_count);
 
 // Records the convolution: `weights[i]` holds chunk i (fp32 floats, or halves with
 // fp16_weights) of `chunks`; `residual` is read unless opt.residual is kNone.

@@ -131,23 +131,35 @@ Expected<Winograd3dPlan> plan_winograd3d(const vk::DeviceLimits& lim, const vk::
   return p;
 }
 
-Status pack_winograd3d_weights(const Winograd3dPlan& p, const float* wt, uint32_t first_block, uint32_t block_count,
-                               std::span<float> pw) {
+std::pair<uint32_t, uint32_t> winograd3d_block_channels(const Winograd3dPlan& p, uint32_t first_block,
+                                                        uint32_t block_count) {
+  const uint32_t per = p.tile.mo * 4;
+  return {std::min(p.shape.cout, first_block * per), std::min(p.shape.cout, (first_block + block_count) * per)};
+}
+
+Status pack_winograd3d_weight_rows(const Winograd3dPlan& p, const float* rows, uint32_t first_block,
+                                   uint32_t block_count, std::span<float> pw) {
   if (uint64_t(first_block) + block_count > p.blocks || pw.size() != block_count * p.block_floats()) {
     return Status(StatusCode::kInvalidArgument, "winograd3d: packed weight buffer has the wrong size");
   }
   std::memset(pw.data(), 0, pw.size_bytes());
   const Conv3dShape& s = p.shape;
   const uint64_t skip = first_block * p.block_floats();
-  const uint32_t o_end = std::min(s.cout, (first_block + block_count) * p.tile.mo * 4);
+  const auto [o_begin, o_end] = winograd3d_block_channels(p, first_block, block_count);
   double u[kPoints];
-  for (uint32_t o = first_block * p.tile.mo * 4; o < o_end; ++o) {
+  for (uint32_t o = o_begin; o < o_end; ++o) {
     for (uint32_t i = 0; i < s.cin; ++i) {
-      transform_kernel(wt + (uint64_t(o) * s.cin + i) * 27, u);
+      transform_kernel(rows + (uint64_t(o - o_begin) * s.cin + i) * 27, u);
       for (uint32_t point = 0; point < kPoints; ++point) pw[packed_index(p, point, o, i) - skip] = static_cast<float>(u[point]);
     }
   }
   return Status::ok();
+}
+
+Status pack_winograd3d_weights(const Winograd3dPlan& p, const float* wt, uint32_t first_block, uint32_t block_count,
+                               std::span<float> pw) {
+  const uint64_t o_begin = winograd3d_block_channels(p, first_block, block_count).first;
+  return pack_winograd3d_weight_rows(p, wt + o_begin * p.shape.cin * 27, first_block, block_count, pw);
 }
 
 Status pack_winograd3d_bias(const Winograd3dPlan& p, const float* bias, std::span<float> pb) {

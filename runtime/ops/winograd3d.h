@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "embodied/core/status.h"
@@ -61,6 +62,14 @@ Expected<Winograd3dPlan> plan_winograd3d(const vk::DeviceLimits& limits, const v
 // ([block][point][C4in][4][MO] vec4; chunk i is first[i], count[i]). Zero in padded channels.
 Status pack_winograd3d_weights(const Winograd3dPlan& plan, const float* weight, uint32_t first_block,
                                uint32_t block_count, std::span<float> packed);
+// The same from the kernels of those blocks' output channels alone: `rows` holds Conv3d
+// [O][I][3][3][3] from output channel winograd3d_block_channels(plan, first_block).first on
+// (as many as the blocks cover), so that a loader reads one piece of a layer at a time.
+Status pack_winograd3d_weight_rows(const Winograd3dPlan& plan, const float* rows, uint32_t first_block,
+                                   uint32_t block_count, std::span<float> packed);
+// The output channels [first, end) that output blocks [first_block, first_block + block_count) hold.
+std::pair<uint32_t, uint32_t> winograd3d_block_channels(const Winograd3dPlan& plan, uint32_t first_block,
+                                                        uint32_t block_count);
 // [O] bias (null = 0) as plan.packed_bias_floats() floats.
 Status pack_winograd3d_bias(const Winograd3dPlan& plan, const float* bias, std::span<float> packed);
 

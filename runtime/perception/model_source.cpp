@@ -14,6 +14,26 @@ Expected<nets::HostTensor> ModelTensorSource::get(std::string_view name) const {
   return h;
 }
 
+Status ModelTensorSource::read_range(std::string_view name, uint64_t first, std::span<float> out) const {
+  EP_ASSIGN_OR_RETURN(model::TensorView t, file_.tensor(name));
+  const uint64_t elements = t.element_count();
+  if (first > elements || out.size() > elements - first) {
+    return Status::error(StatusCode::kOutOfRange, "tensor '%.*s': elements [%llu, +%zu) past its %llu", int(name.size()),
+                         name.data(), static_cast<unsigned long long>(first), out.size(),
+                         static_cast<unsigned long long>(elements));
+  }
+  const uint64_t size = model::dtype_size(t.dtype);
+  model::TensorView part = t;
+  part.ndim = 1;
+  part.shape = {out.size()};
+  part.offset = t.offset + first * size;
+  part.bytes = out.size() * size;
+  part.data = static_cast<const uint8_t*>(t.data) + first * size;
+  EP_RETURN_IF_ERROR(model::ModelFile::read_f32(part, out));
+  file_.release_pages(part);  // read once: the packed piece is what the graph uploads
+  return Status::ok();
+}
+
 Expected<std::vector<uint64_t>> ModelTensorSource::shape(std::string_view name) const {
   EP_ASSIGN_OR_RETURN(model::TensorView t, file_.tensor(name));
   return std::vector<uint64_t>(t.dims().begin(), t.dims().end());

@@ -13,6 +13,8 @@ class ModelTensorSource : public nets::TensorSource {
   bool has(std::string_view name) const override;
   Expected<nets::HostTensor> get(std::string_view name) const override;
   Expected<std::vector<uint64_t>> shape(std::string_view name) const override;
+  // Straight from the mapped file; the range's pages are released after it (as get()'s are).
+  Status read_range(std::string_view name, uint64_t first, std::span<float> out) const override;
   // The pipelines keep it (and the file) alive until their graph is built.
   bool persistent() const override { return true; }
 

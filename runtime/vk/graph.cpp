@@ -13,7 +13,6 @@ namespace ep::vk {
 
 namespace {
 
-constexpr uint64_t kUploadWindowBytes = 8ull << 20;
 
 }  // namespace
 
@@ -42,10 +41,24 @@ TensorId GraphBuilder::tensor(std::string_view name, uint64_t bytes, MemoryCateg
   return static_cast<TensorId>(tensors_.size() - 1);
 }
 
-TensorId GraphBuilder::tensor(std::string_view name, uint64_t bytes, MemoryCategory category, InitProducer produce) {
+TensorId GraphBuilder::tensor(std::string_view name, uint64_t bytes, MemoryCategory category, uint64_t unit,
+                              PieceProducer produce) {
   const TensorId id = tensor(name, bytes, category, nullptr);
   tensors_[id].produce = std::move(produce);
+  tensors_[id].unit = unit ? unit : bytes;
   return id;
+}
+
+uint64_t GraphBuilder::window_bytes(bool count_planned_weights) const {
+  // The largest initial data up to the window's size; at least 64 KiB for upload()/download().
+  // A plan declares weights without their data; they are uploaded at build, so they count.
+  uint64_t init_bytes = 0;
+  for (const TensorInfo& t : tensors_) {
+    if (t.init || t.produce || (count_planned_weights && t.category == MemoryCategory::kWeights)) {
+      init_bytes = std::max(init_bytes, t.bytes);
+    }
+  }
+  return std::max<uint64_t>(std::min(init_bytes, upload_window_bytes_), std::min<uint64_t>(upload_window_bytes_, 1 << 16));
 }
 
 uint32_t GraphBuilder::begin_segment(std::string_view name) {
@@ -209,13 +222,7 @@ Expected<MemoryPlan> GraphBuilder::plan() {
   MemoryPlan mp;
   mp.max_allocation_bytes = ctx_.limits().max_allocation_bytes;
   mp.max_binding_bytes = ctx_.limits().max_storage_buffer_range;
-  // The upload window build() adds: the largest initial data up to 8 MiB. A plan declares
-  // weights without their data; they are uploaded at build, so they count as initialised.
-  uint64_t init_bytes = 0;
-  for (const TensorInfo& t : tensors_) {
-    if (t.init || t.produce || t.category == MemoryCategory::kWeights) init_bytes = std::max(init_bytes, t.bytes);
-  }
-  tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16), MemoryCategory::kStaging);
+  tensor("upload window", window_bytes(true), MemoryCategory::kStaging);  // the one build() adds
   EP_RETURN_IF_ERROR(place(&mp.blocks, &mp.footprint.activations_unplanned_bytes));
   for (const PlannedBlock& b : mp.blocks) {
     mp.footprint.bytes[int(b.category)] += b.bytes;
@@ -246,12 +253,8 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   built_ = true;
 
   // Every graph carries a small host-visible window for upload()/download() and initial data.
-  uint64_t init_bytes = 0;
-  for (const TensorInfo& t : tensors_) {
-    if (t.init || t.produce) init_bytes = std::max(init_bytes, t.bytes);
-  }
-  const TensorId window = tensor("upload window", std::max<uint64_t>(std::min(init_bytes, kUploadWindowBytes), 1 << 16),
-                                 MemoryCategory::kStaging);
+  const uint64_t window_size = window_bytes(false);
+  const TensorId window = tensor("upload window", window_size, MemoryCategory::kStaging);
 
   auto graph = std::unique_ptr<Graph>(new Graph(ctx_));
   EP_RETURN_IF_ERROR(allocate_blocks(*graph));
@@ -264,7 +267,7 @@ Expected<std::unique_ptr<Graph>> GraphBuilder::build() {
   graph->tensors_ = tensors_;
   for (TensorInfo& ti : graph->tensors_) ti.produce = nullptr;  // the builder's copies produce, once
   graph->upload_window_ = window;
-  EP_RETURN_IF_ERROR(upload_initial_data(*graph));
+  EP_RETURN_IF_ERROR(upload_initial_data(*graph, window_size));
   EP_RETURN_IF_ERROR(record_segments(*graph, cmds, sets, timestamps));
   return graph;
 }

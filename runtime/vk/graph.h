@@ -106,6 +106,9 @@ struct Footprint {
   uint64_t activations_unplanned_bytes = 0;  // sum of activation sizes without aliasing
   uint32_t tensors = 0, dispatches = 0, barriers = 0, descriptor_sets = 0;
   uint32_t texel_views = 0;  // texel-buffer views, one per distinct (tensor range) bound as texels
+  // Host bytes that build() produced initial data into (one buffer, freed once uploaded): the
+  // largest piece of any produced tensor (GraphBuilder::PieceProducer), not counted in total().
+  uint64_t init_staging_host_bytes = 0;
   uint64_t total() const {
     uint64_t t = 0;
     for (uint64_t b : bytes) t += b;
@@ -137,11 +140,17 @@ class GraphBuilder {
 
   // `init` (optional) must stay valid until build(); without it, tensors start zeroed.
   TensorId tensor(std::string_view name, uint64_t bytes, MemoryCategory category, const void* init = nullptr);
-  // Initial data made when build() uploads it: `produce` fills the tensor's bytes into a host
-  // buffer that lives for that upload only, so that a model's packed weights are never all on
-  // the host at once. Tensors are produced and uploaded one at a time, in declaration order.
-  using InitProducer = std::function<Status(std::span<uint8_t> bytes)>;
-  TensorId tensor(std::string_view name, uint64_t bytes, MemoryCategory category, InitProducer produce);
+  // Initial data made when build() uploads it, piece by piece: `produce(offset, bytes)` fills
+  // the tensor's bytes [offset, offset + bytes.size()). Pieces come in order, each a whole number
+  // of `unit` bytes (the last may be shorter) and at most max(unit, upload window) bytes, all
+  // into one host buffer that build() frees once every tensor is uploaded: a model's packed
+  // weights never sit on the host whole, not even one layer's (Footprint::init_staging_host_bytes
+  // reports that buffer). Tensors are produced in declaration order. `unit` 0 = the whole tensor.
+  using PieceProducer = std::function<Status(uint64_t offset, std::span<uint8_t> bytes)>;
+  TensorId tensor(std::string_view name, uint64_t bytes, MemoryCategory category, uint64_t unit, PieceProducer produce);
+  // The host-visible window initial data and upload()/download() go through (default 8 MiB, or
+  // the largest initial data when smaller); tests shrink it to make pieces at small shapes.
+  void set_upload_window_bytes(uint64_t bytes) { upload_window_bytes_ = bytes; }
   uint64_t tensor_bytes(TensorId t) const { return tensors_[t].bytes; }
   const std::string& tensor_name(TensorId t) const { return tensors_[t].name; }
   MemoryCategory tensor_category(TensorId t) const { return tensors_[t].category; }
@@ -176,7 +185,8 @@ class GraphBuilder {
     uint64_t bytes = 0;
     MemoryCategory category = MemoryCategory::kActivations;
     const void* init = nullptr;
-    InitProducer produce;
+    PieceProducer produce;
+    uint64_t unit = 0;
     int first_use = -1, last_use = -1;
     uint32_t block = 0;
     uint64_t offset = 0;
@@ -205,7 +215,8 @@ class GraphBuilder {
   // blocks' buffers and memory, the initial data.
   Status place(std::vector<PlannedBlock>* blocks, uint64_t* activations_unplanned);
   Status allocate_blocks(Graph& graph);
-  Status upload_initial_data(Graph& graph);
+  Status upload_initial_data(Graph& graph, uint64_t window_bytes);
+  uint64_t window_bytes(bool count_planned_weights) const;
   // graph_descriptors.cpp: binding `b` of dispatch `c` against the device's range and
   // alignment limits; one descriptor set per dispatch (by command index).
   Status check_binding(const Command& c, uint32_t b, uint64_t* range) const;
@@ -235,6 +246,7 @@ class GraphBuilder {
   int current_stage_ = -1;
   Status deferred_;
   bool built_ = false;
+  uint64_t upload_window_bytes_ = 8ull << 20;
   // ContextOptions::profile_dispatches: every dispatch gets its own timed stage,
   // "<stage>/<kernel>", and Graph::profile_report() sums their GPU time over the runs.
   bool profile_ = false;

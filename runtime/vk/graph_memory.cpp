@@ -155,18 +155,33 @@ Status GraphBuilder::allocate_blocks(Graph& graph) {
   return Status::ok();
 }
 
-Status GraphBuilder::upload_initial_data(Graph& graph) {
+Status GraphBuilder::upload_initial_data(Graph& graph, uint64_t window_bytes) {
   // Every block starts zeroed (Vulkan does not clear new memory; state such as running sums
   // and counters relies on it), then initial data (weights, initial state) goes through the
   // upload window.
   EP_RETURN_IF_ERROR(graph.zero_blocks());
+  // A produced tensor comes in pieces of whole units filling the window (one unit when a unit is
+  // larger), all through one host buffer: the host holds one piece, never a whole layer.
+  auto piece_bytes = [window_bytes](const TensorInfo& ti) {
+    const uint64_t piece = std::max<uint64_t>(window_bytes / ti.unit, 1) * ti.unit;
+    return std::min(piece, ti.bytes);
+  };
+  uint64_t staging_bytes = 0;
+  for (const TensorInfo& ti : tensors_) {
+    if (ti.produce) staging_bytes = std::max(staging_bytes, piece_bytes(ti));
+  }
+  std::vector<uint8_t> staging(staging_bytes);  // start-up only; freed on return
+  graph.footprint_.init_staging_host_bytes = staging_bytes;
   for (TensorId t = 0; t < tensors_.size(); ++t) {
     TensorInfo& ti = tensors_[t];
     if (ti.produce) {
-      std::vector<uint8_t> bytes(ti.bytes);  // start-up only; freed before the next tensor
-      EP_RETURN_IF_ERROR(ti.produce(bytes).with_context("producing '%s'", ti.name.c_str()));
-      ti.produce = nullptr;  // what it captured (packed weights shared by chunks) goes now
-      EP_RETURN_IF_ERROR(graph.upload(t, bytes.data(), ti.bytes).with_context("uploading '%s'", ti.name.c_str()));
+      const uint64_t piece = piece_bytes(ti);
+      for (uint64_t offset = 0; offset < ti.bytes; offset += piece) {
+        const std::span<uint8_t> bytes(staging.data(), std::min(piece, ti.bytes - offset));
+        EP_RETURN_IF_ERROR(ti.produce(offset, bytes).with_context("producing '%s'", ti.name.c_str()));
+        EP_RETURN_IF_ERROR(graph.upload(t, bytes.data(), bytes.size(), offset).with_context("uploading '%s'", ti.name.c_str()));
+      }
+      ti.produce = nullptr;  // what it captured (a layer's staged source) goes now
       continue;
     }
     if (!ti.init) continue;

@@ -313,11 +313,19 @@ Expected<ModelFile> ModelFile::parse(std::unique_ptr<State> s, OpenOptions optio
   EP_RETURN_IF_ERROR(parse_header(b, &h));
   std::memcpy(&s->crc, b.data() + b.size() - 8, 4);
   if (options.verify_checksum) {
-    const uint32_t crc = static_cast<uint32_t>(crc32_z(0, b.data(), b.size() - kFooterBytes));
-    if (crc != s->crc) return corrupt("checksum mismatch: footer says %08x, contents give %08x", s->crc, crc);
+    // In slices whose pages are released as soon as they are summed: the checksum reads every
+    // page, and a multi-GB file would otherwise be resident whole for a moment (tensors are read
+    // again one piece at a time when the networks load).
+    constexpr size_t kSlice = size_t(64) << 20;
+    const size_t summed = b.size() - kFooterBytes;
+    uLong crc = crc32_z(0, nullptr, 0);
+    for (size_t at = 0; at < summed; at += kSlice) {
+      const size_t n = std::min(kSlice, summed - at);
+      crc = crc32_z(crc, b.data() + at, n);
+      if (s->map) madvise(static_cast<uint8_t*>(s->map) + at, n, MADV_DONTNEED);  // kSlice: whole pages
+    }
+    if (uint32_t(crc) != s->crc) return corrupt("checksum mismatch: footer says %08x, contents give %08x", s->crc, uint32_t(crc));
     s->crc_verified = true;
-    // The checksum read every page; tensors are read again one at a time when the networks load.
-    if (s->map) madvise(s->map, s->map_bytes, MADV_DONTNEED);
   }
   EP_RETURN_IF_ERROR(check_layout(h, b.size()));
 

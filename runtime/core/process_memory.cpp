@@ -2,9 +2,11 @@
 
 #include <fcntl.h>
 #include <malloc.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstring>
 
 namespace ep {
@@ -58,5 +60,49 @@ Expected<uint64_t> file_bytes(const char* path) {
 }
 
 void release_freed_heap() { malloc_trim(0); }
+
+uint64_t release_compiler_code() {
+  // /proc/self/smaps, read line by line through a fixed buffer: each mapping's header line
+  // ("start-end perms offset dev inode path") is followed by its fields, "Anonymous:" among them.
+  const int fd = ::open("/proc/self/smaps", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;
+  char buf[8192];
+  size_t used = 0;
+  uintptr_t start = 0, end = 0;
+  bool candidate = false;
+  uint64_t released = 0;
+  auto line = [&](const char* l) {
+    unsigned long a = 0, b = 0;
+    char perms[8] = {};
+    int path_at = 0;
+    if (std::sscanf(l, "%lx-%lx %7s %*s %*s %*s %n", &a, &b, perms, &path_at) == 3 && path_at > 0) {
+      start = a, end = b;
+      // Not writable (no relocated copies to lose) and the compiler's own file.
+      candidate = perms[1] != 'w' && std::strstr(l + path_at, "/libLLVM") != nullptr;
+      return;
+    }
+    uint64_t anon = 0;
+    if (candidate && std::strncmp(l, "Anonymous:", 10) == 0 && field_bytes(l, "Anonymous", &anon)) {
+      if (anon == 0 && madvise(reinterpret_cast<void*>(start), end - start, MADV_DONTNEED) == 0) released += end - start;
+      candidate = false;
+    }
+  };
+  for (;;) {
+    const ssize_t r = ::read(fd, buf + used, sizeof(buf) - 1 - used);
+    if (r <= 0) break;
+    used += size_t(r);
+    buf[used] = '\0';
+    char* from = buf;
+    for (char* nl; (nl = std::strchr(from, '\n')) != nullptr; from = nl + 1) {
+      *nl = '\0';
+      line(from);
+    }
+    used = size_t(buf + used - from);
+    std::memmove(buf, from, used);
+    if (used == sizeof(buf) - 1) used = 0;  // a line longer than the buffer: skipped
+  }
+  ::close(fd);
+  return released;
+}
 
 }  // namespace ep

@@ -21,6 +21,13 @@ Expected<ProcessMemory> read_process_memory();
 // after start-up; it may take milliseconds.
 void release_freed_heap();
 
+// Drops this process's resident pages of the shader compiler's code (libLLVM, which a Mesa
+// driver such as lavapipe loads to compile pipelines: 45 MiB once touched), where its mappings
+// are clean (read-only, no private copies): the pages stay in the page cache and are mapped
+// again if the driver compiles later. Call after the first frame, when every pipeline is
+// compiled. Allocates nothing; the number of bytes released (0 without such a library).
+uint64_t release_compiler_code();
+
 // Bytes of a file (e.g. the running binary, /proc/self/exe); kIoError when it cannot be read.
 Expected<uint64_t> file_bytes(const char* path);
 

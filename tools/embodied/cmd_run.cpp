@@ -391,8 +391,12 @@ int cmd_run(int argc, char** argv) {
         exit_code = fail("output", w);
         break;
       }
-      // Pipelines compile at their first dispatch; what that left on the heap goes once.
-      if (++answers == 1) release_freed_heap();
+      // Pipelines compile at their first dispatch; what that left on the heap, and the
+      // compiler's code pages, go once.
+      if (++answers == 1) {
+        release_freed_heap();
+        release_compiler_code();
+      }
       if (!o.output.dump.empty()) {
         if (Status d = task->dump(frame_dir(o.output.dump, index)); !d.is_ok()) {
           exit_code = fail("dump", d);

@@ -89,6 +89,7 @@ Expected<FeedRecord> feed_frames(Session& session, MeasuredTask& task, const Ben
     if (first) {
       r.first_frame_ms = ms;
       release_freed_heap();  // what compiling the pipelines left (as embodied run does)
+      release_compiler_code();
     }
     ++r.frames;
     uint64_t rss = 0;

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "embodied/core/alloc_stats.h"
 #include "embodied/core/host_arena.h"
+#include "embodied/core/process_memory.h"
 #include "embodied/ops/conv2d.h"
 #include "embodied/ops/elementwise.h"
 #include "support/vk_fixture.h"
@@ -71,11 +73,17 @@ TEST(ZeroAllocation, ManyRoundsAfterStartUpAllocateNothing) {
     failures += !(*graph)->run(0).is_ok();
     failures += !(*graph)->read(output, host_out->data(), out_bytes).is_ok();
   }
+  // What the loops call after their first frame: the shader compiler's code pages leave the
+  // resident set (lavapipe's libLLVM: every pipeline is compiled by now), allocating nothing,
+  // and the graph runs on.
+  const uint64_t compiler_released = release_compiler_code();
+  for (int round = 0; round < 3; ++round) failures += !(*graph)->run(0).is_ok();
   const alloc::Counts used = alloc::difference(alloc::snapshot(), before);
   const vk::CreationCounts created_after = (*ctx)->creation_counts();
   (*ctx)->unseal_for_teardown();
 
   EXPECT_EQ(failures, 0);
+  if ((*ctx)->device_name().find("llvmpipe") != std::string::npos) EXPECT_GT(compiler_released, 0u);
   EXPECT_EQ(used.project_new, 0u) << "operator new on a project thread after start-up";
   EXPECT_EQ(used.project_malloc, 0u) << "malloc on a project thread after start-up";
   EXPECT_EQ(created_after.objects, created_before.objects);

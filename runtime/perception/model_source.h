@@ -10,6 +10,12 @@ namespace ep::perception {
 class ModelTensorSource : public nets::TensorSource {
  public:
   explicit ModelTensorSource(const model::ModelFile& file) : file_(file) {}
+  // Reads release their own pages, but a page fault maps the file's neighbouring pages too (the
+  // kernel's fault-around): the kernels read in strided ranges left ~160 MiB of the occupancy
+  // model mapped. Once the networks are loaded, the whole file's pages go.
+  ~ModelTensorSource() override { file_.release_pages(); }
+  ModelTensorSource(const ModelTensorSource&) = delete;
+  ModelTensorSource& operator=(const ModelTensorSource&) = delete;
   bool has(std::string_view name) const override;
   Expected<nets::HostTensor> get(std::string_view name) const override;
   Expected<std::vector<uint64_t>> shape(std::string_view name) const override;

@@ -1,9 +1,11 @@
 // Dense 3D convolution GFLOP/s at occupancy-neck shapes (3x3x3, the official 40 x 40 x 16 grid
 // and its two coarser levels, the stride-2 and transposed layers; channels reduced so that one
 // run takes seconds), beside the measured FMA peak: the direct op with texel or storage-buffer
-// reads, and the Winograd path (ops/winograd3d) at the stride-1 shapes, fp32 and fp16 weights, in
+// reads, the Winograd path (ops/winograd3d) at the stride-1 shapes and the implicit GEMM
+// (ops/conv3d_gemm) at the stride-2 ones, fp32 and fp16 weights, in
 // one process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv3d (EP_BENCH_ALL_TILES=1: every
-// Winograd GEMM tile; EP_BENCH_WINOGRAD_STAGE=input|gemm|output: that stage alone).
+// Winograd GEMM tile; EP_BENCH_WINOGRAD_STAGE=input|gemm|output: that stage alone;
+// EP_BENCH_FULL_WIDTH=1: also the official widths, seconds per iteration, under `full/`).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -12,6 +14,7 @@
 
 #include "bench_support.h"
 #include "embodied/ops/conv3d.h"
+#include "embodied/ops/conv3d_gemm.h"
 #include "embodied/ops/half.h"
 #include "embodied/ops/winograd3d.h"
 
@@ -27,6 +30,12 @@ const Layer kLayers[] = {
     {"level0_c128_40x40x16", 128, 40, 40, 16},
     {"level1_c256_20x20x8", 256, 20, 20, 8},
     {"level2_c512_10x10x4", 512, 10, 10, 4},
+};
+// The official neck widths (IndoorImVoxelNeck: 768, 1536, 3072 channels).
+const Layer kFullLayers[] = {
+    {"level0_c768_40x40x16", 768, 40, 40, 16},
+    {"level1_c1536_20x20x8", 1536, 20, 20, 8},
+    {"level2_c3072_10x10x4", 3072, 10, 10, 4},
 };
 
 // The stride-2 first convolutions of levels 1 and 2 and the up blocks' transposed ones (the
@@ -62,6 +71,11 @@ const Strided kStrided[] = {
     {"down1_s2_c128_256_40x40x16", strided(128, 40, 40, 16, 256)},
     {"down2_s2_c256_512_20x20x8", strided(256, 20, 20, 8, 512)},
     {"up1_t2_c256_128_20x20x8", ops::conv_transpose3d_shape(256, 20, 20, 8, 128)},
+};
+const Strided kFullStrided[] = {
+    {"down1_s2_c768_1536_40x40x16", strided(768, 40, 40, 16, 1536)},
+    {"down2_s2_c1536_3072_20x20x8", strided(1536, 20, 20, 8, 3072)},
+    {"up1_t2_c1536_768_20x20x8", ops::conv_transpose3d_shape(1536, 20, 20, 8, 768)},
 };
 
 ops::Conv3dShape cube(Layer l) {
@@ -151,37 +165,84 @@ void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dT
   report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
 }
 
+void register_winograd(const std::string& prefix, const Layer& l, bool all_tiles, double min_time) {
+  for (int fp16 = 0; fp16 <= 1; ++fp16) {
+    std::vector<ops::Winograd3dTile> tiles = {{}};
+    if (all_tiles) tiles.assign(ops::winograd3d_tiles().begin(), ops::winograd3d_tiles().end());
+    for (ops::Winograd3dTile t : tiles) {
+      std::string name = prefix + "winograd3d/" + l.name + (fp16 ? "/f16w" : "/f32w");
+      if (t.nt) name += "/nt" + std::to_string(t.nt) + "_mo" + std::to_string(t.mo);
+      benchmark::RegisterBenchmark(name.c_str(), BM_Winograd3d, l, fp16 == 1, t)
+          ->Unit(benchmark::kMillisecond)->MinTime(min_time)->UseRealTime();
+    }
+  }
+}
+
+void register_direct(const std::string& prefix, const char* name, const ops::Conv3dShape& s, double min_time) {
+  for (int fp16 = 0; fp16 <= 1; ++fp16) {
+    for (int texel = 1; texel >= 0; --texel) {
+      const std::string full = prefix + "conv3d/" + name + (fp16 ? "/f16w" : "/f32w") + (texel ? "/texel" : "/ssbo");
+      benchmark::RegisterBenchmark(full.c_str(), BM_Conv3d, s, texel == 1, fp16 == 1)
+          ->Unit(benchmark::kMillisecond)->MinTime(min_time)->UseRealTime();
+    }
+  }
+}
+
+// The strided convolution's implicit GEMM (ops/conv3d_gemm) at the same shape.
+void BM_Conv3dGemm(benchmark::State& state, ops::Conv3dShape s, bool fp16, ops::Winograd3dTile tile) {
+  ops::Conv3dOptions opt;
+  opt.act = ops::Activation::kRelu;
+  auto plan = ops::plan_conv3d_gemm(device().limits(), device().features(), s, fp16, tile);
+  if (!plan) return state.SkipWithError(plan.status().message());
+  std::vector<float> w(size_t(s.cout) * s.cin * 27, 0.01f), b(s.cout, 0.f);
+  std::vector<float> pw(plan->packed_floats()), pb(plan->packed_bias_floats());
+  if (!ops::pack_conv3d_gemm_weights(*plan, w.data(), 0, plan->blocks, pw).is_ok() ||
+      !ops::pack_winograd3d_bias(*plan, b.data(), pb).is_ok()) {
+    return state.SkipWithError("pack");
+  }
+  vk::GraphBuilder g(device(), kernels());
+  auto x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
+  auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
+  auto y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
+  const std::vector<std::vector<float>> data = chunk_data(pw, plan->chunks, plan->block_floats(), fp16);
+  std::vector<vk::View> wv;
+  for (auto& d : data) wv.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
+  Status st = ops::record_conv3d_gemm(g, *plan, opt, x, wv, bt, {}, y);
+  if (!st.is_ok()) return state.SkipWithError(st.message());
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  (void)(*graph)->run(0);
+  const double cpu0 = process_cpu_seconds();
+  for (auto _ : state) {
+    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
+  }
+  report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
+}
+
+void register_gemm(const std::string& prefix, const Strided& l, bool all_tiles, double min_time) {
+  if (!ops::conv3d_gemm_shape(l.s)) return;
+  for (int fp16 = 0; fp16 <= 1; ++fp16) {
+    std::vector<ops::Winograd3dTile> tiles = {{}};
+    if (all_tiles) tiles.assign(ops::conv3d_gemm_tiles().begin(), ops::conv3d_gemm_tiles().end());
+    for (ops::Winograd3dTile t : tiles) {
+      std::string name = prefix + "conv3d_gemm/" + l.name + (fp16 ? "/f16w" : "/f32w");
+      if (t.nt) name += "/nt" + std::to_string(t.nt) + "_mo" + std::to_string(t.mo);
+      benchmark::RegisterBenchmark(name.c_str(), BM_Conv3dGemm, l.s, fp16 == 1, t)
+          ->Unit(benchmark::kMillisecond)->MinTime(min_time)->UseRealTime();
+    }
+  }
+}
+
 int register_all() {
   const bool all_tiles = std::getenv("EP_BENCH_ALL_TILES") != nullptr;
-  for (const Layer& l : kLayers) {
-    for (int fp16 = 0; fp16 <= 1; ++fp16) {
-      std::vector<ops::Winograd3dTile> tiles = {{}};
-      if (all_tiles) tiles = {{2, 4}, {1, 8}};
-      for (ops::Winograd3dTile t : tiles) {
-        std::string name = std::string("winograd3d/") + l.name + (fp16 ? "/f16w" : "/f32w");
-        if (t.nt) name += "/nt" + std::to_string(t.nt) + "_mo" + std::to_string(t.mo);
-        benchmark::RegisterBenchmark(name.c_str(), BM_Winograd3d, l, fp16 == 1, t)
-            ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
-      }
-    }
-  }
-  for (const Strided& l : kStrided) {
-    for (int fp16 = 0; fp16 <= 1; ++fp16) {
-      for (int texel = 1; texel >= 0; --texel) {
-        std::string name = std::string("conv3d/") + l.name + (fp16 ? "/f16w" : "/f32w") + (texel ? "/texel" : "/ssbo");
-        benchmark::RegisterBenchmark(name.c_str(), BM_Conv3d, l.s, texel == 1, fp16 == 1)
-            ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
-      }
-    }
-  }
-  for (const Layer& l : kLayers) {
-    for (int fp16 = 0; fp16 <= 1; ++fp16) {
-      for (int texel = 1; texel >= 0; --texel) {
-        std::string name = std::string("conv3d/") + l.name + (fp16 ? "/f16w" : "/f32w") + (texel ? "/texel" : "/ssbo");
-        benchmark::RegisterBenchmark(name.c_str(), BM_Conv3d, cube(l), texel == 1, fp16 == 1)
-            ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
-      }
-    }
+  for (const Layer& l : kLayers) register_winograd("", l, all_tiles, 0.5);
+  for (const Strided& l : kStrided) register_direct("", l.name, l.s, 0.5);
+  for (const Strided& l : kStrided) register_gemm("", l, all_tiles, 0.5);
+  for (const Layer& l : kLayers) register_direct("", l.name, cube(l), 0.5);
+  if (std::getenv("EP_BENCH_FULL_WIDTH") != nullptr) {
+    for (const Layer& l : kFullLayers) register_winograd("full/", l, all_tiles, 0.01);
+    for (const Strided& l : kFullStrided) register_direct("full/", l.name, l.s, 0.01);
+    for (const Strided& l : kFullStrided) register_gemm("full/", l, all_tiles, 0.01);
   }
   return 0;
 }

@@ -1,6 +1,9 @@
 #version 450
 // Winograd F(2x2x2, 3x3x3) element-wise stage (ops/winograd3d): for each of the 64 points,
 // M[point][oc][t] = sum over ic of U[point][oc][ic] V[point][ic][t], a batch of 64 GEMMs.
+// The strided 3x3x3 convolution's implicit GEMM (ops/conv3d_gemm) is the same product with one
+// point and the 27 taps x input vec4s as its input vec4s (DIRECT_OUT: bias, residual and
+// activation applied here and the C4 volume written directly; tiles = output cells).
 //
 // Work split (lavapipe: an invocation is one SIMD lane, per-lane reads are gathers): an
 // invocation computes NT tiles x MO output vec4s of one point. The tiles of a workgroup's
@@ -12,6 +15,8 @@
 //   V  [CCHUNKS][64][CC][TPAD] vec4 (texels)           see winograd3d_input.comp
 //   U  [blocks of this chunk][64][C4in][4][MO] vec4    (texels; FP16_W: uvec4 texels of 8 halves)
 //   M  [64][blocks of this chunk * MO][TPAD] vec4      this chunk's range of M
+//   (DIRECT_OUT: output [C4out][cells] vec4, bias [C4out] vec4, residual as output)
+// (64 = p.points.)
 // where U[..][ic4][ci][mo] holds output channels 4 (block * MO + mo) .. + 3 of input channel
 // 4 ic4 + ci; padded channels are zero.
 #extension GL_EXT_control_flow_attributes : require
@@ -26,6 +31,13 @@
 #ifndef FP16_W
 #define FP16_W 0
 #endif
+#ifndef DIRECT_OUT
+#define DIRECT_OUT 0
+#endif
+#if DIRECT_OUT
+#extension GL_GOOGLE_include_directive : require
+#include "activation.glsl"
+#endif
 
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint SG = 8;  // subgroup size
@@ -36,14 +48,24 @@ layout(binding = 1) uniform usamplerBuffer u_texels;
 #else
 layout(binding = 1) uniform samplerBuffer u_texels;
 #endif
+#if DIRECT_OUT
+layout(constant_id = 1) const uint ACT = 0;
+layout(constant_id = 2) const uint RESIDUAL = 0;  // 0 none, 1 before the activation, 2 after
+layout(std430, binding = 2) writeonly buffer Output { vec4 m[]; };
+layout(std430, binding = 3) readonly buffer Bias { vec4 bias[]; };
+layout(std430, binding = 4) readonly buffer Residual { vec4 res[]; };
+#else
 layout(std430, binding = 2) writeonly buffer Products { vec4 m[]; };
+#endif
 
 layout(push_constant) uniform Push {
   uint c4in;
   uint cc;     // input channel vec4s per chunk of V
   uint tpad;
   uint tiles;
-  uint ocv;    // output vec4s of this chunk (its blocks x MO): M's stride
+  uint ocv;    // output vec4s of this chunk (its blocks x MO): M's stride (DIRECT_OUT: C4out)
+  uint points;
+  uint block_offset;  // DIRECT_OUT: this chunk's first output block
 } p;
 
 const uint WC = 4 * MO;  // weight vec4s per input vec4
@@ -59,10 +81,10 @@ void main() {
   [[unroll]] for (uint i = 0; i < NT; ++i)
     [[unroll]] for (uint j = 0; j < MO; ++j) acc[i][j] = vec4(0.0);
 
-  const uint w_point = (block * 64 + point) * p.c4in * WC;
+  const uint w_point = (block * p.points + point) * p.c4in * WC;
   for (uint c0 = 0; c0 < p.c4in; c0 += p.cc) {
     const uint count = min(p.cc, p.c4in - c0);
-    const uint v_chunk = ((c0 / p.cc) * 64 + point) * p.cc * p.tpad;
+    const uint v_chunk = ((c0 / p.cc) * p.points + point) * p.cc * p.tpad;
     for (uint cl = 0; cl < count; ++cl) {
       vec4 x[NT];
       [[unroll]] for (uint i = 0; i < NT; ++i) x[i] = texelFetch(v_texels, int(v_chunk + cl * p.tpad + t[i]));
@@ -97,6 +119,19 @@ void main() {
   [[unroll]] for (uint i = 0; i < NT; ++i) {
     const uint ti = (gl_WorkGroupID.y * NT + i) * 64 + gl_LocalInvocationID.x;
     if (ti >= p.tiles) break;
+#if DIRECT_OUT
+    [[unroll]] for (uint j = 0; j < MO; ++j) {
+      const uint oc4 = (p.block_offset + block) * MO + j;
+      if (oc4 >= p.ocv) break;
+      const uint o = oc4 * p.tiles + ti;
+      vec4 v = acc[i][j] + bias[oc4];
+      if (RESIDUAL == 1) v += res[o];
+      v = ep_activate4(v, ACT);
+      if (RESIDUAL == 2) v += res[o];
+      m[o] = v;
+    }
+#else
     [[unroll]] for (uint j = 0; j < MO; ++j) m[(point * p.ocv + block * MO + j) * p.tpad + ti] = acc[i][j];
+#endif
   }
 }

@@ -16,16 +16,17 @@ struct InputPush {
   uint32_t xi, yi, zi, tx, ty, tz, tpad, c_first, c_count, cc;
 };
 struct GemmPush {
-  uint32_t c4in, cc, tpad, tiles, ocv;
+  uint32_t k4, cc, tpad, tiles, ocv, points, block_offset;
 };
 struct OutputPush {
   uint32_t xo, yo, zo, tx, ty, tz, tpad, c4out, occ;
 };
 
 // The GEMM tiles built (shaders/winograd3d.shaders.cmake).
+constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {1, 4}, {2, 2}, {4, 1}, {1, 2}, {2, 1}, {3, 1}, {1, 3}, {4, 2}, {2, 3}, {4, 4}, {2, 8}, {3, 4}, {2, 6}};
+
 bool has_variant(Winograd3dTile t) {
-  static constexpr std::array<std::array<uint32_t, 2>, 2> kBuilt = {{{2, 4}, {1, 8}}};
-  return std::any_of(kBuilt.begin(), kBuilt.end(), [&](const auto& v) { return v[0] == t.nt && v[1] == t.mo; });
+  return std::any_of(std::begin(kBuilt), std::end(kBuilt), [&](Winograd3dTile v) { return v.nt == t.nt && v.mo == t.mo; });
 }
 
 uint32_t round_up(uint32_t n, uint32_t m) { return (n + m - 1) / m * m; }
@@ -69,6 +70,8 @@ uint64_t packed_index(const Winograd3dPlan& p, uint32_t point, uint32_t oc, uint
 
 }  // namespace
 
+std::span<const Winograd3dTile> winograd3d_tiles() { return kBuilt; }
+
 bool winograd3d_shape(const Conv3dShape& s) {
   return !s.transposed && s.kernel == 3 && s.stride == 1 && s.pad == 1 && s.cin && s.cout && s.x && s.y && s.z;
 }
@@ -81,8 +84,6 @@ Winograd3dTile winograd3d_tile(const Conv3dShape& s, Winograd3dTile requested) {
   auto used = [&](uint64_t per_group) { return double(tiles) / double((tiles + per_group - 1) / per_group * per_group); };
   return used(64) > 1.1 * used(128) ? Winograd3dTile{1, 8} : Winograd3dTile{2, 4};
 }
-
-uint64_t Winograd3dPlan::block_floats() const { return uint64_t(kPoints) * c4(shape.cin) * 4 * tile.mo * 4; }
 
 uint64_t Winograd3dPlan::weight_bytes() const {
   uint64_t b = packed_bias_floats() * 4;
@@ -103,22 +104,30 @@ Expected<Winograd3dPlan> plan_winograd3d(const vk::DeviceLimits& lim, const vk::
   if (!has_variant(p.tile)) return refuse("no such GEMM tile variant");
   p.tx = (s.x + 1) / 2, p.ty = (s.y + 1) / 2, p.tz = (s.z + 1) / 2;
   p.tiles = p.tx * p.ty * p.tz;
-  p.tpad = round_up(p.tiles, 16);
+  p.k4 = c4(s.cin);
   const uint64_t texel_bytes = lim.max_texel_buffer_elements * 16, store = lim.max_storage_buffer_range;
   if (conv3d_input_bytes(s) > texel_bytes || conv3d_output_bytes(s) > store) return refuse("the volumes exceed one binding");
+  EP_RETURN_IF_ERROR(split_winograd3d_gemm(lim, p, texel_bytes));
+  return p;
+}
+
+Status split_winograd3d_gemm(const vk::DeviceLimits& lim, Winograd3dPlan& p, uint64_t max_weight_chunk_bytes) {
+  auto refuse = [](const char* why) { return Status::error(StatusCode::kUnsupported, "winograd3d: %s", why); };
+  p.tpad = round_up(p.tiles, 16);
+  const uint64_t texel_bytes = lim.max_texel_buffer_elements * 16, store = lim.max_storage_buffer_range;
   // V: chunks of input vec4s, each within one storage binding (the input transform writes it).
-  const uint32_t c4in = c4(s.cin);
-  const uint64_t v_per_c = uint64_t(kPoints) * p.tpad * 16;
+  const uint64_t v_per_c = uint64_t(p.points) * p.tpad * 16;
   if (v_per_c > store) return refuse("one channel's transformed input exceeds a binding");
-  p.c_chunks = static_cast<uint32_t>((c4in + store / v_per_c - 1) / (store / v_per_c));
-  p.cc = (c4in + p.c_chunks - 1) / p.c_chunks;
-  p.c_chunks = (c4in + p.cc - 1) / p.cc;
+  p.c_chunks = static_cast<uint32_t>((p.k4 + store / v_per_c - 1) / (store / v_per_c));
+  p.cc = (p.k4 + p.c_chunks - 1) / p.c_chunks;
+  p.c_chunks = (p.k4 + p.cc - 1) / p.cc;
   // M and U: chunks of output blocks, M's within a storage binding, U's within a texel view and
   // an allocation.
-  p.blocks = (c4(s.cout) + p.tile.mo - 1) / p.tile.mo;
-  p.chunks.block_bytes = p.block_floats() * (fp16 ? 2 : 4);
-  const uint64_t m_per_block = uint64_t(kPoints) * p.tile.mo * p.tpad * 16;
-  uint64_t per = std::min(store / m_per_block, texel_bytes / p.chunks.block_bytes);
+  p.blocks = (c4(p.shape.cout) + p.tile.mo - 1) / p.tile.mo;
+  p.chunks = {};
+  p.chunks.block_bytes = p.block_floats() * (p.fp16_weights ? 2 : 4);
+  const uint64_t m_per_block = uint64_t(p.points) * p.tile.mo * p.tpad * 16;
+  uint64_t per = std::min(store / m_per_block, std::min(texel_bytes, max_weight_chunk_bytes) / p.chunks.block_bytes);
   if (lim.max_allocation_bytes) per = std::min(per, lim.max_allocation_bytes / p.chunks.block_bytes);
   if (per == 0) return refuse("one output block exceeds a binding");
   const uint32_t n = static_cast<uint32_t>((p.blocks + per - 1) / per), each = (p.blocks + n - 1) / n;
@@ -128,7 +137,7 @@ Expected<Winograd3dPlan> plan_winograd3d(const vk::DeviceLimits& lim, const vk::
   }
   p.occ = each * p.tile.mo;
   if (p.v_bytes() > texel_bytes || p.m_bytes() > texel_bytes) return refuse("the transformed volumes exceed a texel view");
-  return p;
+  return Status::ok();
 }
 
 Status pack_winograd3d_weights(const Winograd3dPlan& p, const float* wt, uint32_t first_block, uint32_t block_count,
@@ -179,12 +188,12 @@ Status record_winograd3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, vk::
   char gemm[64];
   std::snprintf(gemm, sizeof(gemm), "winograd3d_gemm_nt%u_mo%u%s", p.tile.nt, p.tile.mo, p.fp16_weights ? "_f16w" : "");
   const uint32_t tile_groups = vk::div_up(p.tiles, uint64_t(kLocalSize) * p.tile.nt);
-  const GemmPush push{c4(p.shape.cin), p.cc, p.tpad, p.tiles, p.occ};
+  const GemmPush push{p.k4, p.cc, p.tpad, p.tiles, p.occ, p.points, 0};
   for (size_t i = 0; i < p.chunks.size(); ++i) {
     const vk::Arg args[] = {vk::in(v, p.v_bytes()), vk::in(weights[i], p.chunks.bytes(i)),
                             vk::out(m.at(i * p.m_chunk_bytes()), p.m_chunk_bytes())};
     EP_RETURN_IF_ERROR(g.dispatch(gemm, vk::SpecConstants{g.context().features().subgroup_size}, args, &push,
-                                  sizeof(push), {p.chunks.count[i], tile_groups, kPoints}));
+                                  sizeof(push), {p.chunks.count[i], tile_groups, p.points}));
   }
   return Status::ok();
 }

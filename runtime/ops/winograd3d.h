@@ -29,32 +29,44 @@ struct Winograd3dTile {
 bool winograd3d_shape(const Conv3dShape& s);
 
 // How a shape is tiled and split on a device.
+// The GEMM stage also computes ops/conv3d_gemm's strided convolutions: one point, the taps x
+// input vec4s as its input vec4s (k4), one output cell per tile.
 struct Winograd3dPlan {
   Conv3dShape shape;
   Winograd3dTile tile;
   bool fp16_weights = false;
+  uint32_t points = 64;             // GEMMs in the batch
+  uint32_t k4 = 0;                  // input vec4s of each GEMM (c4(cin) here)
   uint32_t tx = 0, ty = 0, tz = 0;  // 2x2x2 output tiles per axis
   uint32_t tiles = 0, tpad = 0;     // tiles, and rounded up to 16 (256-byte rows)
   uint32_t cc = 0, c_chunks = 0;    // input vec4s per chunk of V, and chunks
   uint32_t blocks = 0;              // output blocks of tile.mo vec4s
   Conv3dChunks chunks;              // output blocks per GEMM dispatch (and weight tensor)
   uint32_t occ = 0;                 // output vec4s per chunk of M (its stride)
-  uint64_t v_bytes() const { return uint64_t(c_chunks) * 64 * cc * tpad * 16; }
-  uint64_t m_chunk_bytes() const { return uint64_t(64) * occ * tpad * 16; }
+  uint64_t v_bytes() const { return uint64_t(c_chunks) * points * cc * tpad * 16; }
+  uint64_t m_chunk_bytes() const { return uint64_t(points) * occ * tpad * 16; }
   uint64_t m_bytes() const { return chunks.size() * m_chunk_bytes(); }
-  uint64_t block_floats() const;  // packed weights of one output block (64 points)
+  uint64_t block_floats() const { return uint64_t(points) * k4 * 4 * tile.mo * 4; }  // one output block's weights
   uint64_t packed_floats() const { return blocks * block_floats(); }
   uint64_t packed_bias_floats() const { return (uint64_t(shape.cout) + 3) / 4 * 4; }
   uint64_t weight_bytes() const;  // as stored (halves with fp16_weights), bias included
 };
 
 Winograd3dTile winograd3d_tile(const Conv3dShape& s, Winograd3dTile requested = {});
+// Every GEMM tile built (plan_winograd3d refuses the others).
+std::span<const Winograd3dTile> winograd3d_tiles();
 
 // The plan, or kUnsupported where the shape, the device (subgroup shuffles, RGBA32F texel
 // buffers, RGBA32UI ones for fp16 weights) or its limits rule the Winograd path out; callers then
 // take the direct convolution.
 Expected<Winograd3dPlan> plan_winograd3d(const vk::DeviceLimits& limits, const vk::DeviceFeatures& features,
                                          const Conv3dShape& s, bool fp16_weights, Winograd3dTile tile = {});
+
+// Splits V into chunks of input vec4s and M and the weights into chunks of output blocks within
+// the device's bindings, from p.shape, tile, fp16_weights, points, k4 and tiles (the GEMM stage's
+// part of the plan), each weight chunk at most max_weight_chunk_bytes; kUnsupported where one
+// channel or block exceeds a binding.
+Status split_winograd3d_gemm(const vk::DeviceLimits& limits, Winograd3dPlan& p, uint64_t max_weight_chunk_bytes);
 
 // Transforms and packs Conv3d [O][I][3][3][3] weights for output blocks [first_block,
 // first_block + block_count): `packed` holds block_count * plan.block_floats() floats

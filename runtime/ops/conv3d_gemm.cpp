@@ -1,0 +1,148 @@
+#include "embodied/ops/conv3d_gemm.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <iterator>
+
+#include "embodied/ops/conv2d.h"
+
+namespace ep::ops {
+namespace {
+
+constexpr uint32_t kLocalSize = 64, kTaps = 27;
+
+struct GatherPush {
+  uint32_t xi, yi, zi, xo, yo, zo, stride, pad, tpad, c4in, k_first, k_count;
+};
+struct GemmPush {
+  uint32_t k4, cc, tpad, tiles, ocv, points, block_offset;
+};
+
+// The GEMM tiles built with the fused output (shaders/conv3d_gemm.shaders.cmake).
+constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {1, 4}, {2, 2}, {4, 1}, {2, 1}, {4, 2}, {4, 4}, {2, 8}, {3, 4}};
+
+uint64_t packed_index(const Winograd3dPlan& p, uint32_t oc, uint32_t ic, uint32_t tap) {
+  const uint32_t mo = p.tile.mo, oc4 = oc / 4, block = oc4 / mo, j = oc4 % mo;
+  const uint32_t k = tap * c4(p.shape.cin) + ic / 4;
+  return ((((uint64_t(block) * p.k4 + k) * 4 + ic % 4) * mo + j) * 4) + oc % 4;
+}
+
+}  // namespace
+
+bool conv3d_gemm_shape(const Conv3dShape& s) {
+  return !s.transposed && s.kernel == 3 && s.stride == 2 && s.cin && s.cout && s.x && s.y && s.z;
+}
+
+std::span<const Winograd3dTile> conv3d_gemm_tiles() { return kBuilt; }
+
+Winograd3dTile conv3d_gemm_tile(const Conv3dShape& s, Winograd3dTile requested) {
+  if (requested.nt && requested.mo) return requested;
+  return {2, 4};
+}
+
+Expected<Winograd3dPlan> plan_conv3d_gemm(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv3dShape& s,
+                                          bool fp16, Winograd3dTile requested) {
+  auto refuse = [](const char* why) { return Status::error(StatusCode::kUnsupported, "conv3d_gemm: %s", why); };
+  if (!conv3d_gemm_shape(s)) return refuse("only stride-2 3x3x3 convolutions");
+  if (!f.subgroup_shuffle || f.subgroup_size == 0 || kLocalSize % f.subgroup_size) return refuse("no subgroup shuffles");
+  if (!f.texel_rgba32f || (fp16 && !f.texel_rgba32ui)) return refuse("no texel buffers of the formats it reads");
+  Winograd3dPlan p;
+  p.shape = s;
+  p.fp16_weights = fp16;
+  p.tile = conv3d_gemm_tile(s, requested);
+  if (std::none_of(std::begin(kBuilt), std::end(kBuilt), [&](Winograd3dTile t) { return t.nt == p.tile.nt && t.mo == p.tile.mo; })) {
+    return refuse("no such GEMM tile variant");
+  }
+  p.points = 1;
+  p.k4 = kTaps * c4(s.cin);
+  p.tx = s.out_x(), p.ty = s.out_y(), p.tz = s.out_z();
+  p.tiles = p.tx * p.ty * p.tz;
+  const uint64_t texel_bytes = lim.max_texel_buffer_elements * 16, store = lim.max_storage_buffer_range;
+  if (conv3d_input_bytes(s) > texel_bytes || conv3d_output_bytes(s) > store) return refuse("the volumes exceed one binding");
+  // Weight chunks within one storage binding as well, as ops/conv3d's (its readers see the same
+  // tensor sizes; devices with small bindings split them).
+  EP_RETURN_IF_ERROR(split_winograd3d_gemm(lim, p, std::min(texel_bytes, store)));
+  return p;
+}
+
+Status pack_conv3d_gemm_weights(const Winograd3dPlan& p, const float* wt, uint32_t first_block, uint32_t block_count,
+                                std::span<float> pw) {
+  if (uint64_t(first_block) + block_count > p.blocks || pw.size() != block_count * p.block_floats()) {
+    return Status(StatusCode::kInvalidArgument, "conv3d_gemm: packed weight buffer has the wrong size");
+  }
+  std::memset(pw.data(), 0, pw.size_bytes());
+  const Conv3dShape& s = p.shape;
+  const uint64_t skip = first_block * p.block_floats();
+  const uint32_t o_end = std::min(s.cout, (first_block + block_count) * p.tile.mo * 4);
+  for (uint32_t o = first_block * p.tile.mo * 4; o < o_end; ++o) {
+    for (uint32_t i = 0; i < s.cin; ++i) {
+      const float* g = wt + (uint64_t(o) * s.cin + i) * kTaps;
+      for (uint32_t tap = 0; tap < kTaps; ++tap) pw[packed_index(p, o, i, tap) - skip] = g[tap];
+    }
+  }
+  return Status::ok();
+}
+
+Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Conv3dOptions& opt, vk::View input,
+                          std::span<const vk::View> weights, vk::View bias, vk::View residual, vk::View output) {
+  if (opt.residual != Residual::kNone && !residual.valid()) {
+    return Status(StatusCode::kInvalidArgument, "conv3d_gemm: residual add without a residual");
+  }
+  if (weights.size() != p.chunks.size() || p.chunks.size() == 0) {
+    return Status(StatusCode::kInvalidArgument, "conv3d_gemm: one weight view per chunk");
+  }
+  const Conv3dShape& s = p.shape;
+  const vk::View v = g.tensor("conv3d_gemm gathered input", p.v_bytes(), vk::MemoryCategory::kActivations);
+  const uint64_t v_chunk = uint64_t(p.cc) * p.tpad * 16;
+  for (uint32_t k0 = 0, i = 0; k0 < p.k4; k0 += p.cc, ++i) {
+    const uint32_t count = std::min(p.cc, p.k4 - k0);
+    const GatherPush push{s.x, s.y, s.z, p.tx, p.ty, p.tz, s.stride, s.pad, p.tpad, c4(s.cin), k0, count};
+    const vk::Arg args[] = {vk::in(input, conv3d_input_bytes(s)), vk::out(v.at(i * v_chunk), v_chunk)};
+    EP_RETURN_IF_ERROR(g.dispatch("conv3d_gather", {}, args, &push, sizeof(push),
+                                  {vk::div_up(uint64_t(p.tiles), kLocalSize), count, 1}));
+  }
+  char gemm[64];
+  std::snprintf(gemm, sizeof(gemm), "conv3d_gemm_nt%u_mo%u%s", p.tile.nt, p.tile.mo, p.fp16_weights ? "_f16w" : "");
+  const uint32_t tile_groups = vk::div_up(p.tiles, uint64_t(kLocalSize) * p.tile.nt);
+  const uint64_t out_bytes = conv3d_output_bytes(s), bias_bytes = p.packed_bias_floats() * 4;
+  const vk::SpecConstants spec{g.context().features().subgroup_size, static_cast<uint32_t>(opt.act),
+                               static_cast<uint32_t>(opt.residual)};
+  for (size_t i = 0; i < p.chunks.size(); ++i) {
+    const GemmPush push{p.k4, p.cc, p.tpad, p.tiles, c4(s.cout), 1, p.chunks.first[i]};
+    const vk::Arg args[] = {vk::in(v, p.v_bytes()), vk::in(weights[i], p.chunks.bytes(i)), vk::out(output, out_bytes),
+                            vk::in(bias, bias_bytes),
+                            opt.residual != Residual::kNone ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes)};
+    EP_RETURN_IF_ERROR(g.dispatch(gemm, spec, args, &push, sizeof(push), {p.chunks.count[i], tile_groups, 1}));
+  }
+  return Status::ok();
+}
+
+void conv3d_gemm_reference(const Winograd3dPlan& p, const Conv3dOptions& opt, const float* in,
+                           std::span<const float> pw, std::span<const float> pb, const float* res, float* out) {
+  const Conv3dShape& s = p.shape;
+  const uint64_t cells_in = uint64_t(s.x) * s.y * s.z, cells = uint64_t(p.tiles);
+  for (uint32_t o = 0; o < s.cout; ++o) {
+    for (uint32_t ox = 0; ox < p.tx; ++ox) {
+      for (uint32_t oy = 0; oy < p.ty; ++oy) {
+        for (uint32_t oz = 0; oz < p.tz; ++oz) {
+          double acc = pb[o];
+          for (uint32_t tap = 0; tap < kTaps; ++tap) {
+            const int x = int(ox * s.stride + tap / 9) - int(s.pad), y = int(oy * s.stride + tap / 3 % 3) - int(s.pad);
+            const int z = int(oz * s.stride + tap % 3) - int(s.pad);
+            if (x < 0 || x >= int(s.x) || y < 0 || y >= int(s.y) || z < 0 || z >= int(s.z)) continue;
+            const uint64_t cell = (uint64_t(x) * s.y + y) * s.z + z;
+            for (uint32_t i = 0; i < s.cin; ++i) acc += double(pw[packed_index(p, o, i, tap)]) * in[i * cells_in + cell];
+          }
+          const uint64_t oi = o * cells + (uint64_t(ox) * p.ty + oy) * p.tz + oz;
+          if (opt.residual == Residual::kBeforeActivation) acc += res[oi];
+          float r = activate(static_cast<float>(acc), opt.act);
+          if (opt.residual == Residual::kAfterActivation) r += res[oi];
+          out[oi] = r;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace ep::ops

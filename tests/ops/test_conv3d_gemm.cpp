@@ -1,0 +1,164 @@
+// The strided 3x3x3 convolution's implicit GEMM against its scalar reference (the algorithm from
+// the packed weights, in double) and that reference against the direct convolution's: odd sizes
+// and channels, every GEMM tile, fp16 weight storage, both residual modes, and the gathered input
+// and the weights split over several bindings.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "embodied/ops/conv3d_gemm.h"
+#include "embodied/ops/half.h"
+#include "ops/volume_conv.h"
+#include "support/parity.h"
+#include "support/vk_fixture.h"
+
+namespace ep::ops {
+namespace {
+
+Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout) {
+  return test::volume_shape(cin, x, y, z, cout, 3, 2, 1);
+}
+
+struct Case {
+  Conv3dShape s;
+  Activation act = Activation::kRelu;
+  Residual residual = Residual::kNone;
+  bool fp16 = false;
+  Winograd3dTile tile{};
+};
+
+struct Result : test::VolumeRun {
+  std::vector<float> want, direct;
+  Winograd3dPlan plan;
+};
+
+Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
+  const Conv3dShape& s = c.s;
+  const uint64_t cells_in = uint64_t(s.x) * s.y * s.z, cells = uint64_t(s.out_x()) * s.out_y() * s.out_z();
+  auto x = test::random_floats(cells_in * s.cin, 41);
+  auto w = test::random_floats(uint64_t(s.cout) * s.cin * 27, 42, -0.5f, 0.5f);
+  auto b = test::random_floats(s.cout, 43);
+  auto res = test::random_floats(cells * s.cout, 44);
+  Result r;
+  auto plan = plan_conv3d_gemm(ctx.limits(), ctx.features(), s, c.fp16, c.tile);
+  EXPECT_TRUE(plan.has_value()) << plan.status().message();
+  if (!plan) return r;
+  r.plan = *plan;
+  std::vector<float> pw(plan->packed_floats()), pb(plan->packed_bias_floats());
+  EXPECT_TRUE(pack_conv3d_gemm_weights(*plan, w.data(), 0, plan->blocks, pw).is_ok());
+  EXPECT_TRUE(pack_winograd3d_bias(*plan, b.data(), pb).is_ok());
+  for (size_t i = 0; i < plan->chunks.size(); ++i) {  // a chunk packed alone is its span of the whole
+    std::vector<float> chunk(plan->chunks.count[i] * plan->block_floats());
+    EXPECT_TRUE(pack_conv3d_gemm_weights(*plan, w.data(), plan->chunks.first[i], plan->chunks.count[i], chunk).is_ok());
+    EXPECT_TRUE(std::equal(chunk.begin(), chunk.end(), pw.begin() + plan->chunks.first[i] * plan->block_floats()));
+  }
+  std::vector<float> wr = w;
+  if (c.fp16) {  // both references see the weights the device stores
+    for (float& v : pw) v = half_to_float(float_to_half(v));
+    for (float& v : wr) v = half_to_float(float_to_half(v));
+  }
+  Conv3dOptions opt;
+  opt.act = c.act;
+  opt.residual = c.residual;
+  r.want.resize(cells * s.cout);
+  r.direct.resize(cells * s.cout);
+  conv3d_gemm_reference(*plan, opt, x.data(), pw, pb, res.data(), r.want.data());
+  conv3d_reference(s, opt, x.data(), wr.data(), b.data(), res.data(), r.direct.data());
+
+  auto record = [&](vk::GraphBuilder& g, vk::View gx, std::span<const vk::View> wv, vk::View gb, vk::View gr,
+                    vk::View go) { return record_conv3d_gemm(g, *plan, opt, gx, wv, gb, gr, go); };
+  const auto weights = test::weight_chunks(pw, plan->chunks, plan->block_floats(), c.fp16);
+  static_cast<test::VolumeRun&>(r) = test::run_volume_op(ctx, kc, s, x, res, pb, weights, record);
+  return r;
+}
+
+class Conv3dGemmParity : public test::VkTest, public ::testing::WithParamInterface<Case> {};
+
+TEST_P(Conv3dGemmParity, MatchesReference) {
+  Result r = run_case(test::device(), test::kernels(), GetParam());
+  // fp32 accumulation over up to 27 x 24 products in another order than the double reference.
+  EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4);
+  EXPECT_TRUE(r.guards);
+  // The packed weights are the kernel rearranged: the algorithm is the convolution exactly.
+  EXPECT_PARITY(r.want, r.direct, 1e-12, 1e-6);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, Conv3dGemmParity,
+    ::testing::Values(Case{shape(5, 7, 6, 5, 7)},                                        // odd sizes and channels
+                      Case{shape(8, 1, 2, 3, 4), Activation::kNone},                     // thinner than the kernel
+                      Case{shape(8, 8, 6, 8, 8), Activation::kRelu, Residual::kBeforeActivation},
+                      Case{shape(8, 8, 6, 8, 8), Activation::kRelu, Residual::kAfterActivation},
+                      Case{shape(8, 6, 6, 8, 16), Activation::kRelu, Residual::kNone, true},  // fp16 weights
+                      Case{shape(20, 24, 20, 24, 12)}));                                // several tile groups
+
+class Conv3dGemmTiles : public test::VkTest {};
+
+// Every GEMM tile built, at one shape with padded output blocks and a partial tile group.
+TEST_F(Conv3dGemmTiles, EveryTileMatches) {
+  for (Winograd3dTile t : conv3d_gemm_tiles()) {
+    const Case c{shape(12, 9, 10, 7, 36), Activation::kRelu, Residual::kNone, false, t};
+    Result r = run_case(test::device(), test::kernels(), c);
+    EXPECT_EQ(r.plan.tile.nt, t.nt);
+    EXPECT_EQ(r.plan.tile.mo, t.mo);
+    EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4) << "tile nt" << t.nt << " mo" << t.mo;
+    EXPECT_TRUE(r.guards);
+  }
+}
+
+// A device that pretends bindings stop at 128 KiB: the gathered input goes to several chunks of
+// taps x input vec4s, the weights to several chunks of output blocks, and the result is the same.
+TEST(Conv3dGemmSplit, GatheredInputAndWeightsBeyondOneBindingAreChunked) {
+  test::SmallBindingDevice dev(131072);
+  ASSERT_TRUE(dev.ok()) << dev.error;
+  for (bool fp16 : {false, true}) {
+    const Case c{shape(32, 10, 8, 12, 72), Activation::kRelu, Residual::kBeforeActivation, fp16, {2, 4}};
+    Result r = run_case(*dev.ctx, *dev.kernels, c);
+    EXPECT_GE(r.plan.c_chunks, 2u);
+    EXPECT_GE(r.plan.chunks.size(), 2u);
+    EXPECT_EQ(r.dispatches, r.plan.c_chunks + r.plan.chunks.size());
+    EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4);
+    EXPECT_TRUE(r.guards);
+  }
+  EXPECT_EQ(dev.ctx->validation_errors(), 0u);
+}
+
+TEST(Conv3dGemmPlan, RefusesWhatItCannotCompute) {
+  vk::DeviceLimits lim;
+  lim.max_storage_buffer_range = 128u << 20;
+  lim.max_texel_buffer_elements = 128u << 20;
+  lim.max_allocation_bytes = 2ull << 30;
+  vk::DeviceFeatures f;
+  f.subgroup_shuffle = true;
+  f.subgroup_size = 8;
+  f.texel_rgba32f = f.texel_rgba32ui = true;
+  const Conv3dShape s = shape(1536, 20, 20, 8, 3072);  // the official neck's level 2 downsampling
+  auto p = plan_conv3d_gemm(lim, f, s, false);
+  ASSERT_TRUE(p.has_value()) << p.status().message();
+  EXPECT_EQ(p->tiles, 10u * 10 * 4);
+  EXPECT_EQ(p->k4, 27u * 384);
+  uint64_t blocks = 0;
+  for (size_t i = 0; i < p->chunks.size(); ++i) {
+    EXPECT_LE(p->chunks.bytes(i), lim.max_texel_buffer_elements * 16);
+    blocks += p->chunks.count[i];
+  }
+  EXPECT_EQ(blocks, p->blocks);
+  EXPECT_LE(uint64_t(p->cc) * p->tpad * 16, lim.max_storage_buffer_range);
+  EXPECT_GE(p->cc * p->c_chunks, p->k4);
+
+  Conv3dShape one = s;
+  one.stride = 1;
+  EXPECT_FALSE(plan_conv3d_gemm(lim, f, one, false).has_value());
+  Conv3dShape k1 = s;
+  k1.kernel = 1, k1.pad = 0;
+  EXPECT_FALSE(plan_conv3d_gemm(lim, f, k1, false).has_value());
+  EXPECT_FALSE(plan_conv3d_gemm(lim, f, conv_transpose3d_shape(64, 4, 4, 4, 32), false).has_value());
+  vk::DeviceFeatures no_shuffle = f;
+  no_shuffle.subgroup_shuffle = false;
+  EXPECT_FALSE(plan_conv3d_gemm(lim, no_shuffle, s, false).has_value());
+  EXPECT_FALSE(plan_conv3d_gemm(lim, f, s, false, {3, 3}).has_value());  // no such GEMM tile
+}
+
+}  // namespace
+}  // namespace ep::ops

@@ -19,6 +19,7 @@ Status Conv3dLayer::record_as(vk::GraphBuilder& g, ops::Residual mode, vk::View 
   ops::Conv3dOptions o = options;
   o.residual = mode;
   if (winograd) return ops::record_winograd3d(g, *winograd, o, input, views, bias, residual, output);
+  if (gemm) return ops::record_conv3d_gemm(g, *gemm, o, input, views, bias, residual, output);
   return ops::record_conv3d(g, shape, o, chunks, input, views, bias, residual, output);
 }
 
@@ -49,7 +50,16 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
       block_floats = layer.winograd->block_floats();
     }
   }
-  if (!layer.winograd) {
+  if (options.winograd && ops::conv3d_gemm_shape(shape)) {
+    auto plan = ops::plan_conv3d_gemm(ctx.limits(), ctx.features(), shape, options.fp16_weights);
+    if (plan) {  // otherwise the device rules it out: the direct convolution
+      layer.gemm = std::move(plan).value();
+      layer.chunks = layer.gemm->chunks;
+      layer.bias_bytes = layer.gemm->packed_bias_floats() * 4;
+      block_floats = layer.gemm->block_floats();
+    }
+  }
+  if (!layer.winograd && !layer.gemm) {
     EP_ASSIGN_OR_RETURN(layer.chunks, ops::conv3d_chunks(shape, t, options.fp16_weights, ctx.limits().max_storage_buffer_range));
     layer.bias_bytes = ops::conv3d_packed_bias_floats(shape, t) * 4;
     block_floats = ops::conv3d_block_floats(shape, t);
@@ -73,7 +83,9 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
     bool read = false;
   };
   auto st = std::make_shared<Staged>();
-  const std::optional<ops::Winograd3dPlan> plan = layer.winograd;
+  // The Winograd or GEMM form: its weights packed from the kernel as stored, chunk by chunk.
+  const std::optional<ops::Winograd3dPlan> plan = layer.winograd ? layer.winograd : layer.gemm;
+  const bool gemm = layer.gemm.has_value();
   const uint64_t weight_floats = plan ? 0 : uint64_t(ops::conv3d_blocks(shape, t)) * block_floats;
   const uint64_t bias_floats = layer.bias_bytes / 4;
   auto stage = [st, &src, shape, t, plan, wkey, bkey, has_bias, weight_floats, bias_floats]() -> Status {
@@ -100,9 +112,11 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
   for (size_t i = 0; i < layer.chunks.size(); ++i) {
     const uint64_t first = layer.chunks.first[i], count = layer.chunks.count[i], n = count * block_floats;
     // Writes chunk i's packed floats into `out` (halves are rounded from them).
-    auto chunk_floats = [st, stage, plan, first, count, block_floats](std::span<float> out) -> Status {
+    auto chunk_floats = [st, stage, plan, gemm, first, count, block_floats](std::span<float> out) -> Status {
       EP_RETURN_IF_ERROR(stage());
-      if (plan) {
+      if (plan && gemm) {
+        EP_RETURN_IF_ERROR(ops::pack_conv3d_gemm_weights(*plan, st->w.data(), first, count, out));
+      } else if (plan) {
         EP_RETURN_IF_ERROR(ops::pack_winograd3d_weights(*plan, st->w.data(), first, count, out));
       } else {
         std::copy_n(st->pw.data() + first * block_floats, out.size(), out.data());

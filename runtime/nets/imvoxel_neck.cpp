@@ -174,6 +174,14 @@ uint64_t ImVoxelNeck::weight_bytes() const {
   return b;
 }
 
+uint32_t ImVoxelNeck::gemm_layers() const {
+  uint32_t n = 0;
+  for (const Level& lv : levels_) {
+    for (const ResModule& r : lv.blocks) n += r.conv1.gemm.has_value() + r.conv2.gemm.has_value();
+  }
+  return n;
+}
+
 uint32_t ImVoxelNeck::winograd_layers() const {
   uint32_t n = out_block_.winograd.has_value();
   for (const Level& lv : levels_) {

@@ -28,7 +28,7 @@ struct ImVoxelNeckSpec {
   std::vector<uint32_t> blocks = {1, 1, 1};  // ResModules per level
   uint32_t x = 40, y = 40, z = 16;
   bool fp16_weights = false;
-  bool winograd = true;  // false: every convolution direct (ops/conv3d)
+  bool winograd = true;  // Winograd and the strided GEMM; false: every convolution direct (ops/conv3d)
 };
 
 // Widths and depths from the tensors under `prefix` (the grid size is the caller's).
@@ -61,6 +61,7 @@ class ImVoxelNeck {
   double macs() const;
   uint64_t weight_bytes() const;
   uint32_t winograd_layers() const;  // convolutions that take the Winograd path
+  uint32_t gemm_layers() const;      // strided convolutions that take the implicit GEMM
 
  private:
   struct ResModule {

@@ -2,7 +2,7 @@
 # input vec4s, and the Winograd GEMM kernel with one point and the bias, residual and activation
 # fused into its store (DIRECT_OUT; NT tiles x MO output vec4s, fp32 or fp16 weight storage).
 ep_shader(NAME conv3d_gather SOURCE conv3d_gather.comp)
-foreach(tile "2;4" "1;8" "1;4" "2;2" "4;1" "2;1" "4;2" "4;4" "2;8" "3;4")
+foreach(tile "2;4" "1;8" "2;2" "2;8")
   list(GET tile 0 nt)
   list(GET tile 1 mo)
   ep_shader(NAME conv3d_gemm_nt${nt}_mo${mo} SOURCE winograd3d_gemm.comp DEFINES NT=${nt} MO=${mo} DIRECT_OUT=1)

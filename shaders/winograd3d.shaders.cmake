@@ -4,7 +4,7 @@
 # and activation (specialization constants).
 ep_shader(NAME winograd3d_input SOURCE winograd3d_input.comp)
 ep_shader(NAME winograd3d_output SOURCE winograd3d_output.comp)
-foreach(tile "2;4" "1;8" "1;4" "2;2" "4;1" "1;2" "2;1" "3;1" "1;3" "4;2" "2;3" "4;4" "2;8" "3;4" "2;6")
+foreach(tile "2;4" "1;8" "2;2" "1;4" "4;2")
   list(GET tile 0 nt)
   list(GET tile 1 mo)
   ep_shader(NAME winograd3d_gemm_nt${nt}_mo${mo} SOURCE winograd3d_gemm.comp DEFINES NT=${nt} MO=${mo})

@@ -20,7 +20,7 @@ struct GemmPush {
 };
 
 // The GEMM tiles built with the fused output (shaders/conv3d_gemm.shaders.cmake).
-constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {1, 4}, {2, 2}, {4, 1}, {2, 1}, {4, 2}, {4, 4}, {2, 8}, {3, 4}};
+constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {2, 2}, {2, 8}};
 
 uint64_t packed_index(const Winograd3dPlan& p, uint32_t oc, uint32_t ic, uint32_t tap) {
   const uint32_t mo = p.tile.mo, oc4 = oc / 4, block = oc4 / mo, j = oc4 % mo;
@@ -38,6 +38,9 @@ std::span<const Winograd3dTile> conv3d_gemm_tiles() { return kBuilt; }
 
 Winograd3dTile conv3d_gemm_tile(const Conv3dShape& s, Winograd3dTile requested) {
   if (requested.nt && requested.mo) return requested;
+  // bench_conv3d at the official shapes (768 -> 1536 at 20 x 20 x 8 out, 1536 -> 3072 at
+  // 10 x 10 x 4): 2 tiles x 4 output vec4s as fast as or faster than the others built.
+  (void)s;
   return {2, 4};
 }
 

@@ -23,7 +23,7 @@ struct OutputPush {
 };
 
 // The GEMM tiles built (shaders/winograd3d.shaders.cmake).
-constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {1, 4}, {2, 2}, {4, 1}, {1, 2}, {2, 1}, {3, 1}, {1, 3}, {4, 2}, {2, 3}, {4, 4}, {2, 8}, {3, 4}, {2, 6}};
+constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {2, 2}, {1, 4}, {4, 2}};
 
 bool has_variant(Winograd3dTile t) {
   return std::any_of(std::begin(kBuilt), std::end(kBuilt), [&](Winograd3dTile v) { return v.nt == t.nt && v.mo == t.mo; });

@@ -102,6 +102,20 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{shape(12, 5, 6, 4, 40), Activation::kNone, Residual::kNone, false, {1, 8}},
                       Case{shape(20, 12, 10, 12, 12)}));                                 // several tile groups
 
+class Winograd3dTiles : public test::VkTest {};
+
+// Every GEMM tile built, at one shape with padded output blocks and a partial tile group.
+TEST_F(Winograd3dTiles, EveryTileMatches) {
+  for (Winograd3dTile t : winograd3d_tiles()) {
+    const Case c{shape(12, 9, 10, 7, 36), Activation::kRelu, Residual::kNone, false, t};
+    Result r = run_case(test::device(), test::kernels(), c);
+    EXPECT_EQ(r.plan.tile.nt, t.nt);
+    EXPECT_EQ(r.plan.tile.mo, t.mo);
+    EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4) << "tile nt" << t.nt << " mo" << t.mo;
+    EXPECT_TRUE(r.guards);
+  }
+}
+
 // A device that pretends bindings stop at 128 KiB: V goes to several chunks of input channels,
 // M and the weights to several chunks of output blocks, and the result is the same.
 TEST(Winograd3dSplit, TransformedVolumesBeyondOneBindingAreChunked) {

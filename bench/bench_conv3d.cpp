@@ -62,9 +62,9 @@ std::vector<std::vector<float>> chunk_data(const std::vector<float>& packed, con
   return out;
 }
 
-ops::Conv3dShape strided(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout) {
+ops::Conv3dShape strided(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout, uint32_t kernel = 3) {
   ops::Conv3dShape s;
-  s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = 3, s.stride = 2, s.pad = 1;
+  s.cin = cin, s.x = x, s.y = y, s.z = z, s.cout = cout, s.kernel = kernel, s.stride = 2, s.pad = kernel / 2;
   return s;
 }
 const Strided kStrided[] = {
@@ -75,6 +75,8 @@ const Strided kStrided[] = {
 const Strided kFullStrided[] = {
     {"down1_s2_c768_1536_40x40x16", strided(768, 40, 40, 16, 1536)},
     {"down2_s2_c1536_3072_20x20x8", strided(1536, 20, 20, 8, 3072)},
+    {"short1_k1s2_c768_1536_40x40x16", strided(768, 40, 40, 16, 1536, 1)},
+    {"short2_k1s2_c1536_3072_20x20x8", strided(1536, 20, 20, 8, 3072, 1)},
     {"up1_t2_c1536_768_20x20x8", ops::conv_transpose3d_shape(1536, 20, 20, 8, 768)},
 };
 

@@ -177,7 +177,9 @@ uint64_t ImVoxelNeck::weight_bytes() const {
 uint32_t ImVoxelNeck::gemm_layers() const {
   uint32_t n = 0;
   for (const Level& lv : levels_) {
-    for (const ResModule& r : lv.blocks) n += r.conv1.gemm.has_value() + r.conv2.gemm.has_value();
+    for (const ResModule& r : lv.blocks) {
+      n += r.conv1.gemm.has_value() + r.conv2.gemm.has_value() + (r.has_downsample && r.downsample.gemm.has_value());
+    }
   }
   return n;
 }

@@ -10,10 +10,10 @@
 namespace ep::ops {
 namespace {
 
-constexpr uint32_t kLocalSize = 64, kTaps = 27;
+constexpr uint32_t kLocalSize = 64;
 
 struct GatherPush {
-  uint32_t xi, yi, zi, xo, yo, zo, stride, pad, tpad, c4in, k_first, k_count;
+  uint32_t xi, yi, zi, xo, yo, zo, kernel, stride, pad, tpad, c4in, k_first, k_count;
 };
 struct GemmPush {
   uint32_t k4, cc, tpad, tiles, ocv, points, block_offset;
@@ -31,7 +31,8 @@ uint64_t packed_index(const Winograd3dPlan& p, uint32_t oc, uint32_t ic, uint32_
 }  // namespace
 
 bool conv3d_gemm_shape(const Conv3dShape& s) {
-  return !s.transposed && s.kernel == 3 && s.stride == 2 && s.cin && s.cout && s.x && s.y && s.z;
+  return !s.transposed && (s.kernel == 3 || s.kernel == 1) && s.pad == s.kernel / 2 && s.stride == 2 && s.cin && s.cout &&
+         s.x && s.y && s.z;
 }
 
 std::span<const Winograd3dTile> conv3d_gemm_tiles() { return kBuilt; }
@@ -47,7 +48,7 @@ Winograd3dTile conv3d_gemm_tile(const Conv3dShape& s, Winograd3dTile requested) 
 Expected<Winograd3dPlan> plan_conv3d_gemm(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv3dShape& s,
                                           bool fp16, Winograd3dTile requested) {
   auto refuse = [](const char* why) { return Status::error(StatusCode::kUnsupported, "conv3d_gemm: %s", why); };
-  if (!conv3d_gemm_shape(s)) return refuse("only stride-2 3x3x3 convolutions");
+  if (!conv3d_gemm_shape(s)) return refuse("only stride-2 3x3x3 and 1x1x1 convolutions");
   if (!f.subgroup_shuffle || f.subgroup_size == 0 || kLocalSize % f.subgroup_size) return refuse("no subgroup shuffles");
   if (!f.texel_rgba32f || (fp16 && !f.texel_rgba32ui)) return refuse("no texel buffers of the formats it reads");
   Winograd3dPlan p;
@@ -58,7 +59,7 @@ Expected<Winograd3dPlan> plan_conv3d_gemm(const vk::DeviceLimits& lim, const vk:
     return refuse("no such GEMM tile variant");
   }
   p.points = 1;
-  p.k4 = kTaps * c4(s.cin);
+  p.k4 = s.taps() * c4(s.cin);
   p.tx = s.out_x(), p.ty = s.out_y(), p.tz = s.out_z();
   p.tiles = p.tx * p.ty * p.tz;
   const uint64_t texel_bytes = lim.max_texel_buffer_elements * 16, store = lim.max_storage_buffer_range;
@@ -80,8 +81,8 @@ Status pack_conv3d_gemm_weights(const Winograd3dPlan& p, const float* wt, uint32
   const uint32_t o_end = std::min(s.cout, (first_block + block_count) * p.tile.mo * 4);
   for (uint32_t o = first_block * p.tile.mo * 4; o < o_end; ++o) {
     for (uint32_t i = 0; i < s.cin; ++i) {
-      const float* g = wt + (uint64_t(o) * s.cin + i) * kTaps;
-      for (uint32_t tap = 0; tap < kTaps; ++tap) pw[packed_index(p, o, i, tap) - skip] = g[tap];
+      const float* g = wt + (uint64_t(o) * s.cin + i) * s.taps();
+      for (uint32_t tap = 0; tap < s.taps(); ++tap) pw[packed_index(p, o, i, tap) - skip] = g[tap];
     }
   }
   return Status::ok();
@@ -100,7 +101,7 @@ Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Co
   const uint64_t v_chunk = uint64_t(p.cc) * p.tpad * 16;
   for (uint32_t k0 = 0, i = 0; k0 < p.k4; k0 += p.cc, ++i) {
     const uint32_t count = std::min(p.cc, p.k4 - k0);
-    const GatherPush push{s.x, s.y, s.z, p.tx, p.ty, p.tz, s.stride, s.pad, p.tpad, c4(s.cin), k0, count};
+    const GatherPush push{s.x, s.y, s.z, p.tx, p.ty, p.tz, s.kernel, s.stride, s.pad, p.tpad, c4(s.cin), k0, count};
     const vk::Arg args[] = {vk::in(input, conv3d_input_bytes(s)), vk::out(v.at(i * v_chunk), v_chunk)};
     EP_RETURN_IF_ERROR(g.dispatch("conv3d_gather", {}, args, &push, sizeof(push),
                                   {vk::div_up(uint64_t(p.tiles), kLocalSize), count, 1}));
@@ -130,9 +131,10 @@ void conv3d_gemm_reference(const Winograd3dPlan& p, const Conv3dOptions& opt, co
       for (uint32_t oy = 0; oy < p.ty; ++oy) {
         for (uint32_t oz = 0; oz < p.tz; ++oz) {
           double acc = pb[o];
-          for (uint32_t tap = 0; tap < kTaps; ++tap) {
-            const int x = int(ox * s.stride + tap / 9) - int(s.pad), y = int(oy * s.stride + tap / 3 % 3) - int(s.pad);
-            const int z = int(oz * s.stride + tap % 3) - int(s.pad);
+          const uint32_t k = s.kernel;
+          for (uint32_t tap = 0; tap < s.taps(); ++tap) {
+            const int x = int(ox * s.stride + tap / (k * k)) - int(s.pad), y = int(oy * s.stride + tap / k % k) - int(s.pad);
+            const int z = int(oz * s.stride + tap % k) - int(s.pad);
             if (x < 0 || x >= int(s.x) || y < 0 || y >= int(s.y) || z < 0 || z >= int(s.z)) continue;
             const uint64_t cell = (uint64_t(x) * s.y + y) * s.z + z;
             for (uint32_t i = 0; i < s.cin; ++i) acc += double(pw[packed_index(p, o, i, tap)]) * in[i * cells_in + cell];

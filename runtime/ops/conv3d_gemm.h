@@ -1,11 +1,12 @@
-// Implicit GEMM for the strided 3x3x3 convolutions of the occupancy neck (the first convolution
-// of levels 1 and 2): a gather writes, for every output cell, the input vec4 each of the 27 taps
-// reads (zeros outside the volume) as one GEMM operand V [27 C4in][cells], and the Winograd GEMM
-// kernel (shaders/winograd3d_gemm.comp, one point) multiplies it by the weights packed as
-// [block][27 C4in][4][MO] vec4, adding bias, residual and activation as it writes the output
+// Implicit GEMM for the strided convolutions of the occupancy neck (the first 3x3x3 convolution
+// of levels 1 and 2 and its 1x1x1 shortcut): a gather writes, for every output cell, the input
+// vec4 each of the T = 27 (or 1) taps reads (zeros outside the volume) as one GEMM operand
+// V [T C4in][cells], and the Winograd GEMM kernel (shaders/winograd3d_gemm.comp, one point)
+// multiplies it by the weights packed as [block][T C4in][4][MO] vec4, adding bias, residual and
+// activation as it writes the output
 // volume. The direct kernel (ops/conv3d) reuses a loaded weight over PZ outputs of one lane; the
 // GEMM reuses it over NT x 64 cells and loads the operand once per NT outputs per MO vec4s.
-// The plan is a Winograd3dPlan with points = 1, k4 = 27 C4in and one tile per output cell.
+// The plan is a Winograd3dPlan with points = 1, k4 = T C4in and one tile per output cell.
 #pragma once
 
 #include <cstdint>
@@ -18,7 +19,8 @@
 
 namespace ep::ops {
 
-// Whether the GEMM form computes the shape (3x3x3, stride 2, not transposed).
+// Whether the GEMM form computes the shape (3x3x3 padding 1 or 1x1x1 padding 0, stride 2, not
+// transposed).
 bool conv3d_gemm_shape(const Conv3dShape& s);
 
 Winograd3dTile conv3d_gemm_tile(const Conv3dShape& s, Winograd3dTile requested = {});
@@ -30,7 +32,7 @@ std::span<const Winograd3dTile> conv3d_gemm_tiles();
 Expected<Winograd3dPlan> plan_conv3d_gemm(const vk::DeviceLimits& limits, const vk::DeviceFeatures& features,
                                           const Conv3dShape& s, bool fp16_weights, Winograd3dTile tile = {});
 
-// Packs Conv3d [O][I][3][3][3] weights for output blocks [first_block, first_block + block_count)
+// Packs Conv3d [O][I][k][k][k] weights for output blocks [first_block, first_block + block_count)
 // as [block][tap * C4in + ic / 4][ic % 4][MO] vec4 (block_count * plan.block_floats() floats).
 Status pack_conv3d_gemm_weights(const Winograd3dPlan& plan, const float* weight, uint32_t first_block,
                                 uint32_t block_count, std::span<float> packed);

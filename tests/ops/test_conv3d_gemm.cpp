@@ -1,4 +1,4 @@
-// The strided 3x3x3 convolution's implicit GEMM against its scalar reference (the algorithm from
+// The strided 3x3x3 and 1x1x1 convolutions' implicit GEMM against its scalar reference (the algorithm from
 // the packed weights, in double) and that reference against the direct convolution's: odd sizes
 // and channels, every GEMM tile, fp16 weight storage, both residual modes, and the gathered input
 // and the weights split over several bindings.
@@ -16,8 +16,8 @@
 namespace ep::ops {
 namespace {
 
-Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout) {
-  return test::volume_shape(cin, x, y, z, cout, 3, 2, 1);
+Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cout, uint32_t kernel = 3) {
+  return test::volume_shape(cin, x, y, z, cout, kernel, 2, kernel / 2);
 }
 
 struct Case {
@@ -37,7 +37,7 @@ Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
   const Conv3dShape& s = c.s;
   const uint64_t cells_in = uint64_t(s.x) * s.y * s.z, cells = uint64_t(s.out_x()) * s.out_y() * s.out_z();
   auto x = test::random_floats(cells_in * s.cin, 41);
-  auto w = test::random_floats(uint64_t(s.cout) * s.cin * 27, 42, -0.5f, 0.5f);
+  auto w = test::random_floats(uint64_t(s.cout) * s.cin * s.taps(), 42, -0.5f, 0.5f);
   auto b = test::random_floats(s.cout, 43);
   auto res = test::random_floats(cells * s.cout, 44);
   Result r;
@@ -91,7 +91,9 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{shape(8, 8, 6, 8, 8), Activation::kRelu, Residual::kBeforeActivation},
                       Case{shape(8, 8, 6, 8, 8), Activation::kRelu, Residual::kAfterActivation},
                       Case{shape(8, 6, 6, 8, 16), Activation::kRelu, Residual::kNone, true},  // fp16 weights
-                      Case{shape(20, 24, 20, 24, 12)}));                                // several tile groups
+                      Case{shape(20, 24, 20, 24, 12)},                                  // several tile groups
+                      Case{shape(12, 9, 8, 7, 20, 1), Activation::kNone},               // the 1x1x1 shortcut
+                      Case{shape(12, 9, 8, 7, 20, 1), Activation::kRelu, Residual::kAfterActivation, true}));
 
 class Conv3dGemmTiles : public test::VkTest {};
 
@@ -152,7 +154,12 @@ TEST(Conv3dGemmPlan, RefusesWhatItCannotCompute) {
   EXPECT_FALSE(plan_conv3d_gemm(lim, f, one, false).has_value());
   Conv3dShape k1 = s;
   k1.kernel = 1, k1.pad = 0;
+  EXPECT_TRUE(plan_conv3d_gemm(lim, f, k1, false).has_value());
+  k1.pad = 1;
   EXPECT_FALSE(plan_conv3d_gemm(lim, f, k1, false).has_value());
+  Conv3dShape k5 = s;
+  k5.kernel = 5, k5.pad = 2;
+  EXPECT_FALSE(plan_conv3d_gemm(lim, f, k5, false).has_value());
   EXPECT_FALSE(plan_conv3d_gemm(lim, f, conv_transpose3d_shape(64, 4, 4, 4, 32), false).has_value());
   vk::DeviceFeatures no_shuffle = f;
   no_shuffle.subgroup_shuffle = false;

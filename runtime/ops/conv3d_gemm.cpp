@@ -15,9 +15,6 @@ constexpr uint32_t kLocalSize = 64;
 struct GatherPush {
   uint32_t xi, yi, zi, xo, yo, zo, kernel, stride, pad, tpad, c4in, k_first, k_count;
 };
-struct GemmPush {
-  uint32_t k4, cc, tpad, tiles, ocv, points, block_offset;
-};
 
 // The GEMM tiles built with the fused output (shaders/conv3d_gemm.shaders.cmake).
 constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {2, 2}, {2, 8}};
@@ -113,7 +110,7 @@ Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Co
   const vk::SpecConstants spec{g.context().features().subgroup_size, static_cast<uint32_t>(opt.act),
                                static_cast<uint32_t>(opt.residual)};
   for (size_t i = 0; i < p.chunks.size(); ++i) {
-    const GemmPush push{p.k4, p.cc, p.tpad, p.tiles, c4(s.cout), 1, p.chunks.first[i]};
+    const Winograd3dGemmPush push{p.k4, p.cc, p.tpad, p.tiles, c4(s.cout), 1, p.chunks.first[i]};
     const vk::Arg args[] = {vk::in(v, p.v_bytes()), vk::in(weights[i], p.chunks.bytes(i)), vk::out(output, out_bytes),
                             vk::in(bias, bias_bytes),
                             opt.residual != Residual::kNone ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes)};

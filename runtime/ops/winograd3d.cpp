@@ -15,9 +15,6 @@ constexpr uint32_t kLocalSize = 64, kPoints = 64;
 struct InputPush {
   uint32_t xi, yi, zi, tx, ty, tz, tpad, c_first, c_count, cc;
 };
-struct GemmPush {
-  uint32_t k4, cc, tpad, tiles, ocv, points, block_offset;
-};
 struct OutputPush {
   uint32_t xo, yo, zo, tx, ty, tz, tpad, c4out, occ;
 };
@@ -188,7 +185,7 @@ Status record_winograd3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, vk::
   char gemm[64];
   std::snprintf(gemm, sizeof(gemm), "winograd3d_gemm_nt%u_mo%u%s", p.tile.nt, p.tile.mo, p.fp16_weights ? "_f16w" : "");
   const uint32_t tile_groups = vk::div_up(p.tiles, uint64_t(kLocalSize) * p.tile.nt);
-  const GemmPush push{p.k4, p.cc, p.tpad, p.tiles, p.occ, p.points, 0};
+  const Winograd3dGemmPush push{p.k4, p.cc, p.tpad, p.tiles, p.occ, p.points, 0};
   for (size_t i = 0; i < p.chunks.size(); ++i) {
     const vk::Arg args[] = {vk::in(v, p.v_bytes()), vk::in(weights[i], p.chunks.bytes(i)),
                             vk::out(m.at(i * p.m_chunk_bytes()), p.m_chunk_bytes())};

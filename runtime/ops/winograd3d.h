@@ -62,6 +62,11 @@ std::span<const Winograd3dTile> winograd3d_tiles();
 Expected<Winograd3dPlan> plan_winograd3d(const vk::DeviceLimits& limits, const vk::DeviceFeatures& features,
                                          const Conv3dShape& s, bool fp16_weights, Winograd3dTile tile = {});
 
+// The push constants of shaders/winograd3d_gemm.comp (also dispatched by ops/conv3d_gemm).
+struct Winograd3dGemmPush {
+  uint32_t k4, cc, tpad, tiles, ocv, points, block_offset;
+};
+
 // Splits V into chunks of input vec4s and M and the weights into chunks of output blocks within
 // the device's bindings, from p.shape, tile, fp16_weights, points, k4 and tiles (the GEMM stage's
 // part of the plan), each weight chunk at most max_weight_chunk_bytes; kUnsupported where one

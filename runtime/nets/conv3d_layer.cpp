@@ -19,6 +19,7 @@ Status Conv3dLayer::record_as(vk::GraphBuilder& g, ops::Residual mode, vk::View 
   ops::Conv3dOptions o = options;
   o.residual = mode;
   if (winograd) return ops::record_winograd3d(g, *winograd, o, input, views, bias, residual, output);
+  if (gemm) return ops::record_conv3d_gemm(g, *gemm, o, input, views, bias, residual, output);
   return ops::record_conv3d(g, shape, o, chunks, input, views, bias, residual, output);
 }
 
@@ -49,7 +50,16 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
       block_floats = layer.winograd->block_floats();
     }
   }
-  if (!layer.winograd) {
+  if (options.winograd && ops::conv3d_gemm_shape(shape)) {
+    auto plan = ops::plan_conv3d_gemm(ctx.limits(), ctx.features(), shape, options.fp16_weights);
+    if (plan) {  // otherwise the device rules it out: the direct convolution
+      layer.gemm = std::move(plan).value();
+      layer.chunks = layer.gemm->chunks;
+      layer.bias_bytes = layer.gemm->packed_bias_floats() * 4;
+      block_floats = layer.gemm->block_floats();
+    }
+  }
+  if (!layer.winograd && !layer.gemm) {
     EP_ASSIGN_OR_RETURN(layer.chunks, ops::conv3d_chunks(shape, t, options.fp16_weights, ctx.limits().max_storage_buffer_range));
     layer.bias_bytes = ops::conv3d_packed_bias_floats(shape, t) * 4;
     block_floats = ops::conv3d_block_floats(shape, t);
@@ -77,7 +87,9 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
     EP_ASSIGN_OR_RETURN(HostTensor w, src.get(wkey));
     st->w = std::move(w.data);
   }
-  const std::optional<ops::Winograd3dPlan> plan = layer.winograd;
+  // The Winograd or implicit-GEMM form packs from the kernel as stored; else the direct op's layout.
+  const std::optional<ops::Winograd3dPlan> plan = layer.winograd ? layer.winograd : layer.gemm;
+  const bool gemm = layer.gemm.has_value();
   const uint64_t bias_floats = layer.bias_bytes / 4;
   std::vector<float> pb(bias_floats), bias(shape.cout, 0.f);
   if (has_bias) {
@@ -87,7 +99,7 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
   if (plan) EP_RETURN_IF_ERROR(ops::pack_winograd3d_bias(*plan, bias.data(), pb));
   else EP_RETURN_IF_ERROR(ops::pack_conv3d_bias(shape, t, bias.data(), pb));
   // Packs blocks [b0, b0 + nb) into `out` from the source rows of their output channels.
-  auto pack_blocks = [st, &src, shape, t, plan, wkey](uint32_t b0, uint32_t nb, std::span<float> out) -> Status {
+  auto pack_blocks = [st, &src, shape, t, plan, gemm, wkey](uint32_t b0, uint32_t nb, std::span<float> out) -> Status {
     const auto [o0, o1] = plan ? ops::winograd3d_block_channels(*plan, b0, nb) : ops::conv3d_block_channels(shape, t, b0, nb);
     const uint64_t taps = shape.taps(), n = o1 - o0;
     std::vector<float> rows(n * shape.cin * taps);
@@ -100,6 +112,7 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
       if (st->w.empty()) EP_RETURN_IF_ERROR(src.read_range(wkey, first, to));
       else std::copy_n(st->w.data() + first, run, to.data());
     }
+    if (plan && gemm) return ops::pack_conv3d_gemm_weight_rows(*plan, rows.data(), b0, nb, out);
     if (plan) return ops::pack_winograd3d_weight_rows(*plan, rows.data(), b0, nb, out);
     return ops::pack_conv3d_weight_blocks(shape, t, rows.data(), b0, nb, out);
   };

@@ -84,6 +84,20 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 set(CPACK_DEBIAN_ENABLE_COMPONENT_DEPENDS ON)
+# A cross build (cmake/toolchains/) packages for the target's Debian architecture, and
+# dpkg-shlibdeps reads the target root's libraries with the target's objdump. The root's
+# packages are not in dpkg's database: their symbols and shlibs files are gathered in
+# <root>/DEBIAN (tools/cross_build_arm64.sh), where dpkg-shlibdeps looks for the libraries it
+# finds in no installed package.
+if(CMAKE_CROSSCOMPILING)
+  execute_process(COMMAND dpkg-architecture -t${CMAKE_LIBRARY_ARCHITECTURE} -qDEB_HOST_ARCH
+                  OUTPUT_VARIABLE EP_DEB_ARCHITECTURE OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE ${EP_DEB_ARCHITECTURE})
+  set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS_PRIVATE_DIRS
+      ${CMAKE_SYSROOT}/lib/${CMAKE_LIBRARY_ARCHITECTURE} ${CMAKE_SYSROOT}/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE})
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cpack_cross.cmake "set(ENV{DEB_HOST_ARCH} ${EP_DEB_ARCHITECTURE})\n")
+  set(CPACK_PROJECT_CONFIG_FILE ${CMAKE_CURRENT_BINARY_DIR}/cpack_cross.cmake)
+endif()
 
 set(CPACK_COMPONENTS_ALL runtime tools dev)
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME embodied-perceptron)

@@ -38,8 +38,9 @@ sysroot_packages=(libvulkan-dev libopencv-core-dev libopencv-imgproc-dev libturb
   libgtest-dev libopencv-imgcodecs-dev   # tests/ops (test_depth_points decodes with OpenCV)
   mesa-vulkan-drivers)                   # lavapipe for the smoke check
 # A few fast op parity cases: dense 3D and 2D convolution, matmul, the sparse convolution's
-# kernel map and gather-GEMM-scatter, and reductions (softmax rows, instance norm statistics).
-OP_TEST_FILTER=${OP_TEST_FILTER:-'*Conv3dParity.MatchesReference/0:*Conv2dParity.MatchesUnfoldedReference/0:*MatmulParity.MatchesReference/0:*SparseConvParity.*/0:*SoftmaxParity.MatchesReference/0:*InstanceNormParity.MatchesReference/0'}
+# kernel map and gather-GEMM-scatter, reductions (softmax rows, instance norm statistics), and
+# the half conversion against the compiler's (a different half type on arm64).
+OP_TEST_FILTER=${OP_TEST_FILTER:-'Half.*:*Conv3dParity.MatchesReference/0:*Conv2dParity.MatchesUnfoldedReference/0:*MatmulParity.MatchesReference/0:*SparseConvParity.*/0:*SoftmaxParity.MatchesReference/0:*InstanceNormParity.MatchesReference/0'}
 
 phase_name=""
 trap 'echo "cross_build_arm64: phase \"$phase_name\" failed" >&2' ERR
@@ -186,6 +187,8 @@ smoke() {
   dpkg-deb -x "$runtime" "$tree"
   qemu=(qemu-aarch64-static -L "$sysroot")
   export VK_ICD_FILENAMES=$sysroot/usr/share/vulkan/icd.d/lvp_icd.aarch64.json EP_VK_DEVICE=llvmpipe
+  # lavapipe's compiled pipelines live with the build: a clean build dir starts cold.
+  export MESA_SHADER_CACHE_DIR=$build/mesa-shader-cache
   echo "smoke: embodied devices" >&2
   "${qemu[@]}" "$tree/usr/bin/embodied" devices >&2
   echo "smoke: op parity cases $OP_TEST_FILTER" >&2

@@ -41,6 +41,13 @@ TEST(Half, EveryHalfRoundTrips) {
   }
 }
 
+// The compiler's half type: Arm's __fp16 on arm64 (GCC 12 has _Float16 in C++ only on x86-64).
+#if defined(__ARM_FP16_FORMAT_IEEE)
+using CompilerHalf = __fp16;
+#else
+using CompilerHalf = _Float16;
+#endif
+
 // The compiler's own conversion rounds to nearest even as well.
 TEST(Half, MatchesTheCompilersConversion) {
   std::mt19937 rng(1);
@@ -48,7 +55,7 @@ TEST(Half, MatchesTheCompilersConversion) {
     float f = std::bit_cast<float>(uint32_t(rng()));
     if (std::isnan(f)) continue;
     if (i % 2) f = std::ldexp(float(rng() % 100000) / 100000.f, int(rng() % 50) - 30);  // the useful range
-    const _Float16 c = static_cast<_Float16>(f);
+    const CompilerHalf c = static_cast<CompilerHalf>(f);
     ASSERT_EQ(float_to_half(f), std::bit_cast<uint16_t>(c)) << f;
   }
 }

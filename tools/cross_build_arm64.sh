@@ -37,10 +37,12 @@ sysroot_packages=(libvulkan-dev libopencv-core-dev libopencv-imgproc-dev libturb
   libpng-dev zlib1g-dev libv4l-dev libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libopencv-imgcodecs-dev   # tests/ops (test_depth_points decodes with OpenCV)
   mesa-vulkan-drivers)                   # lavapipe for the smoke check
-# A few fast op parity cases: dense 3D and 2D convolution, matmul, the sparse convolution's
-# kernel map and gather-GEMM-scatter, reductions (softmax rows, instance norm statistics), and
-# the half conversion against the compiler's (a different half type on arm64).
-OP_TEST_FILTER=${OP_TEST_FILTER:-'Half.*:*Conv3dParity.MatchesReference/0:*Conv2dParity.MatchesUnfoldedReference/0:*MatmulParity.MatchesReference/0:*SparseConvParity.*/0:*SoftmaxParity.MatchesReference/0:*InstanceNormParity.MatchesReference/0'}
+# A few fast op parity cases (20 tests, each in its storage, texel, subgroup or tiled variants):
+# dense 3D and 2D convolution (Winograd included), matmul (fp32 and fp16 weights), the sparse
+# convolution's kernel map and gather-GEMM-scatter, reductions (softmax rows with subgroup
+# reductions, instance norm statistics), and the half conversion against the compiler's (a
+# different half type on arm64).
+OP_TEST_FILTER=${OP_TEST_FILTER:-'Half.*:*Conv3dParity.MatchesReference/0:*Conv2dParity.MatchesUnfoldedReference/0:*MatmulParity.MatchesReference/odd_m_kn_bias_relu:*SparseConvParity.*/0:*SoftmaxParity.MatchesReference/large_logits_need_max:*InstanceNormParity.MatchesReference/0'}
 
 phase_name=""
 trap 'echo "cross_build_arm64: phase \"$phase_name\" failed" >&2' ERR
@@ -192,6 +194,19 @@ smoke() {
   echo "smoke: embodied devices" >&2
   "${qemu[@]}" "$tree/usr/bin/embodied" devices >&2
   echo "smoke: op parity cases $OP_TEST_FILTER" >&2
+  # A pattern that matches nothing would pass unnoticed.
+  local tests pattern patterns name found
+  tests=$("${qemu[@]}" "$build/tests/ops/test_ops" --gtest_list_tests |
+          awk '/^[^ ]/ { suite = $1 } /^  / { print suite $1 }')
+  IFS=: read -ra patterns <<<"$OP_TEST_FILTER"
+  for pattern in "${patterns[@]}"; do
+    found=0
+    while read -r name; do
+      # shellcheck disable=SC2053 # a gtest pattern: * and ? match as in the shell
+      if [[ $name == $pattern ]]; then found=1; break; fi
+    done <<<"$tests"
+    [ $found -eq 1 ] || { echo "smoke: no op test matches $pattern" >&2; return 1; }
+  done
   "${qemu[@]}" "$build/tests/ops/test_ops" --gtest_filter="$OP_TEST_FILTER" --gtest_brief=1 >&2
   echo "smoke: 3 synthetic frames with the packaged demo model" >&2
   answers=$("${qemu[@]}" "$tree/usr/bin/embodied" run --source synthetic: --max-frames 3 --out -)

@@ -37,7 +37,8 @@ sysroot_packages=(libvulkan-dev libopencv-core-dev libopencv-imgproc-dev libturb
   libpng-dev zlib1g-dev libv4l-dev libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libopencv-imgcodecs-dev   # tests/ops (test_depth_points decodes with OpenCV)
   mesa-vulkan-drivers)                   # lavapipe for the smoke check
-# A few fast op parity cases (20 tests, each in its storage, texel, subgroup or tiled variants):
+# A few fast op parity cases (20 tests, one skipped on arm64 lavapipe: no shaderFloat16), in
+# their storage, texel, subgroup and tiled variants:
 # dense 3D and 2D convolution (Winograd included), matmul (fp32 and fp16 weights), the sparse
 # convolution's kernel map and gather-GEMM-scatter, reductions (softmax rows with subgroup
 # reductions, instance norm statistics), and the half conversion against the compiler's (a
@@ -112,6 +113,7 @@ make_sysroot() {
   # archives go: dpkg-shlibdeps reads their symbols and shlibs files for the libraries it finds
   # in the root (packaging/CMakeLists.txt), and their postinst scripts name the alternatives.
   include=$(IFS=,; echo "${sysroot_packages[*]}")
+  # shellcheck disable=SC2016 # the hook's $1 is the root, expanded by the shell mmdebstrap runs
   mmdebstrap --variant=extract --arch=arm64 --include="$include" \
     --extract-hook='mkdir -p "$1/DEBIAN/control"; for d in "$1"/var/cache/apt/archives/*.deb; do
       dpkg-deb -e "$d" "$1/DEBIAN/control/$(basename "$d" .deb)"; done' \

@@ -52,6 +52,10 @@ TEST_P(MatmulParity, MatchesReference) {
   const Case c = GetParam();
   const MatmulParams& p = c.p;
   ASSERT_TRUE(validate(p).is_ok()) << validate(p).message();
+  // Mesa 22.3's lavapipe offers shaderFloat16 only on x86-64 CPUs with F16C: not on arm64.
+  if (p.tiling.variant == MatmulVariant::kTiledFp16 && !test::device().features().float16) {
+    GTEST_SKIP() << "no shaderFloat16";
+  }
   auto a = test::random_floats(p.a_floats(), 1, -1.f, 1.f);
   auto w = test::random_floats(p.w_floats(), 2, -1.f, 1.f);
   // fp16 storage: the device gets the halves; the reference the same values widened back.

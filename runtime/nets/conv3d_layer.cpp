@@ -41,23 +41,20 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
   const vk::Context& ctx = g.context();
   const ops::Conv3dTile t = ops::conv3d_tile(shape, options);
   uint64_t block_floats = 0;
+  // The Winograd form (stride 1) or the implicit GEMM (stride 2) where the shape and the device
+  // allow it; otherwise the direct convolution.
+  auto take = [&](std::optional<ops::Winograd3dPlan>& slot, Expected<ops::Winograd3dPlan> plan) {
+    if (!plan) return;
+    slot = std::move(plan).value();
+    layer.chunks = slot->chunks;
+    layer.bias_bytes = slot->packed_bias_floats() * 4;
+    block_floats = slot->block_floats();
+  };
   if (options.winograd && ops::winograd3d_shape(shape)) {
-    auto plan = ops::plan_winograd3d(ctx.limits(), ctx.features(), shape, options.fp16_weights);
-    if (plan) {  // otherwise the device rules it out: the direct convolution
-      layer.winograd = std::move(plan).value();
-      layer.chunks = layer.winograd->chunks;
-      layer.bias_bytes = layer.winograd->packed_bias_floats() * 4;
-      block_floats = layer.winograd->block_floats();
-    }
+    take(layer.winograd, ops::plan_winograd3d(ctx.limits(), ctx.features(), shape, options.fp16_weights));
   }
   if (options.winograd && ops::conv3d_gemm_shape(shape)) {
-    auto plan = ops::plan_conv3d_gemm(ctx.limits(), ctx.features(), shape, options.fp16_weights);
-    if (plan) {  // otherwise the device rules it out: the direct convolution
-      layer.gemm = std::move(plan).value();
-      layer.chunks = layer.gemm->chunks;
-      layer.bias_bytes = layer.gemm->packed_bias_floats() * 4;
-      block_floats = layer.gemm->block_floats();
-    }
+    take(layer.gemm, ops::plan_conv3d_gemm(ctx.limits(), ctx.features(), shape, options.fp16_weights));
   }
   if (!layer.winograd && !layer.gemm) {
     EP_ASSIGN_OR_RETURN(layer.chunks, ops::conv3d_chunks(shape, t, options.fp16_weights, ctx.limits().max_storage_buffer_range));

@@ -1,20 +1,4 @@
 # ops/generative_conv: tile variants (RX parents x OCV output vec4s per invocation), each with
 # shared (subgroup-shuffled) weight loads and a plain fallback, through storage buffers or
 # (_texel) texel buffers; the choice is in ops/generative_conv.cpp.
-foreach(tile 4x8 4x4 4x1 2x2)
-  string(REPLACE "x" ";" rc ${tile})
-  list(GET rc 0 rx)
-  list(GET rc 1 ocv)
-  foreach(texel 0 1)
-    foreach(shared 1 0)
-      set(name generative_conv_r${rx}_oc${ocv})
-      if(texel)
-        string(APPEND name _texel)
-      endif()
-      if(NOT shared)
-        string(APPEND name _plain)
-      endif()
-      ep_shader(NAME ${name} SOURCE generative_conv.comp DEFINES RX=${rx} OCV=${ocv} SHARED_WEIGHTS=${shared} TEXEL=${texel})
-    endforeach()
-  endforeach()
-endforeach()
+ep_tiled_shaders(PREFIX generative_conv SOURCE generative_conv.comp TILES 4x8 4x4 4x1 2x2)

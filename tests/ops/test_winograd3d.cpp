@@ -22,56 +22,16 @@ Conv3dShape shape(uint32_t cin, uint32_t x, uint32_t y, uint32_t z, uint32_t cou
   return test::volume_shape(cin, x, y, z, cout, 3, 1, 1);
 }
 
-struct Case {
-  Conv3dShape s;
-  Activation act = Activation::kRelu;
-  Residual residual = Residual::kNone;
-  bool fp16 = false;
-  Winograd3dTile tile{};
-};
+using Case = test::PlannedCase;
+using Result = test::PlannedRun;
 
-struct Result : test::VolumeRun {
-  std::vector<float> want, direct;
-  Winograd3dPlan plan;
-};
-
-Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) {
-  const Conv3dShape& s = c.s;
-  const uint64_t cells = uint64_t(s.x) * s.y * s.z;
-  auto x = test::random_floats(cells * s.cin, 31);
-  auto w = test::random_floats(uint64_t(s.cout) * s.cin * 27, 32, -0.5f, 0.5f);
-  auto b = test::random_floats(s.cout, 33);
-  auto res = test::random_floats(cells * s.cout, 34);
-  Result r;
-  auto plan = plan_winograd3d(ctx.limits(), ctx.features(), s, c.fp16, c.tile);
-  EXPECT_TRUE(plan.has_value()) << plan.status().message();
-  if (!plan) return r;
-  r.plan = *plan;
-  std::vector<float> pw(plan->packed_floats()), pb(plan->packed_bias_floats());
-  EXPECT_TRUE(pack_winograd3d_weights(*plan, w.data(), 0, plan->blocks, pw).is_ok());
-  EXPECT_TRUE(pack_winograd3d_bias(*plan, b.data(), pb).is_ok());
-  for (size_t i = 0; i < plan->chunks.size(); ++i) {  // a chunk packed alone is its span of the whole
-    std::vector<float> chunk(plan->chunks.count[i] * plan->block_floats());
-    EXPECT_TRUE(pack_winograd3d_weights(*plan, w.data(), plan->chunks.first[i], plan->chunks.count[i], chunk).is_ok());
-    EXPECT_TRUE(std::equal(chunk.begin(), chunk.end(), pw.begin() + plan->chunks.first[i] * plan->block_floats()));
-  }
-  if (c.fp16) {  // the reference sees the weights the device stores
-    for (float& v : pw) v = half_to_float(float_to_half(v));
-  }
-  Conv3dOptions opt;
-  opt.act = c.act;
-  opt.residual = c.residual;
-  r.want.resize(cells * s.cout);
-  r.direct.resize(cells * s.cout);
-  winograd3d_reference(*plan, opt, x.data(), pw, pb, res.data(), r.want.data());
-  conv3d_reference(s, opt, x.data(), w.data(), b.data(), res.data(), r.direct.data());
-
-  auto record = [&](vk::GraphBuilder& g, vk::View gx, std::span<const vk::View> wv, vk::View gb, vk::View gr,
-                    vk::View go) { return record_winograd3d(g, *plan, opt, gx, wv, gb, gr, go); };
-  const auto weights = test::weight_chunks(pw, plan->chunks, plan->block_floats(), c.fp16);
-  static_cast<test::VolumeRun&>(r) = test::run_volume_op(ctx, kc, s, x, res, pb, weights, record);
-  return r;
+const test::PlannedForm& winograd() {
+  static const test::PlannedForm form{plan_winograd3d, pack_winograd3d_weights, winograd3d_reference, record_winograd3d,
+                                      false, 31};
+  return form;
 }
+
+Result run_case(vk::Context& ctx, vk::KernelCache& kc, const Case& c) { return test::run_planned_case(ctx, kc, winograd(), c); }
 
 class Winograd3dParity : public test::VkTest, public ::testing::WithParamInterface<Case> {};
 
@@ -106,14 +66,7 @@ class Winograd3dTiles : public test::VkTest {};
 
 // Every GEMM tile built, at one shape with padded output blocks and a partial tile group.
 TEST_F(Winograd3dTiles, EveryTileMatches) {
-  for (Winograd3dTile t : winograd3d_tiles()) {
-    const Case c{shape(12, 9, 10, 7, 36), Activation::kRelu, Residual::kNone, false, t};
-    Result r = run_case(test::device(), test::kernels(), c);
-    EXPECT_EQ(r.plan.tile.nt, t.nt);
-    EXPECT_EQ(r.plan.tile.mo, t.mo);
-    EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4) << "tile nt" << t.nt << " mo" << t.mo;
-    EXPECT_TRUE(r.guards);
-  }
+  test::expect_every_tile_matches(winograd(), winograd3d_tiles(), shape(12, 9, 10, 7, 36));
 }
 
 // A device that pretends bindings stop at 128 KiB: V goes to several chunks of input channels,

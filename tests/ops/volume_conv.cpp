@@ -4,6 +4,7 @@
 
 #include "embodied/ops/conv2d.h"
 #include "embodied/ops/half.h"
+#include "support/parity.h"
 #include "support/vk_fixture.h"
 
 namespace ep::test {
@@ -66,6 +67,60 @@ VolumeRun run_volume_op(vk::Context& ctx, vk::KernelCache& kc, const Conv3dShape
   r.guards = go.guards_intact(**graph);
   for (const GuardedBuffer& b : gw) r.guards = r.guards && b.guards_intact(**graph);
   return r;
+}
+
+PlannedRun run_planned_case(vk::Context& ctx, vk::KernelCache& kc, const PlannedForm& form, const PlannedCase& c) {
+  const Conv3dShape& s = c.s;
+  const uint64_t cells_in = uint64_t(s.x) * s.y * s.z, cells = uint64_t(s.out_x()) * s.out_y() * s.out_z();
+  auto x = random_floats(cells_in * s.cin, form.seed);
+  auto w = random_floats(uint64_t(s.cout) * s.cin * s.taps(), form.seed + 1, -0.5f, 0.5f);
+  auto b = random_floats(s.cout, form.seed + 2);
+  auto res = random_floats(cells * s.cout, form.seed + 3);
+  PlannedRun r;
+  auto plan = form.plan(ctx.limits(), ctx.features(), s, c.fp16, c.tile);
+  EXPECT_TRUE(plan.has_value()) << plan.status().message();
+  if (!plan) return r;
+  r.plan = *plan;
+  std::vector<float> pw(plan->packed_floats()), pb(plan->packed_bias_floats());
+  EXPECT_TRUE(form.pack(*plan, w.data(), 0, plan->blocks, pw).is_ok());
+  EXPECT_TRUE(ops::pack_winograd3d_bias(*plan, b.data(), pb).is_ok());
+  for (size_t i = 0; i < plan->chunks.size(); ++i) {  // a chunk packed alone is its span of the whole
+    std::vector<float> chunk(plan->chunks.count[i] * plan->block_floats());
+    EXPECT_TRUE(form.pack(*plan, w.data(), plan->chunks.first[i], plan->chunks.count[i], chunk).is_ok());
+    EXPECT_TRUE(std::equal(chunk.begin(), chunk.end(), pw.begin() + plan->chunks.first[i] * plan->block_floats()));
+  }
+  std::vector<float> wd = w;  // the weights the direct reference sees
+  if (c.fp16) {               // the form's reference sees the weights the device stores
+    for (float& v : pw) v = ops::half_to_float(ops::float_to_half(v));
+    if (form.packs_kernel_values) {
+      for (float& v : wd) v = ops::half_to_float(ops::float_to_half(v));
+    }
+  }
+  ops::Conv3dOptions opt;
+  opt.act = c.act;
+  opt.residual = c.residual;
+  r.want.resize(cells * s.cout);
+  r.direct.resize(cells * s.cout);
+  form.reference(*plan, opt, x.data(), pw, pb, res.data(), r.want.data());
+  ops::conv3d_reference(s, opt, x.data(), wd.data(), b.data(), res.data(), r.direct.data());
+  const ops::Winograd3dPlan& pl = r.plan;
+  auto record = [&](vk::GraphBuilder& g, vk::View gx, std::span<const vk::View> wv, vk::View gb, vk::View gr,
+                    vk::View go) { return form.record(g, pl, opt, gx, wv, gb, gr, go); };
+  const auto weights = weight_chunks(pw, plan->chunks, plan->block_floats(), c.fp16);
+  static_cast<VolumeRun&>(r) = run_volume_op(ctx, kc, s, x, res, pb, weights, record);
+  return r;
+}
+
+void expect_every_tile_matches(const PlannedForm& form, std::span<const ops::Winograd3dTile> tiles,
+                               const ops::Conv3dShape& s) {
+  for (ops::Winograd3dTile t : tiles) {
+    const PlannedCase c{s, ops::Activation::kRelu, ops::Residual::kNone, false, t};
+    PlannedRun r = run_planned_case(device(), kernels(), form, c);
+    EXPECT_EQ(r.plan.tile.nt, t.nt);
+    EXPECT_EQ(r.plan.tile.mo, t.mo);
+    EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4) << "tile nt" << t.nt << " mo" << t.mo;
+    EXPECT_TRUE(r.guards);
+  }
 }
 
 }  // namespace ep::test

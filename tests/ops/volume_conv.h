@@ -1,6 +1,7 @@
-// What the dense 3D convolution tests (the direct one, test_conv3d.cpp, and Winograd,
-// test_winograd3d.cpp) share: their shapes, the packed weights as one tensor per chunk, and the
-// device run of one convolution on guarded C4 volumes.
+// What the dense 3D convolution tests (the direct one, test_conv3d.cpp, Winograd,
+// test_winograd3d.cpp, and the implicit GEMM, test_conv3d_gemm.cpp) share: their shapes, the
+// packed weights as one tensor per chunk, the device run of one convolution on guarded C4
+// volumes, and the case runner of the two forms that run on a Winograd3dPlan.
 #pragma once
 
 #include <cstdint>
@@ -10,6 +11,7 @@
 
 #include "embodied/core/status.h"
 #include "embodied/ops/conv3d.h"
+#include "embodied/ops/winograd3d.h"
 #include "embodied/vk/context.h"
 #include "embodied/vk/graph.h"
 #include "embodied/vk/kernel_cache.h"
@@ -41,5 +43,49 @@ using RecordVolumeOp = std::function<Status(vk::GraphBuilder& g, vk::View x, std
 VolumeRun run_volume_op(vk::Context& ctx, vk::KernelCache& kc, const ops::Conv3dShape& s, std::span<const float> x,
                         std::span<const float> res, std::span<const float> packed_bias,
                         const std::vector<std::vector<float>>& weights, const RecordVolumeOp& record);
+
+// A form of the convolution computed from a Winograd3dPlan (Winograd, the implicit GEMM): how it
+// plans, packs, computes in double from its packed weights, and records.
+struct PlannedForm {
+  std::function<Expected<ops::Winograd3dPlan>(const vk::DeviceLimits&, const vk::DeviceFeatures&,
+                                              const ops::Conv3dShape&, bool fp16, ops::Winograd3dTile)>
+      plan;
+  std::function<Status(const ops::Winograd3dPlan&, const float* weight, uint32_t first_block, uint32_t block_count,
+                       std::span<float> packed)>
+      pack;
+  std::function<void(const ops::Winograd3dPlan&, const ops::Conv3dOptions&, const float* input,
+                     std::span<const float> packed_weights, std::span<const float> packed_bias, const float* residual,
+                     float* output)>
+      reference;
+  std::function<Status(vk::GraphBuilder&, const ops::Winograd3dPlan&, const ops::Conv3dOptions&, vk::View input,
+                       std::span<const vk::View> weights, vk::View bias, vk::View residual, vk::View output)>
+      record;
+  // Whether the packed weights are the kernel's own values, so that with fp16 storage the direct
+  // reference sees the same halves (Winograd stores halves of the transformed weights instead).
+  bool packs_kernel_values = false;
+  uint32_t seed = 0;  // of the input, weights, bias and residual (seed .. seed + 3)
+};
+
+struct PlannedCase {
+  ops::Conv3dShape s;
+  ops::Activation act = ops::Activation::kRelu;
+  ops::Residual residual = ops::Residual::kNone;
+  bool fp16 = false;
+  ops::Winograd3dTile tile{};
+};
+
+struct PlannedRun : VolumeRun {
+  std::vector<float> want, direct;  // the form's reference, and the direct convolution's
+  ops::Winograd3dPlan plan;
+};
+
+// Plans, packs (checking that each chunk packed alone is its span of the whole), computes both
+// references and runs the form on the device. A plan the device refuses fails the test.
+PlannedRun run_planned_case(vk::Context& ctx, vk::KernelCache& kc, const PlannedForm& form, const PlannedCase& c);
+
+// Every tile in `tiles` plans as asked and matches the form's reference at shape `s` (fp32
+// weights; 1e-4 abs / 1e-10 nmse, guard words intact).
+void expect_every_tile_matches(const PlannedForm& form, std::span<const ops::Winograd3dTile> tiles,
+                               const ops::Conv3dShape& s);
 
 }  // namespace ep::test

@@ -88,6 +88,35 @@ ops::Conv3dShape cube(Layer l) {
   return s;
 }
 
+// The op's tensors: input and output volumes, the packed bias, one weight tensor per chunk
+// (their host data must outlive the graph's build).
+struct VolumeTensors {
+  vk::View x, b, y;
+  std::vector<vk::View> w;
+};
+VolumeTensors volume_tensors(vk::GraphBuilder& g, const ops::Conv3dShape& s, std::vector<float>& pb,
+                             std::vector<std::vector<float>>& weights) {
+  VolumeTensors t;
+  t.x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
+  t.b = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
+  t.y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
+  for (auto& d : weights) t.w.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
+  return t;
+}
+
+// Builds what `g` recorded, runs it once (the pipelines compile), then times it; flops are the
+// direct convolution's whatever the algorithm.
+void time_volume_graph(benchmark::State& state, vk::GraphBuilder& g, const ops::Conv3dShape& s) {
+  auto graph = g.build();
+  if (!graph) return state.SkipWithError(graph.status().message());
+  (void)(*graph)->run(0);
+  const double cpu0 = process_cpu_seconds();
+  for (auto _ : state) {
+    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
+  }
+  report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
+}
+
 void BM_Conv3d(benchmark::State& state, ops::Conv3dShape s, bool texel, bool fp16) {
   ops::Conv3dOptions opt;
   opt.act = ops::Activation::kRelu;
@@ -101,31 +130,17 @@ void BM_Conv3d(benchmark::State& state, ops::Conv3dShape s, bool texel, bool fp1
   auto chunks = ops::conv3d_chunks(s, t, fp16, device().limits().max_storage_buffer_range);
   if (!chunks) return state.SkipWithError(chunks.status().message());
   vk::GraphBuilder g(device(), kernels());
-  auto x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
-  auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
-  auto y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
-  const std::vector<std::vector<float>> data = chunk_data(pw, *chunks, ops::conv3d_block_floats(s, t), fp16);
-  std::vector<vk::View> wv;
-  for (auto& d : data) wv.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
-  Status st = ops::record_conv3d(g, s, opt, *chunks, x, wv, bt, {}, y);
+  std::vector<std::vector<float>> data = chunk_data(pw, *chunks, ops::conv3d_block_floats(s, t), fp16);
+  const VolumeTensors v = volume_tensors(g, s, pb, data);
+  Status st = ops::record_conv3d(g, s, opt, *chunks, v.x, v.w, v.b, {}, v.y);
   if (!st.is_ok()) return state.SkipWithError(st.message());
-  auto graph = g.build();
-  if (!graph) return state.SkipWithError(graph.status().message());
-  (void)(*graph)->run(0);
-  const double cpu0 = process_cpu_seconds();
-  for (auto _ : state) {
-    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
-  }
-  report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
+  time_volume_graph(state, g, s);
   state.counters["texel"] = ops::conv3d_texel_reads(device().limits(), device().features(), s, opt, 0);
 }
 
 // The Winograd path at the same shape: flops counted as the direct convolution's.
 void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dTile tile) {
-  ops::Conv3dShape s;
-  s.cin = s.cout = l.c;
-  s.x = l.x, s.y = l.y, s.z = l.z;
-  s.kernel = 3, s.stride = 1, s.pad = 1;
+  const ops::Conv3dShape s = cube(l);
   ops::Conv3dOptions opt;
   opt.act = ops::Activation::kRelu;
   auto plan = ops::plan_winograd3d(device().limits(), device().features(), s, fp16, tile);
@@ -137,34 +152,23 @@ void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dT
     return state.SkipWithError("pack");
   }
   vk::GraphBuilder g(device(), kernels());
-  auto x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
-  auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
-  auto y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
-  const std::vector<std::vector<float>> data = chunk_data(pw, plan->chunks, plan->block_floats(), fp16);
-  std::vector<vk::View> wv;
-  for (auto& d : data) wv.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
+  std::vector<std::vector<float>> data = chunk_data(pw, plan->chunks, plan->block_floats(), fp16);
+  const VolumeTensors vt = volume_tensors(g, s, pb, data);
   // EP_BENCH_WINOGRAD_STAGE=input|gemm|output times that stage alone (flops still the direct op's).
   const char* stage = std::getenv("EP_BENCH_WINOGRAD_STAGE");
   const std::string only = stage ? stage : "";
   Status st;
   if (only.empty()) {
-    st = ops::record_winograd3d(g, *plan, opt, x, wv, bt, {}, y);
+    st = ops::record_winograd3d(g, *plan, opt, vt.x, vt.w, vt.b, {}, vt.y);
   } else {
     auto v = g.tensor("v", plan->v_bytes(), vk::MemoryCategory::kState);
     auto m = g.tensor("m", plan->m_bytes(), vk::MemoryCategory::kState);
-    st = only == "input" ? ops::record_winograd3d_input(g, *plan, x, v)
-         : only == "gemm" ? ops::record_winograd3d_gemm(g, *plan, v, wv, m)
-                          : ops::record_winograd3d_output(g, *plan, opt, m, bt, {}, y);
+    st = only == "input" ? ops::record_winograd3d_input(g, *plan, vt.x, v)
+         : only == "gemm" ? ops::record_winograd3d_gemm(g, *plan, v, vt.w, m)
+                          : ops::record_winograd3d_output(g, *plan, opt, m, vt.b, {}, vt.y);
   }
   if (!st.is_ok()) return state.SkipWithError(st.message());
-  auto graph = g.build();
-  if (!graph) return state.SkipWithError(graph.status().message());
-  (void)(*graph)->run(0);
-  const double cpu0 = process_cpu_seconds();
-  for (auto _ : state) {
-    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
-  }
-  report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
+  time_volume_graph(state, g, s);
 }
 
 void register_winograd(const std::string& prefix, const Layer& l, bool all_tiles, double min_time) {
@@ -196,29 +200,18 @@ void BM_Conv3dGemm(benchmark::State& state, ops::Conv3dShape s, bool fp16, ops::
   opt.act = ops::Activation::kRelu;
   auto plan = ops::plan_conv3d_gemm(device().limits(), device().features(), s, fp16, tile);
   if (!plan) return state.SkipWithError(plan.status().message());
-  std::vector<float> w(size_t(s.cout) * s.cin * 27, 0.01f), b(s.cout, 0.f);
+  std::vector<float> w(size_t(s.cout) * s.cin * s.taps(), 0.01f), b(s.cout, 0.f);
   std::vector<float> pw(plan->packed_floats()), pb(plan->packed_bias_floats());
   if (!ops::pack_conv3d_gemm_weights(*plan, w.data(), 0, plan->blocks, pw).is_ok() ||
       !ops::pack_winograd3d_bias(*plan, b.data(), pb).is_ok()) {
     return state.SkipWithError("pack");
   }
   vk::GraphBuilder g(device(), kernels());
-  auto x = g.tensor("x", ops::conv3d_input_bytes(s), vk::MemoryCategory::kState);
-  auto bt = g.tensor("b", pb.size() * 4, vk::MemoryCategory::kWeights, pb.data());
-  auto y = g.tensor("y", ops::conv3d_output_bytes(s), vk::MemoryCategory::kState);
-  const std::vector<std::vector<float>> data = chunk_data(pw, plan->chunks, plan->block_floats(), fp16);
-  std::vector<vk::View> wv;
-  for (auto& d : data) wv.push_back(g.tensor("w", d.size() * 4, vk::MemoryCategory::kWeights, d.data()));
-  Status st = ops::record_conv3d_gemm(g, *plan, opt, x, wv, bt, {}, y);
+  std::vector<std::vector<float>> data = chunk_data(pw, plan->chunks, plan->block_floats(), fp16);
+  const VolumeTensors vt = volume_tensors(g, s, pb, data);
+  Status st = ops::record_conv3d_gemm(g, *plan, opt, vt.x, vt.w, vt.b, {}, vt.y);
   if (!st.is_ok()) return state.SkipWithError(st.message());
-  auto graph = g.build();
-  if (!graph) return state.SkipWithError(graph.status().message());
-  (void)(*graph)->run(0);
-  const double cpu0 = process_cpu_seconds();
-  for (auto _ : state) {
-    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
-  }
-  report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
+  time_volume_graph(state, g, s);
 }
 
 void register_gemm(const std::string& prefix, const Strided& l, bool all_tiles, double min_time) {

@@ -7,6 +7,7 @@
 #include <new>
 #include <vector>
 
+#include "embodied/core/process_memory.h"
 #include "embodied/model/model_file.h"
 #include "embodied/perception/detector.h"
 #include "embodied/perception/model_source.h"
@@ -91,6 +92,7 @@ struct Perceptron::Impl {
   std::vector<Box> boxes;
   Answer answer;
   int64_t next_index = 0;
+  uint64_t compiler_code_released = 0;
 
   explicit Impl(model::ModelFile m) : model(std::move(m)) {}
   ~Impl() {
@@ -145,7 +147,12 @@ Status Perceptron::Impl::push(const Frame& f) {
   // The detector checks the frame (frame_checks.h) and counts a refusal.
   const Status s = detector->push_frame(to_input(f));
   if (s.is_ok()) {
-    ++next_index;
+    // Pipelines compile at their first dispatch: what start-up left on the heap, and the
+    // compiler's code pages, go once, after the first answer.
+    if (next_index++ == 0) {
+      ep::release_freed_heap();
+      compiler_code_released = ep::release_compiler_code();
+    }
     update_answer();
   } else {
     answer.counters = public_counters(detector->counters());
@@ -239,7 +246,7 @@ const char* Perceptron::device_name() const { return impl_->ctx->device_name().c
 Footprint Perceptron::footprint() const {
   const vk::CreationCounts c = impl_->ctx->creation_counts();
   return {impl_->detector->device_footprint().total(), impl_->detector->host_bytes(), c.objects, c.allocations,
-          c.refused};
+          c.refused, impl_->compiler_code_released};
 }
 
 }  // namespace embodied

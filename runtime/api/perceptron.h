@@ -110,6 +110,9 @@ struct Footprint {
   uint64_t vulkan_objects = 0;      // objects created since open() began
   uint64_t vulkan_allocations = 0;  // device memory allocations
   uint64_t refused_creations = 0;   // creations asked for after open(): always 0 unless a bug
+  // After the first accepted push (every pipeline compiled by then): the shader compiler's
+  // clean code pages dropped from the resident set (lavapipe's libLLVM; 0 for other drivers).
+  uint64_t compiler_code_released_bytes = 0;
 };
 
 class Perceptron {
@@ -120,7 +123,9 @@ class Perceptron {
   Perceptron(const Perceptron&) = delete;
   Perceptron& operator=(const Perceptron&) = delete;
 
-  // Fuses the view and answers for the scene so far. A bad frame (no image, an image larger
+  // Fuses the view and answers for the scene so far. The first accepted frame also hands the
+  // start-up's freed heap and the shader compiler's code pages back to the system (they would
+  // stay resident otherwise); it allocates nothing either. A bad frame (no image, an image larger
   // than planned, a pose that is not rigid, time going back) is refused with kInvalidArgument
   // and changes nothing but the refused counter; other codes are failures of the device.
   Status push(const Frame& frame);

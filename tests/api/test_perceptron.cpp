@@ -1,6 +1,7 @@
 // embodied::Perceptron through its public header only:
 //   - pushing 24 frames makes no heap allocation on the calling thread and no Vulkan creation
-//     (from the first frame on: open() made everything);
+//     (from the first frame on: open() made everything); the first push drops the shader
+//     compiler's code pages;
 //   - the capacities left at 0 come from the model file;
 //   - a bad frame (no image, a pose that is not rigid, an image larger than planned, time going
 //     back) is refused as a value and changes nothing: the next answer equals that of a
@@ -138,6 +139,12 @@ TEST_F(Perceptron, PushesAllocateNothing) {
   EXPECT_EQ(after.vulkan_allocations, before.vulkan_allocations);
   EXPECT_EQ(after.refused_creations, 0u);
   EXPECT_EQ(after.device_bytes, before.device_bytes);
+  // The first push dropped the shader compiler's code pages (lavapipe compiles with libLLVM),
+  // and the 23 pushes after it answered as before.
+  EXPECT_EQ(before.compiler_code_released_bytes, 0u);
+  if (std::string(p->device_name()).find("llvmpipe") != std::string::npos) {
+    EXPECT_GT(after.compiler_code_released_bytes, 0u);
+  }
   const embodied::Answer& a = p->answer();
   EXPECT_EQ(a.counters.frames, kFrames);
   EXPECT_EQ(a.counters.refused_frames, 0u);

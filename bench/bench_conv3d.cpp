@@ -5,7 +5,9 @@
 // (ops/conv3d_gemm) at the stride-2 ones, fp32 and fp16 weights, in
 // one process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv3d (EP_BENCH_ALL_TILES=1: every
 // Winograd GEMM tile; EP_BENCH_WINOGRAD_STAGE=input|gemm|output: that stage alone;
-// EP_BENCH_FULL_WIDTH=1: also the official widths, seconds per iteration, under `full/`).
+// EP_BENCH_FULL_WIDTH=1: also the official widths, seconds per iteration, under `full/`;
+// EP_BENCH_WINOGRAD_PROBES=1: beside the chosen GEMM tiles, their probes without texel reads
+// (`probe1`) and without weight shuffles too (`probe2`), the GEMM stage alone: what each costs).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -139,7 +141,9 @@ void BM_Conv3d(benchmark::State& state, ops::Conv3dShape s, bool texel, bool fp1
 }
 
 // The Winograd path at the same shape: flops counted as the direct convolution's.
-void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dTile tile) {
+// probe: "" (the kernel), "_probe1" or "_probe2", the GEMM stage alone (gemm_only).
+void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dTile tile, bool gemm_only,
+                   std::string probe) {
   const ops::Conv3dShape s = cube(l);
   ops::Conv3dOptions opt;
   opt.act = ops::Activation::kRelu;
@@ -156,7 +160,7 @@ void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dT
   const VolumeTensors vt = volume_tensors(g, s, pb, data);
   // EP_BENCH_WINOGRAD_STAGE=input|gemm|output times that stage alone (flops still the direct op's).
   const char* stage = std::getenv("EP_BENCH_WINOGRAD_STAGE");
-  const std::string only = stage ? stage : "";
+  const std::string only = gemm_only ? "gemm" : stage ? stage : "";
   Status st;
   if (only.empty()) {
     st = ops::record_winograd3d(g, *plan, opt, vt.x, vt.w, vt.b, {}, vt.y);
@@ -164,7 +168,7 @@ void BM_Winograd3d(benchmark::State& state, Layer l, bool fp16, ops::Winograd3dT
     auto v = g.tensor("v", plan->v_bytes(), vk::MemoryCategory::kState);
     auto m = g.tensor("m", plan->m_bytes(), vk::MemoryCategory::kState);
     st = only == "input" ? ops::record_winograd3d_input(g, *plan, vt.x, v)
-         : only == "gemm" ? ops::record_winograd3d_gemm(g, *plan, v, vt.w, m)
+         : only == "gemm" ? ops::record_winograd3d_gemm(g, *plan, v, vt.w, m, probe)
                           : ops::record_winograd3d_output(g, *plan, opt, m, vt.b, {}, vt.y);
   }
   if (!st.is_ok()) return state.SkipWithError(st.message());
@@ -178,7 +182,20 @@ void register_winograd(const std::string& prefix, const Layer& l, bool all_tiles
     for (ops::Winograd3dTile t : tiles) {
       std::string name = prefix + "winograd3d/" + l.name + (fp16 ? "/f16w" : "/f32w");
       if (t.nt) name += "/nt" + std::to_string(t.nt) + "_mo" + std::to_string(t.mo);
-      benchmark::RegisterBenchmark(name.c_str(), BM_Winograd3d, l, fp16 == 1, t)
+      benchmark::RegisterBenchmark(name.c_str(), BM_Winograd3d, l, fp16 == 1, t, false, std::string())
+          ->Unit(benchmark::kMillisecond)->MinTime(min_time)->UseRealTime();
+    }
+  }
+  if (!std::getenv("EP_BENCH_WINOGRAD_PROBES")) return;
+  // The probes exist for the two chosen tiles, fp32 weights (bench_winograd3d_probe.shaders.cmake).
+  for (ops::Winograd3dTile t : {ops::Winograd3dTile{2, 4}, ops::Winograd3dTile{1, 8}}) {
+    const std::string tile = "/nt" + std::to_string(t.nt) + "_mo" + std::to_string(t.mo);
+    benchmark::RegisterBenchmark((prefix + "winograd3d/" + l.name + "/f32w" + tile + "/gemm").c_str(), BM_Winograd3d,
+                                 l, false, t, true, std::string())
+        ->Unit(benchmark::kMillisecond)->MinTime(min_time)->UseRealTime();
+    for (const char* probe : {"_probe1", "_probe2"}) {
+      benchmark::RegisterBenchmark((prefix + "winograd3d/" + l.name + "/f32w" + tile + "/gemm" + probe).c_str(),
+                                   BM_Winograd3d, l, false, t, true, std::string(probe))
           ->Unit(benchmark::kMillisecond)->MinTime(min_time)->UseRealTime();
     }
   }

@@ -34,6 +34,12 @@
 #ifndef DIRECT_OUT
 #define DIRECT_OUT 0
 #endif
+// Bench-only probes (bench_winograd3d_probe.shaders.cmake; their products are no convolution):
+// PROBE 1 reads its operands once per chunk and only perturbs them per input vec4, so the loop
+// costs its shuffles and multiplies without its texel reads; PROBE 2 also drops the shuffles.
+#ifndef PROBE
+#define PROBE 0
+#endif
 #if DIRECT_OUT
 #extension GL_GOOGLE_include_directive : require
 #include "activation.glsl"
@@ -85,9 +91,18 @@ void main() {
   for (uint c0 = 0; c0 < p.c4in; c0 += p.cc) {
     const uint count = min(p.cc, p.c4in - c0);
     const uint v_chunk = ((c0 / p.cc) * p.points + point) * p.cc * p.tpad;
+#if PROBE
+    vec4 x0[NT], mine0[(WC + SG - 1) / SG];
+    [[unroll]] for (uint i = 0; i < NT; ++i) x0[i] = texelFetch(v_texels, int(v_chunk + t[i]));
+    [[unroll]] for (uint r = 0; r < (WC + SG - 1) / SG; ++r) mine0[r] = texelFetch(u_texels, int(w_point + c0 * WC + r * SG + lane));
+#endif
     for (uint cl = 0; cl < count; ++cl) {
       vec4 x[NT];
+#if PROBE
+      [[unroll]] for (uint i = 0; i < NT; ++i) x[i] = x0[i] + float(cl);
+#else
       [[unroll]] for (uint i = 0; i < NT; ++i) x[i] = texelFetch(v_texels, int(v_chunk + cl * p.tpad + t[i]));
+#endif
       const uint w_base = w_point + (c0 + cl) * WC;
 #if FP16_W
       // A texel holds two weight vec4s: lane l of round r has weights 2 (r SG + l) and + 1.
@@ -101,11 +116,19 @@ void main() {
 #define WEIGHT(k) subgroupShuffle(mine[2 * (((k) / 2) / SG) + (k) % 2], ((k) / 2) % SG)
 #else
       vec4 mine[(WC + SG - 1) / SG];
+#if PROBE
+      [[unroll]] for (uint r = 0; r < (WC + SG - 1) / SG; ++r) mine[r] = mine0[r] + float(cl);
+#else
       [[unroll]] for (uint r = 0; r < (WC + SG - 1) / SG; ++r) {
         const uint idx = r * SG + lane;
         mine[r] = idx < WC ? texelFetch(u_texels, int(w_base + idx)) : vec4(0.0);
       }
+#endif
+#if PROBE == 2
+#define WEIGHT(k) mine[(k) / SG]
+#else
 #define WEIGHT(k) subgroupShuffle(mine[(k) / SG], (k) % SG)
+#endif
 #endif
       [[unroll]] for (uint ci = 0; ci < 4; ++ci) {
         [[unroll]] for (uint j = 0; j < MO; ++j) {

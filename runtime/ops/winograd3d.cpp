@@ -190,12 +190,13 @@ Status record_winograd3d_input(vk::GraphBuilder& g, const Winograd3dPlan& p, vk:
 }
 
 Status record_winograd3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, vk::View v,
-                              std::span<const vk::View> weights, vk::View m) {
+                              std::span<const vk::View> weights, vk::View m, std::string_view kernel_suffix) {
   if (weights.size() != p.chunks.size() || p.chunks.size() == 0) {
     return Status(StatusCode::kInvalidArgument, "winograd3d: one weight view per chunk");
   }
   char gemm[64];
-  std::snprintf(gemm, sizeof(gemm), "winograd3d_gemm_nt%u_mo%u%s", p.tile.nt, p.tile.mo, p.fp16_weights ? "_f16w" : "");
+  std::snprintf(gemm, sizeof(gemm), "winograd3d_gemm_nt%u_mo%u%s%.*s", p.tile.nt, p.tile.mo, p.fp16_weights ? "_f16w" : "",
+                int(kernel_suffix.size()), kernel_suffix.data());
   const uint32_t tile_groups = vk::div_up(p.tiles, uint64_t(kLocalSize) * p.tile.nt);
   const Winograd3dGemmPush push{p.k4, p.cc, p.tpad, p.tiles, p.occ, p.points, 0};
   for (size_t i = 0; i < p.chunks.size(); ++i) {

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -98,8 +99,10 @@ Status record_winograd3d(vk::GraphBuilder& g, const Winograd3dPlan& plan, const 
 // The three stages alone (record_winograd3d records them with its own V and M activations):
 // V holds plan.v_bytes(), M plan.m_bytes().
 Status record_winograd3d_input(vk::GraphBuilder& g, const Winograd3dPlan& plan, vk::View input, vk::View v);
+// `kernel_suffix` picks a variant of the plan's GEMM kernel by the suffix of its name (the
+// benchmarks' probes, bench_winograd3d_probe.shaders.cmake); empty: the kernel itself.
 Status record_winograd3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& plan, vk::View v,
-                              std::span<const vk::View> weights, vk::View m);
+                              std::span<const vk::View> weights, vk::View m, std::string_view kernel_suffix = {});
 Status record_winograd3d_output(vk::GraphBuilder& g, const Winograd3dPlan& plan, const Conv3dOptions& opt, vk::View m,
                                 vk::View bias, vk::View residual, vk::View output);
 

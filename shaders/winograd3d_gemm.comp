@@ -4,6 +4,9 @@
 // The strided 3x3x3 convolution's implicit GEMM (ops/conv3d_gemm) is the same product with one
 // point and the 27 taps x input vec4s as its input vec4s (DIRECT_OUT: bias, residual and
 // activation applied here and the C4 volume written directly; tiles = output cells).
+// The k2 s2 transposed convolution (ops/conv3d_gemm too) is 8 such points, one per output parity
+// (a, b, c), all reading the same operand, the input volume (SHARED_V), each scattering its
+// input cell (x, y, z) to output cell (2x + a, 2y + b, 2z + c) (SCATTER_OUT, with DIRECT_OUT).
 //
 // Work split (lavapipe: an invocation is one SIMD lane, per-lane reads are gathers): an
 // invocation computes NT tiles x MO output vec4s of one point. The tiles of a workgroup's
@@ -33,6 +36,12 @@
 #endif
 #ifndef DIRECT_OUT
 #define DIRECT_OUT 0
+#endif
+#ifndef SHARED_V
+#define SHARED_V 0
+#endif
+#ifndef SCATTER_OUT
+#define SCATTER_OUT 0
 #endif
 #if DIRECT_OUT
 #extension GL_GOOGLE_include_directive : require
@@ -66,6 +75,9 @@ layout(push_constant) uniform Push {
   uint ocv;    // output vec4s of this chunk (its blocks x MO): M's stride (DIRECT_OUT: C4out)
   uint points;
   uint block_offset;  // DIRECT_OUT: this chunk's first output block
+#if SCATTER_OUT
+  uint yi, zi;  // the input volume's Y and Z (its X: tiles / (yi zi))
+#endif
 } p;
 
 const uint WC = 4 * MO;  // weight vec4s per input vec4
@@ -84,7 +96,11 @@ void main() {
   const uint w_point = (block * p.points + point) * p.c4in * WC;
   for (uint c0 = 0; c0 < p.c4in; c0 += p.cc) {
     const uint count = min(p.cc, p.c4in - c0);
+#if SHARED_V
+    const uint v_chunk = c0 * p.tpad;  // V = the input volume [C4in][tpad = cells] for every point
+#else
     const uint v_chunk = ((c0 / p.cc) * p.points + point) * p.cc * p.tpad;
+#endif
     for (uint cl = 0; cl < count; ++cl) {
       vec4 x[NT];
       [[unroll]] for (uint i = 0; i < NT; ++i) x[i] = texelFetch(v_texels, int(v_chunk + cl * p.tpad + t[i]));
@@ -119,7 +135,21 @@ void main() {
   [[unroll]] for (uint i = 0; i < NT; ++i) {
     const uint ti = (gl_WorkGroupID.y * NT + i) * 64 + gl_LocalInvocationID.x;
     if (ti >= p.tiles) break;
-#if DIRECT_OUT
+#if SCATTER_OUT
+    // Input cell ti = (x, y, z) and parity point = (a, b, c) write output cell (2x + a, 2y + b, 2z + c).
+    const uint zi = ti % p.zi, yi = (ti / p.zi) % p.yi, xi = ti / (p.zi * p.yi);
+    const uint cell = ((2 * xi + (point >> 2)) * 2 * p.yi + 2 * yi + ((point >> 1) & 1u)) * 2 * p.zi + 2 * zi + (point & 1u);
+    [[unroll]] for (uint j = 0; j < MO; ++j) {
+      const uint oc4 = (p.block_offset + block) * MO + j;
+      if (oc4 >= p.ocv) break;
+      const uint o = oc4 * 8 * p.tiles + cell;
+      vec4 v = acc[i][j] + bias[oc4];
+      if (RESIDUAL == 1) v += res[o];
+      v = ep_activate4(v, ACT);
+      if (RESIDUAL == 2) v += res[o];
+      m[o] = v;
+    }
+#elif DIRECT_OUT
     [[unroll]] for (uint j = 0; j < MO; ++j) {
       const uint oc4 = (p.block_offset + block) * MO + j;
       if (oc4 >= p.ocv) break;

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <cstring>
 #include <iterator>
+#include <string>
+#include <vector>
 
 #include "embodied/ops/conv2d.h"
 
@@ -15,21 +17,80 @@ constexpr uint32_t kLocalSize = 64;
 struct GatherPush {
   uint32_t xi, yi, zi, xo, yo, zo, kernel, stride, pad, tpad, c4in, k_first, k_count;
 };
+// The transposed form's GEMM (SCATTER_OUT): the input volume's Y and Z locate the output cells.
+struct ScatterPush {
+  Winograd3dGemmPush gemm;
+  uint32_t yi, zi;
+};
 
 // The GEMM tiles built with the fused output (shaders/conv3d_gemm.shaders.cmake).
 constexpr Winograd3dTile kBuilt[] = {{2, 4}, {1, 8}, {2, 2}, {2, 8}};
 
 uint64_t packed_index(const Winograd3dPlan& p, uint32_t oc, uint32_t ic, uint32_t tap) {
   const uint32_t mo = p.tile.mo, oc4 = oc / 4, block = oc4 / mo, j = oc4 % mo;
+  // The strided form: k = tap x input vec4 of its one point; the transposed: point = tap, k = ic / 4.
   const uint32_t k = tap * c4(p.shape.cin) + ic / 4;
-  return ((((uint64_t(block) * p.k4 + k) * 4 + ic % 4) * mo + j) * 4) + oc % 4;
+  return ((((uint64_t(block) * p.points * p.k4 + k) * 4 + ic % 4) * mo + j) * 4) + oc % 4;
+}
+
+std::string gemm_kernel(const char* family, const Winograd3dPlan& p) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "%s_nt%u_mo%u%s", family, p.tile.nt, p.tile.mo, p.fp16_weights ? "_f16w" : "");
+  return name;
+}
+
+// The transposed form: no gather, one GEMM dispatch per weight chunk over the 8 parity points.
+Status record_transposed(vk::GraphBuilder& g, const Winograd3dPlan& p, const Conv3dOptions& opt, vk::View input,
+                         std::span<const vk::View> weights, vk::View bias, vk::View residual, vk::View output) {
+  const Conv3dShape& s = p.shape;
+  const std::string gemm = gemm_kernel("conv_transpose3d_gemm", p);
+  const uint32_t tile_groups = vk::div_up(p.tiles, uint64_t(kLocalSize) * p.tile.nt);
+  const uint64_t in_bytes = conv3d_input_bytes(s), out_bytes = conv3d_output_bytes(s), bias_bytes = p.packed_bias_floats() * 4;
+  const vk::SpecConstants spec{g.context().features().subgroup_size, static_cast<uint32_t>(opt.act),
+                               static_cast<uint32_t>(opt.residual)};
+  for (size_t i = 0; i < p.chunks.size(); ++i) {
+    // V's row stride is the input volume's cells (tpad = tiles).
+    const ScatterPush push{{p.k4, p.k4, p.tiles, p.tiles, c4(s.cout), p.points, p.chunks.first[i]}, s.y, s.z};
+    const vk::Arg args[] = {vk::in(input, in_bytes), vk::in(weights[i], p.chunks.bytes(i)), vk::out(output, out_bytes),
+                            vk::in(bias, bias_bytes),
+                            opt.residual != Residual::kNone ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes)};
+    EP_RETURN_IF_ERROR(g.dispatch(gemm.c_str(), spec, args, &push, sizeof(push), {p.chunks.count[i], tile_groups, p.points}));
+  }
+  return Status::ok();
+}
+
+// out = act(bias + sum W x + residual), as the fused store applies it.
+float fused_store(double acc, const Conv3dOptions& opt, const float* res, uint64_t oi) {
+  if (opt.residual == Residual::kBeforeActivation) acc += res[oi];
+  float r = activate(static_cast<float>(acc), opt.act);
+  if (opt.residual == Residual::kAfterActivation) r += res[oi];
+  return r;
+}
+
+// The transposed form: each input cell, through parity point (a, b, c)'s weights, gives output
+// cell (2x + a, 2y + b, 2z + c).
+void transposed_reference(const Winograd3dPlan& p, const Conv3dOptions& opt, const float* in, std::span<const float> pw,
+                          std::span<const float> pb, const float* res, float* out) {
+  const Conv3dShape& s = p.shape;
+  const uint64_t cells_in = p.tiles, cells = 8 * cells_in;
+  for (uint32_t o = 0; o < s.cout; ++o) {
+    for (uint64_t t = 0; t < cells_in; ++t) {
+      const uint32_t x = uint32_t(t / (uint64_t(s.y) * s.z)), y = uint32_t(t / s.z % s.y), z = uint32_t(t % s.z);
+      for (uint32_t point = 0; point < p.points; ++point) {
+        double acc = pb[o];
+        for (uint32_t i = 0; i < s.cin; ++i) acc += double(pw[packed_index(p, o, i, point)]) * in[i * cells_in + t];
+        const uint64_t cell = ((2ull * x + point / 4) * 2 * s.y + 2 * y + point / 2 % 2) * 2 * s.z + 2 * z + point % 2;
+        out[o * cells + cell] = fused_store(acc, opt, res, o * cells + cell);
+      }
+    }
+  }
 }
 
 }  // namespace
 
 bool conv3d_gemm_shape(const Conv3dShape& s) {
-  return !s.transposed && (s.kernel == 3 || s.kernel == 1) && s.pad == s.kernel / 2 && s.stride == 2 && s.cin && s.cout &&
-         s.x && s.y && s.z;
+  const bool kernel = s.transposed ? s.kernel == 2 && s.pad == 0 : (s.kernel == 3 || s.kernel == 1) && s.pad == s.kernel / 2;
+  return kernel && s.stride == 2 && s.cin && s.cout && s.x && s.y && s.z;
 }
 
 std::span<const Winograd3dTile> conv3d_gemm_tiles() { return kBuilt; }
@@ -45,7 +106,7 @@ Winograd3dTile conv3d_gemm_tile(const Conv3dShape& s, Winograd3dTile requested) 
 Expected<Winograd3dPlan> plan_conv3d_gemm(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv3dShape& s,
                                           bool fp16, Winograd3dTile requested) {
   auto refuse = [](const char* why) { return Status::error(StatusCode::kUnsupported, "conv3d_gemm: %s", why); };
-  if (!conv3d_gemm_shape(s)) return refuse("only stride-2 3x3x3 and 1x1x1 convolutions");
+  if (!conv3d_gemm_shape(s)) return refuse("only stride-2 3x3x3 and 1x1x1 and k2 s2 transposed convolutions");
   if (!f.subgroup_shuffle || f.subgroup_size == 0 || kLocalSize % f.subgroup_size) return refuse("no subgroup shuffles");
   if (!f.texel_rgba32f || (fp16 && !f.texel_rgba32ui)) return refuse("no texel buffers of the formats it reads");
   Winograd3dPlan p;
@@ -55,9 +116,13 @@ Expected<Winograd3dPlan> plan_conv3d_gemm(const vk::DeviceLimits& lim, const vk:
   if (std::none_of(std::begin(kBuilt), std::end(kBuilt), [&](Winograd3dTile t) { return t.nt == p.tile.nt && t.mo == p.tile.mo; })) {
     return refuse("no such GEMM tile variant");
   }
-  p.points = 1;
-  p.k4 = s.taps() * c4(s.cin);
-  p.tx = s.out_x(), p.ty = s.out_y(), p.tz = s.out_z();
+  // Strided: one point, a tile per output cell. Transposed: a point per output parity, a tile per
+  // input cell, and the input volume itself as every point's operand.
+  p.points = s.transposed ? s.taps() : 1;
+  p.shared_v = s.transposed;
+  p.k4 = s.transposed ? c4(s.cin) : s.taps() * c4(s.cin);
+  if (s.transposed) p.tx = s.x, p.ty = s.y, p.tz = s.z;
+  else p.tx = s.out_x(), p.ty = s.out_y(), p.tz = s.out_z();
   p.tiles = p.tx * p.ty * p.tz;
   const uint64_t texel_bytes = lim.max_texel_buffer_elements * 16, store = lim.max_storage_buffer_range;
   if (conv3d_input_bytes(s) > texel_bytes || conv3d_output_bytes(s) > store) return refuse("the volumes exceed one binding");
@@ -78,7 +143,9 @@ Status pack_conv3d_gemm_weight_rows(const Winograd3dPlan& p, const float* rows, 
   const auto [o_begin, o_end] = winograd3d_block_channels(p, first_block, block_count);
   for (uint32_t o = o_begin; o < o_end; ++o) {
     for (uint32_t i = 0; i < s.cin; ++i) {
-      const float* g = rows + (uint64_t(o - o_begin) * s.cin + i) * s.taps();
+      // Conv3d rows [O][I][taps]; ConvTranspose3d [I][O][taps], O the blocks' channels alone.
+      const uint64_t row = s.transposed ? uint64_t(i) * (o_end - o_begin) + (o - o_begin) : uint64_t(o - o_begin) * s.cin + i;
+      const float* g = rows + row * s.taps();
       for (uint32_t tap = 0; tap < s.taps(); ++tap) pw[packed_index(p, o, i, tap) - skip] = g[tap];
     }
   }
@@ -87,8 +154,14 @@ Status pack_conv3d_gemm_weight_rows(const Winograd3dPlan& p, const float* rows, 
 
 Status pack_conv3d_gemm_weights(const Winograd3dPlan& p, const float* wt, uint32_t first_block, uint32_t block_count,
                                 std::span<float> pw) {
-  const uint64_t o_begin = winograd3d_block_channels(p, first_block, block_count).first;
-  return pack_conv3d_gemm_weight_rows(p, wt + o_begin * p.shape.cin * p.shape.taps(), first_block, block_count, pw);
+  const Conv3dShape& s = p.shape;
+  const auto [o_begin, o_end] = winograd3d_block_channels(p, first_block, block_count);
+  if (!s.transposed) return pack_conv3d_gemm_weight_rows(p, wt + uint64_t(o_begin) * s.cin * s.taps(), first_block, block_count, pw);
+  // [I][O][taps]: the blocks' channels of every input channel, one run each.
+  const uint64_t run = uint64_t(o_end - o_begin) * s.taps();
+  std::vector<float> rows(run * s.cin);
+  for (uint32_t i = 0; i < s.cin; ++i) std::copy_n(wt + (uint64_t(i) * s.cout + o_begin) * s.taps(), run, rows.data() + i * run);
+  return pack_conv3d_gemm_weight_rows(p, rows.data(), first_block, block_count, pw);
 }
 
 Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Conv3dOptions& opt, vk::View input,
@@ -100,6 +173,7 @@ Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Co
     return Status(StatusCode::kInvalidArgument, "conv3d_gemm: one weight view per chunk");
   }
   const Conv3dShape& s = p.shape;
+  if (s.transposed) return record_transposed(g, p, opt, input, weights, bias, residual, output);
   const vk::View v = g.tensor("conv3d_gemm gathered input", p.v_bytes(), vk::MemoryCategory::kActivations);
   const uint64_t v_chunk = uint64_t(p.cc) * p.tpad * 16;
   for (uint32_t k0 = 0, i = 0; k0 < p.k4; k0 += p.cc, ++i) {
@@ -109,8 +183,7 @@ Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Co
     EP_RETURN_IF_ERROR(g.dispatch("conv3d_gather", {}, args, &push, sizeof(push),
                                   {vk::div_up(uint64_t(p.tiles), kLocalSize), count, 1}));
   }
-  char gemm[64];
-  std::snprintf(gemm, sizeof(gemm), "conv3d_gemm_nt%u_mo%u%s", p.tile.nt, p.tile.mo, p.fp16_weights ? "_f16w" : "");
+  const std::string gemm = gemm_kernel("conv3d_gemm", p);
   const uint32_t tile_groups = vk::div_up(p.tiles, uint64_t(kLocalSize) * p.tile.nt);
   const uint64_t out_bytes = conv3d_output_bytes(s), bias_bytes = p.packed_bias_floats() * 4;
   const vk::SpecConstants spec{g.context().features().subgroup_size, static_cast<uint32_t>(opt.act),
@@ -120,7 +193,7 @@ Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Co
     const vk::Arg args[] = {vk::in(v, p.v_bytes()), vk::in(weights[i], p.chunks.bytes(i)), vk::out(output, out_bytes),
                             vk::in(bias, bias_bytes),
                             opt.residual != Residual::kNone ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes)};
-    EP_RETURN_IF_ERROR(g.dispatch(gemm, spec, args, &push, sizeof(push), {p.chunks.count[i], tile_groups, 1}));
+    EP_RETURN_IF_ERROR(g.dispatch(gemm.c_str(), spec, args, &push, sizeof(push), {p.chunks.count[i], tile_groups, 1}));
   }
   return Status::ok();
 }
@@ -128,6 +201,7 @@ Status record_conv3d_gemm(vk::GraphBuilder& g, const Winograd3dPlan& p, const Co
 void conv3d_gemm_reference(const Winograd3dPlan& p, const Conv3dOptions& opt, const float* in,
                            std::span<const float> pw, std::span<const float> pb, const float* res, float* out) {
   const Conv3dShape& s = p.shape;
+  if (s.transposed) return transposed_reference(p, opt, in, pw, pb, res, out);
   const uint64_t cells_in = uint64_t(s.x) * s.y * s.z, cells = uint64_t(p.tiles);
   for (uint32_t o = 0; o < s.cout; ++o) {
     for (uint32_t ox = 0; ox < p.tx; ++ox) {
@@ -143,10 +217,7 @@ void conv3d_gemm_reference(const Winograd3dPlan& p, const Conv3dOptions& opt, co
             for (uint32_t i = 0; i < s.cin; ++i) acc += double(pw[packed_index(p, o, i, tap)]) * in[i * cells_in + cell];
           }
           const uint64_t oi = o * cells + (uint64_t(ox) * p.ty + oy) * p.tz + oz;
-          if (opt.residual == Residual::kBeforeActivation) acc += res[oi];
-          float r = activate(static_cast<float>(acc), opt.act);
-          if (opt.residual == Residual::kAfterActivation) r += res[oi];
-          out[oi] = r;
+          out[oi] = fused_store(acc, opt, res, oi);
         }
       }
     }

@@ -113,7 +113,7 @@ Status split_winograd3d_gemm(const vk::DeviceLimits& lim, Winograd3dPlan& p, uin
   p.tpad = round_up(p.tiles, 16);
   const uint64_t texel_bytes = lim.max_texel_buffer_elements * 16, store = lim.max_storage_buffer_range;
   // V: chunks of input vec4s, each within one storage binding (the input transform writes it).
-  const uint64_t v_per_c = uint64_t(p.points) * p.tpad * 16;
+  const uint64_t v_per_c = uint64_t(p.shared_v ? 1 : p.points) * p.tpad * 16;
   if (v_per_c > store) return refuse("one channel's transformed input exceeds a binding");
   p.c_chunks = static_cast<uint32_t>((p.k4 + store / v_per_c - 1) / (store / v_per_c));
   p.cc = (p.k4 + p.c_chunks - 1) / p.c_chunks;

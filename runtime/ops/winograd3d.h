@@ -37,6 +37,7 @@ struct Winograd3dPlan {
   Winograd3dTile tile;
   bool fp16_weights = false;
   uint32_t points = 64;             // GEMMs in the batch
+  bool shared_v = false;            // every point reads one V (the transposed GEMM: its input volume)
   uint32_t k4 = 0;                  // input vec4s of each GEMM (c4(cin) here)
   uint32_t tx = 0, ty = 0, tz = 0;  // 2x2x2 output tiles per axis
   uint32_t tiles = 0, tpad = 0;     // tiles, and rounded up to 16 (256-byte rows)
@@ -44,7 +45,7 @@ struct Winograd3dPlan {
   uint32_t blocks = 0;              // output blocks of tile.mo vec4s
   Conv3dChunks chunks;              // output blocks per GEMM dispatch (and weight tensor)
   uint32_t occ = 0;                 // output vec4s per chunk of M (its stride)
-  uint64_t v_bytes() const { return uint64_t(c_chunks) * points * cc * tpad * 16; }
+  uint64_t v_bytes() const { return uint64_t(c_chunks) * (shared_v ? 1 : points) * cc * tpad * 16; }
   uint64_t m_chunk_bytes() const { return uint64_t(points) * occ * tpad * 16; }
   uint64_t m_bytes() const { return chunks.size() * m_chunk_bytes(); }
   uint64_t block_floats() const { return uint64_t(points) * k4 * 4 * tile.mo * 4; }  // one output block's weights

@@ -111,7 +111,6 @@ TEST(Conv3dGemmPlan, RefusesWhatItCannotCompute) {
   Conv3dShape k5 = s;
   k5.kernel = 5, k5.pad = 2;
   EXPECT_FALSE(plan_conv3d_gemm(lim, f, k5, false).has_value());
-  EXPECT_FALSE(plan_conv3d_gemm(lim, f, conv_transpose3d_shape(64, 4, 4, 4, 32), false).has_value());
   vk::DeviceFeatures no_shuffle = f;
   no_shuffle.subgroup_shuffle = false;
   EXPECT_FALSE(plan_conv3d_gemm(lim, no_shuffle, s, false).has_value());

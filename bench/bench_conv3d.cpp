@@ -2,7 +2,7 @@
 // and its two coarser levels, the stride-2 and transposed layers; channels reduced so that one
 // run takes seconds), beside the measured FMA peak: the direct op with texel or storage-buffer
 // reads, the Winograd path (ops/winograd3d) at the stride-1 shapes and the implicit GEMM
-// (ops/conv3d_gemm) at the stride-2 ones, fp32 and fp16 weights, in
+// (ops/conv3d_gemm) at the stride-2 and transposed ones, fp32 and fp16 weights, in
 // one process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv3d (EP_BENCH_ALL_TILES=1: every
 // Winograd GEMM tile; EP_BENCH_WINOGRAD_STAGE=input|gemm|output: that stage alone;
 // EP_BENCH_FULL_WIDTH=1: also the official widths, seconds per iteration, under `full/`).
@@ -194,7 +194,7 @@ void register_direct(const std::string& prefix, const char* name, const ops::Con
   }
 }
 
-// The strided convolution's implicit GEMM (ops/conv3d_gemm) at the same shape.
+// The strided or transposed convolution's implicit GEMM (ops/conv3d_gemm) at the same shape.
 void BM_Conv3dGemm(benchmark::State& state, ops::Conv3dShape s, bool fp16, ops::Winograd3dTile tile) {
   ops::Conv3dOptions opt;
   opt.act = ops::Activation::kRelu;

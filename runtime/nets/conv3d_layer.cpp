@@ -41,8 +41,8 @@ Expected<Conv3dLayer> load_conv3d_layer(vk::GraphBuilder& g, WeightStore& store,
   const vk::Context& ctx = g.context();
   const ops::Conv3dTile t = ops::conv3d_tile(shape, options);
   uint64_t block_floats = 0;
-  // The Winograd form (stride 1) or the implicit GEMM (stride 2) where the shape and the device
-  // allow it; otherwise the direct convolution.
+  // The Winograd form (stride 1) or the implicit GEMM (stride 2, and the k2 s2 transposed) where
+  // the shape and the device allow it; otherwise the direct convolution.
   auto take = [&](std::optional<ops::Winograd3dPlan>& slot, Expected<ops::Winograd3dPlan> plan) {
     if (!plan) return;
     slot = std::move(plan).value();

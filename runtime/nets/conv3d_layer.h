@@ -1,7 +1,8 @@
 // A 3D convolution layer loaded from a TensorSource: `<prefix>.weight` (Conv3d [O][I][k][k][k] or
 // ConvTranspose3d [I][O][2][2][2]) and `<prefix>.bias` [O] (folded batch norm; absent = zero).
-// Stride-1 3x3x3 convolutions take the Winograd path (ops/winograd3d) and stride-2 ones the
-// implicit GEMM (ops/conv3d_gemm) where the device allows it and options.winograd is set;
+// Stride-1 3x3x3 convolutions take the Winograd path (ops/winograd3d) and stride-2 and k2 s2
+// transposed ones the implicit GEMM (ops/conv3d_gemm) where the device allows it and
+// options.winograd is set;
 // everything else the direct one (ops/conv3d). Weights may be
 // stored as halves; every kernel larger than one binding is split into chunks of output
 // channels, each chunk its own weights tensor, packed chunk by chunk.
@@ -23,7 +24,7 @@ struct Conv3dLayer {
   ops::Conv3dShape shape;
   ops::Conv3dOptions options;
   std::optional<ops::Winograd3dPlan> winograd;  // set: the weights are its transformed chunks
-  std::optional<ops::Winograd3dPlan> gemm;      // set: the strided GEMM form's packed chunks
+  std::optional<ops::Winograd3dPlan> gemm;      // set: the strided or transposed GEMM form's packed chunks
   ops::Conv3dChunks chunks;
   std::vector<vk::TensorId> weights;  // one per chunk
   vk::TensorId bias = vk::kNoTensor;

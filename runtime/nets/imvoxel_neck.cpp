@@ -177,6 +177,7 @@ uint32_t ImVoxelNeck::gemm_layers() const {
     for (const ResModule& r : lv.blocks) {
       n += r.conv1.gemm.has_value() + r.conv2.gemm.has_value() + (r.has_downsample && r.downsample.gemm.has_value());
     }
+    n += lv.up_transposed.gemm.has_value();
   }
   return n;
 }

@@ -61,7 +61,7 @@ class ImVoxelNeck {
   double macs() const;
   uint64_t weight_bytes() const;
   uint32_t winograd_layers() const;  // convolutions that take the Winograd path
-  uint32_t gemm_layers() const;      // strided convolutions that take the implicit GEMM
+  uint32_t gemm_layers() const;      // strided and transposed convolutions that take the implicit GEMM
   // Every convolution of the neck (the level-0 one has no up block; a strided block's shortcut).
   template <typename F>
   void for_each_layer(F&& f) const {

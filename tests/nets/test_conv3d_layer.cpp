@@ -3,7 +3,7 @@
 // (the window, or one output block when a block is larger), a persistent source is read only
 // the rows of one piece at a time, never a kernel whole, and the layer still matches the
 // reference. Small shapes with many output blocks: 3x3x3 stride 1 (Winograd or direct),
-// 3x3x3 stride 2 and the 2x2x2 transposed layer, fp32 and halves.
+// 3x3x3 stride 2 and the 2x2x2 transposed layer (implicit GEMM or direct), fp32 and halves.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -78,6 +78,7 @@ TEST_P(PiecewiseUpload, StagesOnePieceAndMatchesTheReference) {
   auto layer = load_conv3d_layer(g, store, src, "l", s, opt);
   ASSERT_TRUE(layer.has_value()) << layer.status().message();
   EXPECT_EQ(layer->winograd.has_value(), winograd && kind == Kind::kStride1);
+  EXPECT_EQ(layer->gemm.has_value(), winograd && kind != Kind::kStride1);  // the strided and transposed GEMM forms
   const uint64_t cells = uint64_t(s.x) * s.y * s.z, out_cells = uint64_t(s.out_x()) * s.out_y() * s.out_z();
   const std::vector<float> input = test::random_floats(s.cin * cells, 9, 0.f, 1.f);
   std::vector<float> in4(ops::conv3d_input_bytes(s) / 4);

@@ -97,7 +97,7 @@ TEST_P(Neck, MatchesTheChainOfReferences) {
   auto neck = ImVoxelNeck::load(g, store, wt.src, *spec);
   ASSERT_TRUE(neck.has_value()) << neck.status().message();
   EXPECT_EQ(neck->winograd_layers(), winograd ? 7u : 0u);  // every stride-1 3x3x3 layer
-  EXPECT_EQ(neck->gemm_layers(), winograd ? 4u : 0u);      // and the stride-2 ones and shortcuts
+  EXPECT_EQ(neck->gemm_layers(), winograd ? 6u : 0u);      // and the stride-2 ones, shortcuts and transposed ones
   auto head = OccupancyHead::load(g, store, wt.src, O, X, Y, Z, fp16);
   ASSERT_TRUE(head.has_value()) << head.status().message();
   auto tin = g.tensor("input", in4.size() * 4, vk::MemoryCategory::kState, in4.data());

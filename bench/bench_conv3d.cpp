@@ -39,7 +39,7 @@ const Layer kFullLayers[] = {
 };
 
 // The stride-2 first convolutions of levels 1 and 2 and the up blocks' transposed ones (the
-// direct op only), at the same reduced widths.
+// direct op and the implicit GEMM), at the same reduced widths.
 struct Strided {
   const char* name;
   ops::Conv3dShape s;
@@ -78,6 +78,7 @@ const Strided kFullStrided[] = {
     {"short1_k1s2_c768_1536_40x40x16", strided(768, 40, 40, 16, 1536, 1)},
     {"short2_k1s2_c1536_3072_20x20x8", strided(1536, 20, 20, 8, 3072, 1)},
     {"up1_t2_c1536_768_20x20x8", ops::conv_transpose3d_shape(1536, 20, 20, 8, 768)},
+    {"up2_t2_c3072_1536_10x10x4", ops::conv_transpose3d_shape(3072, 10, 10, 4, 1536)},
 };
 
 ops::Conv3dShape cube(Layer l) {

@@ -4,9 +4,10 @@
 // The strided 3x3x3 convolution's implicit GEMM (ops/conv3d_gemm) is the same product with one
 // point and the 27 taps x input vec4s as its input vec4s (DIRECT_OUT: bias, residual and
 // activation applied here and the C4 volume written directly; tiles = output cells).
-// The k2 s2 transposed convolution (ops/conv3d_gemm too) is 8 such points, one per output parity
-// (a, b, c), all reading the same operand, the input volume (SHARED_V), each scattering its
-// input cell (x, y, z) to output cell (2x + a, 2y + b, 2z + c) (SCATTER_OUT, with DIRECT_OUT).
+// The k2 s2 transposed convolution (ops/conv3d_gemm too) is that product with the input volume
+// itself as V and 8 weight blocks per output block, one per output parity (a, b, c), parity
+// fastest (SCATTER_OUT, with DIRECT_OUT): its store writes input cell (x, y, z) of parity block
+// (a, b, c) to output cell (2x + a, 2y + b, 2z + c), so the 8 parities read one V in turn.
 //
 // Work split (lavapipe: an invocation is one SIMD lane, per-lane reads are gathers): an
 // invocation computes NT tiles x MO output vec4s of one point. The tiles of a workgroup's
@@ -34,14 +35,11 @@
 #ifndef FP16_W
 #define FP16_W 0
 #endif
-#ifndef DIRECT_OUT
-#define DIRECT_OUT 0
-#endif
-#ifndef SHARED_V
-#define SHARED_V 0
-#endif
 #ifndef SCATTER_OUT
 #define SCATTER_OUT 0
+#endif
+#ifndef DIRECT_OUT
+#define DIRECT_OUT 0
 #endif
 #if DIRECT_OUT
 #extension GL_GOOGLE_include_directive : require
@@ -96,11 +94,7 @@ void main() {
   const uint w_point = (block * p.points + point) * p.c4in * WC;
   for (uint c0 = 0; c0 < p.c4in; c0 += p.cc) {
     const uint count = min(p.cc, p.c4in - c0);
-#if SHARED_V
-    const uint v_chunk = c0 * p.tpad;  // V = the input volume [C4in][tpad = cells] for every point
-#else
     const uint v_chunk = ((c0 / p.cc) * p.points + point) * p.cc * p.tpad;
-#endif
     for (uint cl = 0; cl < count; ++cl) {
       vec4 x[NT];
       [[unroll]] for (uint i = 0; i < NT; ++i) x[i] = texelFetch(v_texels, int(v_chunk + cl * p.tpad + t[i]));
@@ -136,11 +130,12 @@ void main() {
     const uint ti = (gl_WorkGroupID.y * NT + i) * 64 + gl_LocalInvocationID.x;
     if (ti >= p.tiles) break;
 #if SCATTER_OUT
-    // Input cell ti = (x, y, z) and parity point = (a, b, c) write output cell (2x + a, 2y + b, 2z + c).
+    // Block (output block, parity (a, b, c)) of input cell (x, y, z): output cell (2x + a, 2y + b, 2z + c).
+    const uint pair = p.block_offset + block, parity = pair % 8u;
     const uint zi = ti % p.zi, yi = (ti / p.zi) % p.yi, xi = ti / (p.zi * p.yi);
-    const uint cell = ((2 * xi + (point >> 2)) * 2 * p.yi + 2 * yi + ((point >> 1) & 1u)) * 2 * p.zi + 2 * zi + (point & 1u);
+    const uint cell = ((2 * xi + (parity >> 2)) * 2 * p.yi + 2 * yi + ((parity >> 1) & 1u)) * 2 * p.zi + 2 * zi + (parity & 1u);
     [[unroll]] for (uint j = 0; j < MO; ++j) {
-      const uint oc4 = (p.block_offset + block) * MO + j;
+      const uint oc4 = (pair / 8u) * MO + j;
       if (oc4 >= p.ocv) break;
       const uint o = oc4 * 8 * p.tiles + cell;
       vec4 v = acc[i][j] + bias[oc4];

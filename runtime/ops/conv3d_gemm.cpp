@@ -39,7 +39,10 @@ std::string gemm_kernel(const char* family, const Winograd3dPlan& p) {
   return name;
 }
 
-// The transposed form: no gather, one GEMM dispatch per weight chunk over the 8 parity points.
+// The transposed form: no gather, one GEMM dispatch per weight chunk. The kernel sees one point
+// and 8 blocks per output block, parity fastest ([block][point][C4in][4][MO] read as
+// [block * 8 + point][C4in][4][MO]): the 8 parities of a tile group follow each other and read
+// the same input while it is in cache, and V's point stride never arises.
 Status record_transposed(vk::GraphBuilder& g, const Winograd3dPlan& p, const Conv3dOptions& opt, vk::View input,
                          std::span<const vk::View> weights, vk::View bias, vk::View residual, vk::View output) {
   const Conv3dShape& s = p.shape;
@@ -49,12 +52,13 @@ Status record_transposed(vk::GraphBuilder& g, const Winograd3dPlan& p, const Con
   const vk::SpecConstants spec{g.context().features().subgroup_size, static_cast<uint32_t>(opt.act),
                                static_cast<uint32_t>(opt.residual)};
   for (size_t i = 0; i < p.chunks.size(); ++i) {
-    // V's row stride is the input volume's cells (tpad = tiles).
-    const ScatterPush push{{p.k4, p.k4, p.tiles, p.tiles, c4(s.cout), p.points, p.chunks.first[i]}, s.y, s.z};
+    // V = the input volume, one chunk of k4 rows of `tiles` cells.
+    const ScatterPush push{{p.k4, p.k4, p.tiles, p.tiles, c4(s.cout), 1, p.chunks.first[i] * p.points}, s.y, s.z};
     const vk::Arg args[] = {vk::in(input, in_bytes), vk::in(weights[i], p.chunks.bytes(i)), vk::out(output, out_bytes),
                             vk::in(bias, bias_bytes),
                             opt.residual != Residual::kNone ? vk::in(residual, out_bytes) : vk::in(bias, bias_bytes)};
-    EP_RETURN_IF_ERROR(g.dispatch(gemm.c_str(), spec, args, &push, sizeof(push), {p.chunks.count[i], tile_groups, p.points}));
+    EP_RETURN_IF_ERROR(
+        g.dispatch(gemm.c_str(), spec, args, &push, sizeof(push), {p.chunks.count[i] * p.points, tile_groups, 1}));
   }
   return Status::ok();
 }

@@ -11,7 +11,8 @@
 // in[cin, x, y, z] W[cin, :, a, b, c]) is the same kernel with 8 points, one per output parity
 // (a, b, c), each a 1x1x1 product of the input volume itself (no gather: shared_v, k4 = C4in,
 // one tile per input cell) with that parity's weights, the store scattering each (input cell,
-// parity) to its output cell with the bias, residual and activation.
+// parity) to its output cell with the bias, residual and activation. (The kernel runs it as one
+// point with 8 weight blocks per output block, parity fastest.)
 #pragma once
 
 #include <cstdint>

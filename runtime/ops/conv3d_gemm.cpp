@@ -103,8 +103,8 @@ Winograd3dTile conv3d_gemm_tile(const Conv3dShape& s, Winograd3dTile requested) 
   if (requested.nt && requested.mo) return requested;
   // bench_conv3d at the official shapes (768 -> 1536 at 20 x 20 x 8 out, 1536 -> 3072 at
   // 10 x 10 x 4): 2 tiles x 4 output vec4s as fast as or faster than the others built. The
-  // transposed ones (1536 -> 768 from 20 x 20 x 8, 3072 -> 1536 from 10 x 10 x 4): 2 x 8, 4 to
-  // 23 % faster than 2 x 4.
+  // transposed ones (1536 -> 768 from 20 x 20 x 8, 3072 -> 1536 from 10 x 10 x 4): 2 x 8, as
+  // fast as 2 x 4 or faster (by up to 23 %) in two sweeps.
   if (s.transposed) return {2, 8};
   return {2, 4};
 }

@@ -66,9 +66,10 @@ TEST(ConvTranspose3dGemmSplit, WeightsBeyondOneBindingAreChunked) {
   test::SmallBindingDevice dev(131072);
   ASSERT_TRUE(dev.ok()) << dev.error;
   for (bool fp16 : {false, true}) {
-    const Case c{up(128, 4, 4, 3, 48), Activation::kRelu, Residual::kAfterActivation, fp16, {2, 4}};
+    // 5 output blocks of 64 KiB (fp16: 32 KiB) of weights each; the output 120 KiB.
+    const Case c{up(128, 4, 4, 3, 80), Activation::kRelu, Residual::kAfterActivation, fp16, {2, 4}};
     Result r = run_case(*dev.ctx, *dev.kernels, c);
-    EXPECT_GE(r.plan.chunks.size(), fp16 ? 1u : 2u);
+    EXPECT_GE(r.plan.chunks.size(), 2u);
     EXPECT_EQ(r.dispatches, r.plan.chunks.size());
     EXPECT_PARITY(r.got, r.want, 1e-10, 1e-4);
     EXPECT_TRUE(r.guards);

@@ -2,7 +2,7 @@
 // and its two coarser levels, the stride-2 and transposed layers; channels reduced so that one
 // run takes seconds), beside the measured FMA peak: the direct op with texel or storage-buffer
 // reads, the Winograd path (ops/winograd3d) at the stride-1 shapes and the implicit GEMM
-// (ops/conv3d_gemm) at the stride-2 ones, fp32 and fp16 weights, in
+// (ops/conv3d_gemm) at the stride-2 and transposed ones, fp32 and fp16 weights, in
 // one process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv3d (EP_BENCH_ALL_TILES=1: every
 // Winograd GEMM tile; EP_BENCH_WINOGRAD_STAGE=input|gemm|output: that stage alone;
 // EP_BENCH_FULL_WIDTH=1: also the official widths, seconds per iteration, under `full/`;
@@ -41,7 +41,7 @@ const Layer kFullLayers[] = {
 };
 
 // The stride-2 first convolutions of levels 1 and 2 and the up blocks' transposed ones (the
-// direct op only), at the same reduced widths.
+// direct op and the implicit GEMM), at the same reduced widths.
 struct Strided {
   const char* name;
   ops::Conv3dShape s;
@@ -80,6 +80,7 @@ const Strided kFullStrided[] = {
     {"short1_k1s2_c768_1536_40x40x16", strided(768, 40, 40, 16, 1536, 1)},
     {"short2_k1s2_c1536_3072_20x20x8", strided(1536, 20, 20, 8, 3072, 1)},
     {"up1_t2_c1536_768_20x20x8", ops::conv_transpose3d_shape(1536, 20, 20, 8, 768)},
+    {"up2_t2_c3072_1536_10x10x4", ops::conv_transpose3d_shape(3072, 10, 10, 4, 1536)},
 };
 
 ops::Conv3dShape cube(Layer l) {
@@ -211,7 +212,7 @@ void register_direct(const std::string& prefix, const char* name, const ops::Con
   }
 }
 
-// The strided convolution's implicit GEMM (ops/conv3d_gemm) at the same shape.
+// The strided or transposed convolution's implicit GEMM (ops/conv3d_gemm) at the same shape.
 void BM_Conv3dGemm(benchmark::State& state, ops::Conv3dShape s, bool fp16, ops::Winograd3dTile tile) {
   ops::Conv3dOptions opt;
   opt.act = ops::Activation::kRelu;

@@ -4,6 +4,10 @@
 // The strided 3x3x3 convolution's implicit GEMM (ops/conv3d_gemm) is the same product with one
 // point and the 27 taps x input vec4s as its input vec4s (DIRECT_OUT: bias, residual and
 // activation applied here and the C4 volume written directly; tiles = output cells).
+// The k2 s2 transposed convolution (ops/conv3d_gemm too) is that product with the input volume
+// itself as V and 8 weight blocks per output block, one per output parity (a, b, c), parity
+// fastest (SCATTER_OUT, with DIRECT_OUT): its store writes input cell (x, y, z) of parity block
+// (a, b, c) to output cell (2x + a, 2y + b, 2z + c), so the 8 parities read one V in turn.
 //
 // Work split (lavapipe: an invocation is one SIMD lane, per-lane reads are gathers): an
 // invocation computes NT tiles x MO output vec4s of one point. The tiles of a workgroup's
@@ -30,6 +34,9 @@
 #endif
 #ifndef FP16_W
 #define FP16_W 0
+#endif
+#ifndef SCATTER_OUT
+#define SCATTER_OUT 0
 #endif
 #ifndef DIRECT_OUT
 #define DIRECT_OUT 0
@@ -72,6 +79,9 @@ layout(push_constant) uniform Push {
   uint ocv;    // output vec4s of this chunk (its blocks x MO): M's stride (DIRECT_OUT: C4out)
   uint points;
   uint block_offset;  // DIRECT_OUT: this chunk's first output block
+#if SCATTER_OUT
+  uint yi, zi;  // the input volume's Y and Z (its X: tiles / (yi zi))
+#endif
 } p;
 
 const uint WC = 4 * MO;  // weight vec4s per input vec4
@@ -142,7 +152,22 @@ void main() {
   [[unroll]] for (uint i = 0; i < NT; ++i) {
     const uint ti = (gl_WorkGroupID.y * NT + i) * 64 + gl_LocalInvocationID.x;
     if (ti >= p.tiles) break;
-#if DIRECT_OUT
+#if SCATTER_OUT
+    // Block (output block, parity (a, b, c)) of input cell (x, y, z): output cell (2x + a, 2y + b, 2z + c).
+    const uint pair = p.block_offset + block, parity = pair % 8u;
+    const uint zi = ti % p.zi, yi = (ti / p.zi) % p.yi, xi = ti / (p.zi * p.yi);
+    const uint cell = ((2 * xi + (parity >> 2)) * 2 * p.yi + 2 * yi + ((parity >> 1) & 1u)) * 2 * p.zi + 2 * zi + (parity & 1u);
+    [[unroll]] for (uint j = 0; j < MO; ++j) {
+      const uint oc4 = (pair / 8u) * MO + j;
+      if (oc4 >= p.ocv) break;
+      const uint o = oc4 * 8 * p.tiles + cell;
+      vec4 v = acc[i][j] + bias[oc4];
+      if (RESIDUAL == 1) v += res[o];
+      v = ep_activate4(v, ACT);
+      if (RESIDUAL == 2) v += res[o];
+      m[o] = v;
+    }
+#elif DIRECT_OUT
     [[unroll]] for (uint j = 0; j < MO; ++j) {
       const uint oc4 = (p.block_offset + block) * MO + j;
       if (oc4 >= p.ocv) break;

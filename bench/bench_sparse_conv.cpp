@@ -5,6 +5,7 @@
 // them, the automatic kernel beside the plain 2 x 2 storage-buffer one
 // (--benchmark_filter=generative_conv).
 // Run: EP_VK_DEVICE=llvmpipe build/bench/bench_sparse_conv [EP_BENCH_ALL_TILES=1]
+// [EP_BENCH_SPARSE_PROBES=1: the gather-GEMM kernel's probes, see register_all]
 //
 // The kernel map is made on the host: each of the 27 taps present with probability 0.4 (about
 // the neighbour count of a surface-like voxel set), neighbours within +-2000 rows (the locality
@@ -73,7 +74,7 @@ uint64_t children_map(uint32_t rows, std::vector<uint32_t>& nbr) {
 }
 
 void BM_SparseConv(benchmark::State& state, Layer l, ops::SparseConvTile tile, bool texel,
-                   ops::SparseConvParams::Algorithm algorithm) {
+                   ops::SparseConvParams::Algorithm algorithm, std::string probe) {
   ops::SparseConvParams p;
   p.volume = 27;
   p.cin = l.cin;
@@ -84,6 +85,7 @@ void BM_SparseConv(benchmark::State& state, Layer l, ops::SparseConvTile tile, b
   p.tile = tile;
   p.texel = texel;
   p.algorithm = algorithm;
+  p.gemm_kernel_suffix = probe;
   std::mt19937 rng(7);
   std::bernoulli_distribution present(0.4);
   std::uniform_int_distribution<int> near(-2000, 2000);
@@ -181,10 +183,19 @@ int register_all() {
           const char* an = a == A::kFused ? "/fused" : a == A::kGatherGemm ? "/gather_gemm" : "/auto";
           std::string name = std::string("sparse_conv/") + l.name + an + "/tile" + std::to_string(t.rows) + "x" +
                              std::to_string(t.ocv) + (texel ? "/texel" : "/ssbo");
-          benchmark::RegisterBenchmark(name.c_str(), BM_SparseConv, l, t, texel == 1, a)
+          benchmark::RegisterBenchmark(name.c_str(), BM_SparseConv, l, t, texel == 1, a, std::string())
               ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
         }
       }
+    }
+    // EP_BENCH_SPARSE_PROBES=1: the gather-GEMM kernel at 4 x 8 beside its probes without texel
+    // reads (probe1) and without weight shuffles too (probe2): what each costs.
+    if (!std::getenv("EP_BENCH_SPARSE_PROBES")) continue;
+    for (const char* probe : {"", "_probe1", "_probe2"}) {
+      const std::string name = std::string("sparse_conv/") + l.name + "/gather_gemm/tile4x8/texel" + probe;
+      benchmark::RegisterBenchmark(name.c_str(), BM_SparseConv, l, ops::SparseConvTile{4, 8}, true,
+                                   ops::SparseConvParams::Algorithm::kGatherGemm, std::string(probe))
+          ->Unit(benchmark::kMillisecond)->MinTime(0.5)->UseRealTime();
     }
   }
   for (const Layer& l : kGenerativeLayers) {

@@ -29,6 +29,12 @@
 #ifndef TEXEL
 #define TEXEL 1
 #endif
+// Bench-only probes of ACCUM (bench_sparse_gemm_probe.shaders.cmake; their sums are no
+// convolution): PROBE 1 reads the rows and weights once and only perturbs them per input vec4
+// (shuffles and multiplies without the texel reads); PROBE 2 also drops the shuffles.
+#ifndef PROBE
+#define PROBE 0
+#endif
 #if PASS == 3
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
@@ -109,20 +115,34 @@ void main() {
   }
   const uint w_base_k = (block * K + p.tap) * p.c4in * OCV * 4;
   const uint NW = (OCV * 4 + SG - 1) / SG;
+#if PROBE
+  vec4 v0[RX], mine0[NW];
+  [[unroll]] for (uint i = 0; i < RX; ++i) v0[i] = src[i] != kNone ? LOAD_X(src[i] * p.c4in) : vec4(0.0);
+  [[unroll]] for (uint r = 0; r < NW; ++r) mine0[r] = LOAD_W(w_base_k + r * SG + lane);
+#endif
   for (uint c = 0; c < p.c4in; ++c) {
     vec4 v[RX];
-    [[unroll]] for (uint i = 0; i < RX; ++i) v[i] = src[i] != kNone ? LOAD_X(src[i] * p.c4in + c) : vec4(0.0);
     vec4 mine[NW];
+#if PROBE
+    [[unroll]] for (uint i = 0; i < RX; ++i) v[i] = v0[i] + float(c);
+    [[unroll]] for (uint r = 0; r < NW; ++r) mine[r] = mine0[r] + float(c);
+#else
+    [[unroll]] for (uint i = 0; i < RX; ++i) v[i] = src[i] != kNone ? LOAD_X(src[i] * p.c4in + c) : vec4(0.0);
     [[unroll]] for (uint r = 0; r < NW; ++r) {
       const uint idx = r * SG + lane;
       mine[r] = idx < OCV * 4 ? LOAD_W(w_base_k + c * OCV * 4 + idx) : vec4(0.0);
     }
+#endif
     [[unroll]] for (uint j = 0; j < OCV; ++j) {
       const uint q = j * 4;
+#if PROBE == 2
+      const vec4 w0 = mine[q / SG], w1 = mine[(q + 1) / SG], w2 = mine[(q + 2) / SG], w3 = mine[(q + 3) / SG];
+#else
       const vec4 w0 = subgroupShuffle(mine[q / SG], q % SG);
       const vec4 w1 = subgroupShuffle(mine[(q + 1) / SG], (q + 1) % SG);
       const vec4 w2 = subgroupShuffle(mine[(q + 2) / SG], (q + 2) % SG);
       const vec4 w3 = subgroupShuffle(mine[(q + 3) / SG], (q + 3) % SG);
+#endif
       [[unroll]] for (uint i = 0; i < RX; ++i) acc[i][j] += w0 * v[i].x + w1 * v[i].y + w2 * v[i].z + w3 * v[i].w;
     }
   }

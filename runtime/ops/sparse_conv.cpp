@@ -143,8 +143,9 @@ Status record_gather_gemm(vk::GraphBuilder& g, const SparseConvParams& p, vk::Vi
   auto init_args = args_for(weights, 16, vk::Access::kWrite);
   EP_RETURN_IF_ERROR(g.dispatch_indirect("sparse_gemm_init", spec, init_args, &rows_push, sizeof(rows_push),
                                          row_args.tensor, row_args.offset));
-  char shader[48];
-  std::snprintf(shader, sizeof(shader), "sparse_gemm_r%u_oc%u%s", t.rows, t.ocv, texel ? "_texel" : "");
+  char shader[64];
+  std::snprintf(shader, sizeof(shader), "sparse_gemm_r%u_oc%u%s%.*s", t.rows, t.ocv, texel ? "_texel" : "",
+                int(p.gemm_kernel_suffix.size()), p.gemm_kernel_suffix.data());
   for (uint32_t first = 0; first < total_blocks; first += per_dispatch) {
     const uint32_t count = std::min(per_dispatch, total_blocks - first);
     const auto accum_args = args_for(weights.at(first * block_bytes), count * block_bytes, vk::Access::kReadWrite);

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string_view>
 
 #include "embodied/core/status.h"
 #include "embodied/ops/activation.h"
@@ -38,6 +39,9 @@ struct SparseConvParams {
   // are): some 15 of 27 taps per row against a surface's 9 to 11, so the fused kernel, which
   // walks every tap a subgroup has, wastes less than on a surface. kAuto reads it.
   bool generated_map = false;
+  // Bench-only: a variant of the gather-GEMM kernel picked by the suffix of its name (the
+  // probes of bench_sparse_gemm_probe.shaders.cmake); empty: the kernel itself.
+  std::string_view gemm_kernel_suffix;
 };
 
 // kAuto resolved (identity convolutions are always fused).

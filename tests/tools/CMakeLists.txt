@@ -30,6 +30,11 @@ add_test(NAME embodied_bench_ground_reference
                  --task ground --model ${EP_BENCH_TINY_MODELS}/grounding.epm --frames 3 --json --reference
                  --reference-threads 1 --source synthetic:?width=160&height=120
                  --prompt "find the chair" --prompt "the table near the window")
-set_tests_properties(embodied_bench_occupancy_reference embodied_bench_ground_reference PROPERTIES
+# --fp16-weights: the neck's weights as halves (fewer weight bytes than the same run in fp32).
+add_test(NAME embodied_bench_occupancy_fp16
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_json.py $<TARGET_FILE:embodied>
+                 --task occupancy --model ${EP_BENCH_TINY_MODELS}/occupancy.epm --frames 3 --json --fp16-weights
+                 --source synthetic:?width=160&height=120)
+set_tests_properties(embodied_bench_occupancy_reference embodied_bench_ground_reference embodied_bench_occupancy_fp16 PROPERTIES
   FIXTURES_REQUIRED ep_tiny_models TIMEOUT 600 SKIP_RETURN_CODE 77
   ENVIRONMENT "EP_VK_DEVICE=llvmpipe;EP_SOURCE_DIR=${CMAKE_SOURCE_DIR}")

@@ -108,6 +108,17 @@ def main() -> int:
                 print(f"prompt {i}: top box max |diff| {dbox:.2e}, score {a['score']:.6f} vs {b['score']:.6f}")
                 if len(a["box"]) != 9 or dbox >= 1e-3 or dscore >= 1e-4:
                     errors.append(f"prompt {i}: top box max |diff| {dbox:.2e}, score |diff| {dscore:.2e}")
+    fp16 = "--fp16-weights" in sys.argv
+    need("fp16_weights", lambda v: v is fp16, str(fp16).lower())
+    if fp16:
+        # The halves reach the network: the same command without the flag plans more weight bytes.
+        fp32 = subprocess.run([a for a in cmd if a != "--fp16-weights"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, timeout=550)
+        full = json.loads(fp32.stdout.strip().splitlines()[-1]) if fp32.returncode == 0 else {}
+        w16, w32 = r.get("device_bytes", {}).get("weights", 0), full.get("device_bytes", {}).get("weights", 0)
+        print(f"weights: {w16} bytes as halves, {w32} as fp32")
+        if not 0 < w16 < w32:
+            errors.append(f"device_bytes.weights: {w16} with --fp16-weights, {w32} without")
     if r.get("host_rss_bytes", {}).get("peak", 0) < r.get("host_rss_bytes", {}).get("steady", 0):
         errors.append("host_rss_bytes: steady above the peak")
     for e in errors:

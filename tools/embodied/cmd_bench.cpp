@@ -166,6 +166,7 @@ int cmd_bench(int argc, char** argv) {
   report.source = o.source.uri;
   report.model = o.model;
   report.mode = o.pipeline.mode;
+  report.fp16_weights = o.fp16_weights;
   report.device = session->ctx->device_name();
   if (o.task == "detect") {
     if (Status s = bench_detector(o, *so, *session, *model, report, t_begin); !s.is_ok()) return fail(nullptr, s);

@@ -46,6 +46,10 @@ void add_options(CommandLine& cl, BenchOptions& o) {
                  "the model file (default: a seeded random tiny model of the task generated into the cache directory)")
       ->type_name("FILE")
       ->group("Input");
+  app.add_flag("--fp16-weights,--fp16", o.fp16_weights,
+               "weights stored as halves, as embodied run's flag (occupancy: the 3D neck and head; ground: the text "
+               "path); the reference keeps its fp32 weights")
+      ->group("Input");
   app.add_flag("--full-width", o.full_width,
                "generate (once, into the cache directory) a seeded random model of the official width instead of "
                "the tiny one: gigabytes, minutes per frame on a CPU")
@@ -119,6 +123,9 @@ Status check_bench_options(const BenchOptions& o) {
   if (o.task == "ground" && o.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--task ground needs --prompt TEXT");
   if (o.task != "ground" && !o.prompts.empty()) return Status(StatusCode::kInvalidArgument, "--prompt is for --task ground");
   if (o.task != "ground" && !o.vocab.empty()) return Status(StatusCode::kInvalidArgument, "--vocab is for --task ground");
+  if (o.task == "detect" && o.fp16_weights) {
+    return Status(StatusCode::kInvalidArgument, "--fp16-weights is for --task occupancy and --task ground");
+  }
   if (o.full_width && !o.model.empty()) return Status(StatusCode::kInvalidArgument, "--full-width generates the model: give it or --model");
   if (o.task != "detect") {
     // The detector's own measurements.

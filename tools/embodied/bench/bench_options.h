@@ -17,6 +17,7 @@ struct BenchOptions {
   std::vector<std::string> prompts;  // ground: answered on every scene state
   std::string vocab;       // ground: the RoBERTa tokenizer folder; "" = ../shared/data/roberta-base beside the tree
   bool full_width = false;  // the generated model at the official width instead of the tiny one
+  bool fp16_weights = false;  // occupancy: the 3D neck and head weights as halves; ground: the text path's
   std::string model;       // "" = the generated tiny model of the task
   std::string checkpoint;  // the reference's checkpoint; "" = the model's .pth sibling
   std::string cache_dir;   // where the generated model goes; "" = the environment's cache (default_model.h)

@@ -161,6 +161,7 @@ Status write_json_report(const BenchReport& r) {
   j.key("model"), j.string(r.model);
   j.key("mode"), j.string(r.mode);
   j.key("device"), j.string(r.device);
+  j.key("fp16_weights"), j.raw(r.fp16_weights ? "true" : "false");
   j.key("frames"), j.unsigned_integer(r.frames);
   j.key("refused_frames"), j.unsigned_integer(r.refused);
   j.key("startup_ms"), j.number(r.startup_ms);

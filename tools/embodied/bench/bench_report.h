@@ -20,6 +20,7 @@ namespace ep::cli {
 struct BenchReport {
   std::string task = "detect";
   std::string source, model, mode, device;
+  bool fp16_weights = false;
   uint64_t frames = 0, refused = 0;
   double startup_ms = 0, first_frame_ms = 0;
   std::vector<std::pair<std::string, Summary>> latency;  // per stage, then "total"

@@ -160,6 +160,7 @@ Status bench_grounding(const BenchOptions& o, Session& session, const model::Mod
   opt.explicit_points = session.given_points(multiview);
   opt.map_radius = o.pipeline.map_radius;
   opt.full_recompute = o.pipeline.full_recompute;
+  opt.fp16_weights = o.fp16_weights;
   const auto t_create = Clock::now();
   auto gr = perception::Grounder::create(*session.ctx, *session.kernels, model,
                                          multiview ? perception::DetectionMode::kMultiview : perception::DetectionMode::kContinuous,

@@ -119,6 +119,7 @@ Status bench_occupancy(const BenchOptions& o, Session& session, const model::Mod
   perception::OccupancyOptions opt;
   opt.explicit_points = session.given_points(multiview);
   opt.recompute_image_volume = o.pipeline.full_recompute;
+  opt.fp16_weights = o.fp16_weights;
   const auto t_create = Clock::now();
   auto occ = perception::OccupancyPredictor::create(
       *session.ctx, *session.kernels, model,

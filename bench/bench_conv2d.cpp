@@ -1,7 +1,7 @@
 // Conv2d GFLOP/s at ResNet50 layer shapes (480x480 input) on the chosen device, beside the
 // measured FMA peak; Winograd is counted by the direct convolution's FLOPs (so its figure is the
 // direct rate it stands for). The 3x3 stride-1 layers run every algorithm (direct, F(2x2),
-// F(4x4)) in the same process. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv2d
+// F(4x4)) in the same process, the strided ones the direct kernel and the gathered GEMM. Run: EP_VK_DEVICE=llvmpipe build/bench/bench_conv2d
 #include <benchmark/benchmark.h>
 
 #include <vector>
@@ -22,11 +22,14 @@ const Layer kLayers[] = {
     {"stem7x7_3_64_480", 3, 480, 64, 7, 2},   {"l1_1x1_64_64_120", 64, 120, 64, 1, 1},
     {"l1_3x3_64_64_120", 64, 120, 64, 3, 1},  {"l1_1x1_64_256_120", 64, 120, 256, 1, 1},
     {"l2_3x3s2_128_120", 128, 120, 128, 3, 2}, {"l2_1x1_512_128_60", 512, 60, 128, 1, 1},
+    {"l3_3x3s2_256_60", 256, 60, 256, 3, 2},  {"l4_3x3s2_512_30", 512, 30, 512, 3, 2},
+    {"l2_1x1s2_256_512_120", 256, 120, 512, 1, 2},
     {"l3_3x3_256_30", 256, 30, 256, 3, 1},    {"l3_1x1_256_1024_30", 256, 30, 1024, 1, 1},
     {"l4_3x3_512_15", 512, 15, 512, 3, 1},    {"l4_1x1_2048_512_15", 2048, 15, 512, 1, 1},
     // Narrow 3x3s (detection's base-16 ResNet, the tiny test models): where Winograd starts to pay.
     {"d1_3x3_16_120", 16, 120, 16, 3, 1},     {"d2_3x3_32_60", 32, 60, 32, 3, 1},
     {"t_3x3_8_60", 8, 60, 8, 3, 1},
+    {"d2_3x3s2_32_120", 32, 120, 32, 3, 2},  {"d3_3x3s2_64_60", 64, 60, 64, 3, 2},
 };
 
 void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texel, bool shared, ops::Conv2dAlgorithm a) {
@@ -58,10 +61,16 @@ void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texe
   state.counters["ocv"] = t.ocv;
   state.counters["texel"] = ops::conv2d_texel_path(device().limits(), device().features(), s, opt, 0, 0);
   state.counters["winograd"] = a == ops::Conv2dAlgorithm::kWinograd4 ? 4 : a == ops::Conv2dAlgorithm::kWinograd2 ? 2 : 0;
+  state.counters["gather"] = a == ops::Conv2dAlgorithm::kGatherGemm;
 }
 
 const char* algorithm_suffix(ops::Conv2dAlgorithm a) {
-  return a == ops::Conv2dAlgorithm::kWinograd4 ? "/winograd4" : a == ops::Conv2dAlgorithm::kWinograd2 ? "/winograd2" : "/direct";
+  switch (a) {
+    case ops::Conv2dAlgorithm::kWinograd4: return "/winograd4";
+    case ops::Conv2dAlgorithm::kWinograd2: return "/winograd2";
+    case ops::Conv2dAlgorithm::kGatherGemm: return "/gather";
+    default: return "/direct";
+  }
 }
 
 // Tiles with both read paths, then the texel-only ones (8x2, 4x4).
@@ -73,8 +82,11 @@ int register_all() {
   const bool all = std::getenv("EP_BENCH_ALL_TILES") != nullptr;
   for (const Layer& l : kLayers) {
     const bool winograd = l.k == 3 && l.stride == 1;
-    for (ops::Conv2dAlgorithm a : {ops::Conv2dAlgorithm::kDirect, ops::Conv2dAlgorithm::kWinograd2, ops::Conv2dAlgorithm::kWinograd4}) {
-      if (a != ops::Conv2dAlgorithm::kDirect && !winograd) continue;
+    for (ops::Conv2dAlgorithm a : {ops::Conv2dAlgorithm::kDirect, ops::Conv2dAlgorithm::kWinograd2, ops::Conv2dAlgorithm::kWinograd4,
+                                   ops::Conv2dAlgorithm::kGatherGemm}) {
+      const bool gather = a == ops::Conv2dAlgorithm::kGatherGemm;
+      if ((a == ops::Conv2dAlgorithm::kWinograd2 || a == ops::Conv2dAlgorithm::kWinograd4) && !winograd) continue;
+      if (gather && l.stride == 1) continue;
       for (const ops::Conv2dTile& t : kVariants) {
         if (!all && t.px) continue;
         const bool texel_only = (t.px == 8 && t.ocv == 2) || (t.px == 4 && t.ocv == 4);

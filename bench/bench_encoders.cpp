@@ -35,6 +35,7 @@ struct Run {
   double cpu_ms = 0;          // median process CPU time of one submission / cores (as the FMA peak)
   double stage_sum_ms = 0;    // sum of the per-block medians
   double total_macs = 0;      // 0 when unknown
+  uint64_t activation_bytes = 0;  // planned activation memory (aliased)
   std::vector<std::pair<std::string, double>> blocks;  // median ms per block
   std::vector<std::pair<std::string, double>> macs;    // per block, when known
 };
@@ -90,6 +91,7 @@ Expected<Run> bench_resnet(uint32_t base, uint32_t size, int repeat) {
   run.name = "resnet50 base " + std::to_string(base) + " at " + std::to_string(size) + "x" + std::to_string(size);
   run.macs = net.block_macs();
   run.total_macs = net.macs();
+  run.activation_bytes = graph->footprint().bytes[static_cast<int>(vk::MemoryCategory::kActivations)];
   EP_RETURN_IF_ERROR(time_graph(*graph, repeat, &run));
   return run;
 }
@@ -149,6 +151,7 @@ void print(const Run& r, double peak) {
                 "other load): %.1f ms, %.1f GFLOP/s (%.0f%%)",
                 r.total_macs * 1e-9, gflops, 100.0 * gflops / peak, peak, r.cpu_ms, cpu_gflops, 100.0 * cpu_gflops / peak);
   }
+  if (r.activation_bytes) std::printf("; activations %.2f MiB planned", r.activation_bytes / 1048576.0);
   std::printf("\n");
   for (const auto& [name, ms] : r.blocks) {
     std::printf("  %-12s %9.2f ms", name.c_str(), ms);

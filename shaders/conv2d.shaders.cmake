@@ -34,3 +34,6 @@ ep_shader(NAME conv2d_px2_oc8 SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGH
 ep_shader(NAME conv2d_px2_oc8_plain SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGHTS=0)
 ep_shader(NAME conv2d_px2_oc8_texel SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGHTS=1 TEXEL=1)
 ep_shader(NAME conv2d_px2_oc8_texel_plain SOURCE conv2d.comp DEFINES PX=2 OCV=8 SHARED_WEIGHTS=0 TEXEL=1)
+# The implicit-GEMM operand (im2col) of the gathered-GEMM algorithm; the GEMM is the 1x1 variant above.
+ep_shader(NAME conv2d_gather SOURCE conv2d_gather.comp)
+ep_shader(NAME conv2d_gather_texel SOURCE conv2d_gather.comp DEFINES TEXEL=1)

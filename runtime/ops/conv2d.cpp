@@ -24,6 +24,12 @@ struct WinogradPush {
   uint32_t pad_y, pad_x;
 };
 
+struct GatherPush {
+  uint32_t c4in, h, w;
+  uint32_t ho, wo;
+  uint32_t pad_y, pad_x;
+};
+
 constexpr uint32_t kLocalSize = 64;
 
 uint32_t blocks(const Conv2dShape& s, Conv2dTile t) { return (c4(s.cout) + t.ocv - 1) / t.ocv; }
@@ -45,6 +51,20 @@ Conv2dShape winograd_gemm_shape(const Conv2dShape& s, uint32_t m) {
   g.width = s.batch * ((s.out_height() + m - 1) / m) * ((s.out_width() + m - 1) / m);
   return g;
 }
+
+// The gathered-GEMM convolution as a 1x1 convolution over the gathered operand: one input
+// vec4 per tap x input vec4, the output pixels as its pixels.
+Conv2dShape gather_gemm_shape(const Conv2dShape& s) {
+  Conv2dShape g;
+  g.batch = s.batch;
+  g.cin = c4(s.cin) * s.kernel_h * s.kernel_w * 4;
+  g.cout = s.cout;
+  g.height = s.out_height();
+  g.width = s.out_width();
+  return g;
+}
+
+bool is_winograd(Conv2dAlgorithm a) { return a == Conv2dAlgorithm::kWinograd2 || a == Conv2dAlgorithm::kWinograd4; }
 
 Conv2dOptions gemm_options(const Conv2dOptions& opt) {
   Conv2dOptions o = opt;
@@ -161,7 +181,35 @@ Status record_winograd(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOp
                     {vk::div_up(tiles, 64), c4(s.cout), s.batch});
 }
 
+// The gather, then the 1x1 kernel on its output with the convolution's bias, residual and
+// activation (the packed weights are the direct layout, which is the 1x1 layout of depth K).
+Status record_gather_gemm(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOptions& opt, vk::View input,
+                          vk::View weights, vk::View bias, vk::View residual, vk::View output) {
+  const Conv2dShape gs = gather_gemm_shape(s);
+  Conv2dOptions gopt = opt;
+  gopt.algorithm = Conv2dAlgorithm::kDirect;
+  const uint64_t v_bytes = conv2d_gathered_bytes(s), in_bytes = conv2d_input_bytes(s);
+  const vk::DeviceFeatures& f = g.context().features();
+  const vk::DeviceLimits& lim = g.context().limits();
+  const uint64_t align = std::max<uint64_t>(lim.min_texel_offset_alignment, 16);
+  const bool texel_in = opt.texel && f.texel_rgba32f && in_bytes <= lim.max_texel_buffer_elements * 16 &&
+                        input.offset % align == 0;
+  if (v_bytes > lim.max_storage_buffer_range) {
+    return Status::error(StatusCode::kUnsupported, "conv2d: the gathered operand (%llu bytes) exceeds a binding",
+                         static_cast<unsigned long long>(v_bytes));
+  }
+  const vk::View v = g.tensor("conv2d gathered", v_bytes, vk::MemoryCategory::kActivations);
+  const GatherPush push{c4(s.cin), s.height, s.width, gs.height, gs.width, s.pad_h, s.pad_w};
+  const vk::Arg args[] = {vk::in(input, in_bytes), vk::out(v, v_bytes)};
+  EP_RETURN_IF_ERROR(g.dispatch(texel_in ? "conv2d_gather_texel" : "conv2d_gather", {s.kernel_h, s.kernel_w, s.stride},
+                                args, &push, sizeof(push),
+                                {vk::div_up(uint64_t(gs.height) * gs.width, 64), c4(gs.cin), s.batch}));
+  return record_direct(g, gs, gopt, 1, v, weights, bias, residual, output);
+}
+
 }  // namespace
+
+uint64_t conv2d_gathered_bytes(const Conv2dShape& s) { return conv2d_input_bytes(gather_gemm_shape(s)); }
 
 uint32_t c4(uint32_t channels) { return (channels + 3) / 4; }
 
@@ -172,13 +220,20 @@ Conv2dAlgorithm conv2d_algorithm(const Conv2dShape& s, const Conv2dOptions& opt)
   // bench/bench_conv2d on lavapipe: F(4x4) is 2.4-3.9x the direct kernel from 64 channels on,
   // level at 32, 0.75x at 16 and 0.45x at 8 (the transforms' loads and stores and two extra
   // dispatches outweigh the multiplies saved).
+  // The gathered GEMM, for 3x3 kernels at stride 2 from 128 channels on: 1.25-1.47x the direct
+  // kernel by CPU time at ResNet50's 128 at 120, 256 at 60 and 512 at 30; 0.8x at 64 and 32
+  // channels (too few output blocks and pixels to fill the cores), level on the 7x7 stem.
   const bool wide = std::min(s.cin, s.cout) >= 64;
+  if (s.kernel_h == 3 && s.kernel_w == 3 && s.stride == 2 && std::min(s.cin, s.cout) >= 128) {
+    return Conv2dAlgorithm::kGatherGemm;
+  }
   return conv2d_winograd_fits(s) && wide ? Conv2dAlgorithm::kWinograd4 : Conv2dAlgorithm::kDirect;
 }
 
 Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt) {
   if (opt.tile.px && opt.tile.ocv) return opt.tile;
   const Conv2dAlgorithm a = conv2d_algorithm(s, opt);
+  if (a == Conv2dAlgorithm::kGatherGemm) return conv2d_tile(gather_gemm_shape(s), gemm_options(opt));
   if (a != Conv2dAlgorithm::kDirect) return conv2d_tile(winograd_gemm_shape(s, winograd_m(a)), gemm_options(opt));
   // From bench/bench_conv2d on lavapipe with texel reads (the default): 1x1 kernels favour 16
   // output vec4s per lane (2 pixels x 8), 3x3 kernels 2 x 2 (larger tiles spill), thin-input
@@ -191,6 +246,9 @@ Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt) {
 bool conv2d_texel_path(const vk::DeviceLimits& lim, const vk::DeviceFeatures& f, const Conv2dShape& s,
                        const Conv2dOptions& opt, uint64_t input_offset, uint64_t weights_offset) {
   if (!opt.texel || !f.texel_rgba32f) return false;
+  if (conv2d_algorithm(s, opt) == Conv2dAlgorithm::kGatherGemm) {  // the GEMM reads the aligned operand
+    return conv2d_texel_path(lim, f, gather_gemm_shape(s), gemm_options(opt), 0, weights_offset);
+  }
   const Conv2dTile t = conv2d_tile(s, opt);
   const uint64_t max_bytes = lim.max_texel_buffer_elements * 16;
   const uint64_t align = std::max<uint64_t>(lim.min_texel_offset_alignment, 16);
@@ -208,7 +266,7 @@ uint64_t conv2d_output_bytes(const Conv2dShape& s) {
 uint64_t conv2d_packed_weight_floats(const Conv2dShape& s, const Conv2dOptions& opt) {
   const Conv2dAlgorithm a = conv2d_algorithm(s, opt);
   const Conv2dTile t = conv2d_tile(s, opt);
-  if (a == Conv2dAlgorithm::kDirect) return uint64_t(blocks(s, t)) * c4(s.cin) * s.kernel_h * s.kernel_w * t.ocv * 16;
+  if (!is_winograd(a)) return uint64_t(blocks(s, t)) * c4(s.cin) * s.kernel_h * s.kernel_w * t.ocv * 16;
   const Conv2dShape gs = winograd_gemm_shape(s, winograd_m(a));
   return uint64_t(gs.batch) * blocks(gs, t) * c4(s.cin) * t.ocv * 16;
 }
@@ -216,7 +274,7 @@ uint64_t conv2d_packed_weight_floats(const Conv2dShape& s, const Conv2dOptions& 
 uint64_t conv2d_packed_bias_floats(const Conv2dShape& s, const Conv2dOptions& opt) {
   const uint64_t one = uint64_t(blocks(s, conv2d_tile(s, opt))) * conv2d_tile(s, opt).ocv * 4;
   // Winograd: the bias of the output transform, then zeros (at a 256-byte boundary) for its GEMM.
-  return conv2d_algorithm(s, opt) == Conv2dAlgorithm::kDirect ? one : (one + 63) / 64 * 64 + one;
+  return !is_winograd(conv2d_algorithm(s, opt)) ? one : (one + 63) / 64 * 64 + one;
 }
 
 Status pack_conv2d_weights(const Conv2dShape& s, const Conv2dOptions& opt, const float* wt, const float* bias,
@@ -225,14 +283,14 @@ Status pack_conv2d_weights(const Conv2dShape& s, const Conv2dOptions& opt, const
     return Status(StatusCode::kInvalidArgument, "conv2d: packed weight buffers have the wrong size");
   }
   const Conv2dAlgorithm a = conv2d_algorithm(s, opt);
-  if (a != Conv2dAlgorithm::kDirect && !conv2d_winograd_fits(s)) {
+  if (is_winograd(a) && !conv2d_winograd_fits(s)) {
     return Status(StatusCode::kInvalidArgument, "conv2d: Winograd needs a 3x3 kernel at stride 1");
   }
   const Conv2dTile t = conv2d_tile(s, opt);
   std::memset(pw.data(), 0, pw.size_bytes());
   std::memset(pb.data(), 0, pb.size_bytes());
   const uint32_t cin4 = c4(s.cin), kh = s.kernel_h, kw = s.kernel_w;
-  const uint32_t m = winograd_m(a), alpha = m + 2, positions = a == Conv2dAlgorithm::kDirect ? 1 : alpha * alpha;
+  const uint32_t m = winograd_m(a), alpha = m + 2, positions = is_winograd(a) ? alpha * alpha : 1;
   double u[36];
   for (uint32_t o = 0; o < s.cout; ++o) {
     const uint32_t oc4 = o / 4, lane = o % 4, block = oc4 / t.ocv, j = oc4 % t.ocv;
@@ -240,7 +298,7 @@ Status pack_conv2d_weights(const Conv2dShape& s, const Conv2dOptions& opt, const
     for (uint32_t i = 0; i < s.cin; ++i) {
       const uint32_t c = i / 4, ci = i % 4;
       const float* g = wt + (uint64_t(o) * s.cin + i) * kh * kw;
-      if (a == Conv2dAlgorithm::kDirect) {
+      if (!is_winograd(a)) {  // direct, and the gathered GEMM's 1x1 layout of depth C4in x KH x KW
         for (uint32_t y = 0; y < kh; ++y) {
           for (uint32_t x = 0; x < kw; ++x) {
             const uint64_t vec = ((((uint64_t(block) * cin4 + c) * kh + y) * kw + x) * t.ocv + j) * 4 + ci;
@@ -279,6 +337,7 @@ Status record_conv2d(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOpti
   if (opt.residual && !residual.valid()) return Status(StatusCode::kInvalidArgument, "conv2d: residual add without a residual");
   const Conv2dAlgorithm a = conv2d_algorithm(s, opt);
   if (a == Conv2dAlgorithm::kDirect) return record_direct(g, s, opt, 1, input, weights, bias, residual, output);
+  if (a == Conv2dAlgorithm::kGatherGemm) return record_gather_gemm(g, s, opt, input, weights, bias, residual, output);
   if (!conv2d_winograd_fits(s)) {
     return Status(StatusCode::kInvalidArgument, "conv2d: Winograd needs a 3x3 kernel at stride 1");
   }

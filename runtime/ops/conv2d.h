@@ -11,6 +11,11 @@
 //    each run transforms the input tiles, multiplies with the 1x1 kernel (one batch item per
 //    transformed position), and transforms back with bias, residual and activation
 //    (shaders/winograd.comp). 2.25x (F2) or 4x (F4) fewer multiplies than the direct kernel.
+//  - gathered GEMM (any kernel; chosen for the strided ones where it measured faster): a gather
+//    (shaders/conv2d_gather.comp) writes each output pixel's taps x input vec4s, zeros in the
+//    padding, as the input of the direct kernel's 1x1 variant, which runs the convolution as one
+//    GEMM of depth C4in x KH x KW with bias, residual and activation. The weights pack as for
+//    the direct kernel, with the 1x1 variant's tile. The operand is an activation of the graph.
 #pragma once
 
 #include <cstdint>
@@ -38,7 +43,7 @@ struct Conv2dTile {
   uint32_t px = 0, ocv = 0;
 };
 
-enum class Conv2dAlgorithm : uint32_t { kAuto = 0, kDirect, kWinograd2, kWinograd4 };
+enum class Conv2dAlgorithm : uint32_t { kAuto = 0, kDirect, kWinograd2, kWinograd4, kGatherGemm };
 
 struct Conv2dOptions {
   Activation act = Activation::kNone;
@@ -50,12 +55,14 @@ struct Conv2dOptions {
 };
 
 // kAuto resolved: Winograd F(4x4) for 3x3 kernels at stride 1 with at least 64 input and output
-// channels (measured fastest on lavapipe, docs/lavapipe-performance.md), the direct kernel
-// otherwise. A forced Winograd on another shape is refused by record_conv2d.
+// channels, the gathered GEMM for 3x3 kernels at stride 2 with at least 128 (measured fastest on
+// lavapipe, docs/lavapipe-performance.md), the direct kernel otherwise. A forced Winograd on another shape is refused by record_conv2d.
 Conv2dAlgorithm conv2d_algorithm(const Conv2dShape& s, const Conv2dOptions& opt);
 bool conv2d_winograd_fits(const Conv2dShape& s);  // 3x3, stride 1
+// Bytes of the gathered GEMM operand (the activation kGatherGemm declares).
+uint64_t conv2d_gathered_bytes(const Conv2dShape& s);
 
-// The tile of the direct kernel record_conv2d uses (for Winograd: of its 1x1 GEMM).
+// The tile of the direct kernel record_conv2d uses (for Winograd and the gathered GEMM: of its 1x1 GEMM).
 Conv2dTile conv2d_tile(const Conv2dShape& s, const Conv2dOptions& opt);
 
 // Whether record_conv2d reads the input and weights through texel buffers: opt.texel, RGBA32F
@@ -83,7 +90,7 @@ void fold_batch_norm(uint32_t cout, uint32_t weights_per_output, float* weight, 
 
 // Records the convolution. `weights` and `bias` hold pack_conv2d_weights() output for the
 // same options; `residual` is used when opt.residual. Winograd declares its two transformed
-// tensors as activations of the graph.
+// tensors as activations of the graph, the gathered GEMM its operand.
 Status record_conv2d(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2dOptions& opt, vk::View input,
                      vk::View weights, vk::View bias, vk::View residual, vk::View output);
 

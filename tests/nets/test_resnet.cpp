@@ -13,15 +13,9 @@ namespace {
 
 class ResNetParity : public test::VkTest {};
 
-// A reduced-width ResNet-50 (same structure, fewer blocks) on an odd-sized image against the
-// NCHW CPU composition of the op references; then the FPN P2 path on top.
-TEST_F(ResNetParity, StagesAndFpnMatchCpuComposition) {
-  ResNetSpec spec;
-  spec.stem_channels = 4;
-  spec.planes = {4, 8, 8, 12};
-  spec.blocks = {2, 2, 1, 2};
-  spec.height = 45;
-  spec.width = 37;
+// The network's levels and the FPN P2 path on top against the NCHW CPU composition of the op
+// references.
+void expect_stages_and_fpn_match(const ResNetSpec& spec) {
   MapTensorSource src;
   test::add_random_resnet(src, spec, 5);
   test::add_random_fpn(src, spec, 8, 6);
@@ -72,6 +66,36 @@ TEST_F(ResNetParity, StagesAndFpnMatchCpuComposition) {
   ASSERT_TRUE((*graph)->download(p2, got4.data(), got4.size() * 4).is_ok());
   ops::c4_to_nchw(1, want_p2.c, want_p2.h, want_p2.w, got4.data(), got.data());
   EXPECT_PARITY(got, want_p2.data, 1e-9, 1e-3) << "P2";
+}
+
+// A reduced-width ResNet-50 (same structure, fewer blocks) on an odd-sized image.
+TEST_F(ResNetParity, StagesAndFpnMatchCpuComposition) {
+  ResNetSpec spec;
+  spec.stem_channels = 4;
+  spec.planes = {4, 8, 8, 12};
+  spec.blocks = {2, 2, 1, 2};
+  spec.height = 45;
+  spec.width = 37;
+  expect_stages_and_fpn_match(spec);
+}
+
+// A second stage as wide as full width's (128), whose strided 3x3 takes the gathered GEMM.
+TEST_F(ResNetParity, WideStridedStageMatchesCpuComposition) {
+  ResNetSpec spec;
+  spec.stem_channels = 4;
+  spec.planes = {4, 128, 8, 12};
+  spec.blocks = {1, 1, 1, 1};
+  spec.height = 29;
+  spec.width = 23;
+  ops::Conv2dShape s;
+  s.cin = s.cout = 128;
+  s.height = 8;
+  s.width = 6;
+  s.kernel_h = s.kernel_w = 3;
+  s.stride = 2;
+  s.pad_h = s.pad_w = 1;
+  ASSERT_EQ(ops::conv2d_algorithm(s, {}), ops::Conv2dAlgorithm::kGatherGemm);
+  expect_stages_and_fpn_match(spec);
 }
 
 TEST_F(ResNetParity, MissingOrMisShapedWeightsAreNamed) {

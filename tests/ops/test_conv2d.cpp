@@ -29,6 +29,7 @@ const char* algorithm_name(Conv2dAlgorithm a) {
   switch (a) {
     case Conv2dAlgorithm::kWinograd2: return " winograd2";
     case Conv2dAlgorithm::kWinograd4: return " winograd4";
+    case Conv2dAlgorithm::kGatherGemm: return " gather";
     case Conv2dAlgorithm::kAuto: return " auto";
     default: return "";
   }
@@ -167,21 +168,50 @@ std::vector<Case> winograd_cases(bool texel) {
   return v;
 }
 
+// The gathered GEMM (forced): stride 2 pad 1 at odd sizes (the zeros of the padding on every
+// side), batch, residual, channels not a multiple of 4, outputs over several weight blocks, the
+// 7x7 stride-2 stem, a non-square kernel, stride 1, and forced GEMM tiles.
+std::vector<Case> gather_cases(bool texel) {
+  std::vector<Case> v = {
+      Case{shape(1, 8, 13, 11, 20, 3, 2, 1), Activation::kRelu, false, {}},
+      Case{shape(2, 16, 9, 7, 40, 3, 2, 1), Activation::kNone, true, {}},
+      Case{shape(1, 5, 7, 9, 7, 3, 2, 1), Activation::kElu, false, {}},
+      Case{shape(1, 3, 17, 19, 16, 7, 2, 3), Activation::kRelu, false, {}},
+      Case{rect(8, 7, 12, 8, 3, 1, 1, 0), Activation::kNone, true, {}},
+      Case{shape(1, 12, 9, 9, 16, 3, 1, 1), Activation::kSigmoid, false, {}},
+      Case{shape(1, 16, 9, 23, 16, 3, 2, 1), Activation::kRelu, true, {4, 1}},
+      Case{shape(1, 16, 11, 11, 32, 3, 2, 1), Activation::kRelu, false, {2, 4}, false},
+  };
+  for (Case& c : v) {
+    c.algorithm = Conv2dAlgorithm::kGatherGemm;
+    c.texel = texel;
+  }
+  // The automatic choice takes it for 3x3 at stride 2 from 128 channels on.
+  v.push_back(Case{shape(1, 128, 9, 7, 128, 3, 2, 1), Activation::kRelu, true, {}, true, texel, Conv2dAlgorithm::kAuto});
+  return v;
+}
+
 INSTANTIATE_TEST_SUITE_P(Texel, Conv2dParity, ::testing::ValuesIn(cases(true)));
 INSTANTIATE_TEST_SUITE_P(Storage, Conv2dParity, ::testing::ValuesIn(cases(false)));
 INSTANTIATE_TEST_SUITE_P(WinogradTexel, Conv2dParity, ::testing::ValuesIn(winograd_cases(true)));
 INSTANTIATE_TEST_SUITE_P(WinogradStorage, Conv2dParity, ::testing::ValuesIn(winograd_cases(false)));
+INSTANTIATE_TEST_SUITE_P(GatherTexel, Conv2dParity, ::testing::ValuesIn(gather_cases(true)));
+INSTANTIATE_TEST_SUITE_P(GatherStorage, Conv2dParity, ::testing::ValuesIn(gather_cases(false)));
 
-TEST(Conv2dAlgorithm, WinogradOnlyFor3x3Stride1) {
+TEST(Conv2dAlgorithm, WinogradOnlyFor3x3Stride1GatherFor3x3Stride2) {
   Conv2dOptions opt;
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 1, 1), opt), Conv2dAlgorithm::kWinograd4);
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 2, 1), opt), Conv2dAlgorithm::kDirect);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 128, 30, 30, 128, 3, 2, 1), opt), Conv2dAlgorithm::kGatherGemm);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 128, 30, 30, 128, 1, 2, 0), opt), Conv2dAlgorithm::kDirect);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 128, 30, 30, 128, 3, 1, 1), opt), Conv2dAlgorithm::kWinograd4);
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 1, 1, 0), opt), Conv2dAlgorithm::kDirect);
   EXPECT_EQ(conv2d_algorithm(shape(1, 3, 30, 30, 64, 7, 2, 3), opt), Conv2dAlgorithm::kDirect);
   EXPECT_EQ(conv2d_algorithm(shape(1, 32, 30, 30, 64, 3, 1, 1), opt), Conv2dAlgorithm::kDirect);  // narrow
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 32, 3, 1, 1), opt), Conv2dAlgorithm::kDirect);
   opt.algorithm = Conv2dAlgorithm::kDirect;
   EXPECT_EQ(conv2d_algorithm(shape(1, 64, 30, 30, 64, 3, 1, 1), opt), Conv2dAlgorithm::kDirect);
+  EXPECT_EQ(conv2d_algorithm(shape(1, 128, 30, 30, 128, 3, 2, 1), opt), Conv2dAlgorithm::kDirect);
   // A forced Winograd on a shape it cannot run is refused when packing.
   opt.algorithm = Conv2dAlgorithm::kWinograd4;
   const Conv2dShape s = shape(1, 4, 8, 8, 4, 3, 2, 1);

@@ -6,7 +6,7 @@
 //
 //   input  [N][C4in][H][W] vec4           V [N][K][Ho][Wo] vec4, k = (c4 * KH + ky) * KW + kx
 // (k in the order of the direct kernel's packed weights, so both algorithms pack alike).
-// Invocation = (output pixel, k, image): x over the pixels, one workgroup row per k.
+// Invocation = (output pixel, input vec4, image): its KH x KW taps; x over the pixels.
 #ifndef TEXEL
 #define TEXEL 0
 #endif
@@ -31,14 +31,19 @@ layout(push_constant) uniform Push {
 } p;
 
 void main() {
-  const uint t = gl_GlobalInvocationID.x, k = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
+  const uint t = gl_GlobalInvocationID.x, c = gl_WorkGroupID.y, n = gl_WorkGroupID.z;
   const uint pixels = p.ho * p.wo;
   if (t >= pixels) return;
-  const uint c = k / (KH * KW), tap = k % (KH * KW);
   const uint oy = t / p.wo, ox = t % p.wo;
-  const int iy = int(oy * STRIDE + tap / KW) - int(p.pad_y);
-  const int ix = int(ox * STRIDE + tap % KW) - int(p.pad_x);
-  const bool ok = iy >= 0 && iy < int(p.h) && ix >= 0 && ix < int(p.w);
-  const uint i = ((n * p.c4in + c) * p.h + uint(iy)) * p.w + uint(ix);
-  v[(n * p.c4in * KH * KW + k) * pixels + t] = ok ? LOAD_X(i) : vec4(0.0);
+  const int iy0 = int(oy * STRIDE) - int(p.pad_y), ix0 = int(ox * STRIDE) - int(p.pad_x);
+  const uint in_base = (n * p.c4in + c) * p.h * p.w;
+  uint o = (n * p.c4in + c) * KH * KW * pixels + t;  // k = c * KH * KW + tap
+  for (uint ky = 0; ky < KH; ++ky) {
+    const int iy = iy0 + int(ky);
+    const bool row_ok = iy >= 0 && iy < int(p.h);
+    for (uint kx = 0; kx < KW; ++kx, o += pixels) {
+      const int ix = ix0 + int(kx);
+      v[o] = row_ok && ix >= 0 && ix < int(p.w) ? LOAD_X(in_base + uint(iy) * p.w + uint(ix)) : vec4(0.0);
+    }
+  }
 }

@@ -203,7 +203,7 @@ Status record_gather_gemm(vk::GraphBuilder& g, const Conv2dShape& s, const Conv2
   const vk::Arg args[] = {vk::in(input, in_bytes), vk::out(v, v_bytes)};
   EP_RETURN_IF_ERROR(g.dispatch(texel_in ? "conv2d_gather_texel" : "conv2d_gather", {s.kernel_h, s.kernel_w, s.stride},
                                 args, &push, sizeof(push),
-                                {vk::div_up(uint64_t(gs.height) * gs.width, 64), c4(gs.cin), s.batch}));
+                                {vk::div_up(uint64_t(gs.height) * gs.width, 64), c4(s.cin), s.batch}));
   return record_direct(g, gs, gopt, 1, v, weights, bias, residual, output);
 }
 

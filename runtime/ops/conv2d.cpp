@@ -220,9 +220,9 @@ Conv2dAlgorithm conv2d_algorithm(const Conv2dShape& s, const Conv2dOptions& opt)
   // bench/bench_conv2d on lavapipe: F(4x4) is 2.4-3.9x the direct kernel from 64 channels on,
   // level at 32, 0.75x at 16 and 0.45x at 8 (the transforms' loads and stores and two extra
   // dispatches outweigh the multiplies saved).
-  // The gathered GEMM, for 3x3 kernels at stride 2 from 128 channels on: 1.25-1.47x the direct
-  // kernel by CPU time at ResNet50's 128 at 120, 256 at 60 and 512 at 30; 0.8x at 64 and 32
-  // channels (too few output blocks and pixels to fill the cores), level on the 7x7 stem.
+  // The gathered GEMM, for 3x3 kernels at stride 2 from 128 channels on: 1.08-1.33x the direct
+  // kernel at ResNet50's 128 at 120, 256 at 60 and 512 at 30; 0.6-0.7x at 64 and 32 channels
+  // (too few output blocks and pixels to fill the cores); 0.9x on the 7x7 stem.
   const bool wide = std::min(s.cin, s.cout) >= 64;
   if (s.kernel_h == 3 && s.kernel_w == 3 && s.stride == 2 && std::min(s.cin, s.cout) >= 128) {
     return Conv2dAlgorithm::kGatherGemm;

@@ -78,14 +78,7 @@ TEST(ConvTranspose3dGemmSplit, WeightsBeyondOneBindingAreChunked) {
 }
 
 TEST(ConvTranspose3dGemmPlan, RefusesWhatItCannotCompute) {
-  vk::DeviceLimits lim;
-  lim.max_storage_buffer_range = 128u << 20;
-  lim.max_texel_buffer_elements = 128u << 20;
-  lim.max_allocation_bytes = 2ull << 30;
-  vk::DeviceFeatures f;
-  f.subgroup_shuffle = true;
-  f.subgroup_size = 8;
-  f.texel_rgba32f = f.texel_rgba32ui = true;
+  const auto [lim, f] = test::lavapipe_plan_device();
   const Conv3dShape s = up(1536, 20, 20, 8, 768);  // the official neck's up block 1
   for (bool fp16 : {false, true}) {
     auto p = plan_conv3d_gemm(lim, f, s, fp16);

@@ -87,14 +87,7 @@ TEST(Winograd3dSplit, TransformedVolumesBeyondOneBindingAreChunked) {
 }
 
 TEST(Winograd3dPlan, RefusesWhatItCannotCompute) {
-  vk::DeviceLimits lim;
-  lim.max_storage_buffer_range = 128u << 20;
-  lim.max_texel_buffer_elements = 128u << 20;
-  lim.max_allocation_bytes = 2ull << 30;
-  vk::DeviceFeatures f;
-  f.subgroup_shuffle = true;
-  f.subgroup_size = 8;
-  f.texel_rgba32f = f.texel_rgba32ui = true;
+  const auto [lim, f] = test::lavapipe_plan_device();
   const Conv3dShape s = shape(768, 40, 40, 16, 768);  // the official neck's first level
   auto p = plan_winograd3d(lim, f, s, false);
   ASSERT_TRUE(p.has_value()) << p.status().message();

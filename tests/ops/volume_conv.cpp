@@ -123,4 +123,15 @@ void expect_every_tile_matches(const PlannedForm& form, std::span<const ops::Win
   }
 }
 
+PlanDevice lavapipe_plan_device() {
+  PlanDevice d;
+  d.limits.max_storage_buffer_range = 128u << 20;
+  d.limits.max_texel_buffer_elements = 128u << 20;
+  d.limits.max_allocation_bytes = 2ull << 30;
+  d.features.subgroup_shuffle = true;
+  d.features.subgroup_size = 8;
+  d.features.texel_rgba32f = d.features.texel_rgba32ui = true;
+  return d;
+}
+
 }  // namespace ep::test

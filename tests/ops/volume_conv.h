@@ -88,4 +88,13 @@ PlannedRun run_planned_case(vk::Context& ctx, vk::KernelCache& kc, const Planned
 void expect_every_tile_matches(const PlannedForm& form, std::span<const ops::Winograd3dTile> tiles,
                                const ops::Conv3dShape& s);
 
+// The device the plan tests plan for, without one: lavapipe's limits (128 MiB bindings and
+// texel buffers, 2 GiB allocations) and features (8-lane subgroup shuffles, RGBA32F and RGBA32UI
+// texel buffers).
+struct PlanDevice {
+  vk::DeviceLimits limits;
+  vk::DeviceFeatures features;
+};
+PlanDevice lavapipe_plan_device();
+
 }  // namespace ep::test

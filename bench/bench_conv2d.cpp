@@ -48,15 +48,7 @@ void BM_Conv2d(benchmark::State& state, Layer l, ops::Conv2dTile tile, bool texe
   auto y = g.tensor("y", ops::conv2d_output_bytes(s), vk::MemoryCategory::kState);
   Status st = ops::record_conv2d(g, s, opt, x, wt, bt, {}, y);
   if (!st.is_ok()) return state.SkipWithError(st.message());
-  auto graph = g.build();
-  if (!graph) return state.SkipWithError(graph.status().message());
-  (void)(*graph)->run(0);
-  const double cpu0 = process_cpu_seconds();
-  for (auto _ : state) {
-    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
-  }
-  const double flops = 2.0 * s.cout * s.cin * l.k * l.k * s.out_height() * s.out_width();
-  report_flops(state, flops, process_cpu_seconds() - cpu0);
+  if (!time_built_graph(state, g, 2.0 * s.cout * s.cin * l.k * l.k * s.out_height() * s.out_width())) return;
   state.counters["px"] = t.px;
   state.counters["ocv"] = t.ocv;
   state.counters["texel"] = ops::conv2d_texel_path(device().limits(), device().features(), s, opt, 0, 0);

@@ -107,17 +107,10 @@ VolumeTensors volume_tensors(vk::GraphBuilder& g, const ops::Conv3dShape& s, std
   return t;
 }
 
-// Builds what `g` recorded, runs it once (the pipelines compile), then times it; flops are the
-// direct convolution's whatever the algorithm.
+// Times what `g` recorded (bench_support's time_built_graph); flops are the direct
+// convolution's whatever the algorithm.
 void time_volume_graph(benchmark::State& state, vk::GraphBuilder& g, const ops::Conv3dShape& s) {
-  auto graph = g.build();
-  if (!graph) return state.SkipWithError(graph.status().message());
-  (void)(*graph)->run(0);
-  const double cpu0 = process_cpu_seconds();
-  for (auto _ : state) {
-    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
-  }
-  report_flops(state, 2.0 * s.macs(), process_cpu_seconds() - cpu0);
+  time_built_graph(state, g, 2.0 * s.macs());
 }
 
 void BM_Conv3d(benchmark::State& state, ops::Conv3dShape s, bool texel, bool fp16) {

@@ -116,14 +116,7 @@ void BM_SparseConv(benchmark::State& state, Layer l, ops::SparseConvTile tile, b
   auto counts = g.tensor("counts", 16, vk::MemoryCategory::kState, &count);
   Status st = ops::record_sparse_conv(g, p, x, tn, wt, bt, {}, y, counts);
   if (!st.is_ok()) return state.SkipWithError(st.message());
-  auto graph = g.build();
-  if (!graph) return state.SkipWithError(graph.status().message());
-  (void)(*graph)->run(0);
-  const double cpu0 = process_cpu_seconds();
-  for (auto _ : state) {
-    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
-  }
-  report_flops(state, 2.0 * double(taps) * l.cin * l.cout, process_cpu_seconds() - cpu0);
+  if (!time_built_graph(state, g, 2.0 * double(taps) * l.cin * l.cout)) return;
   const ops::SparseConvTile t = ops::sparse_conv_tile(p);
   state.counters["rows_x"] = t.rows;
   state.counters["ocv"] = t.ocv;
@@ -156,14 +149,7 @@ void BM_GenerativeConv(benchmark::State& state, Layer l, bool plain) {
   auto counts = g.tensor("counts", 16, vk::MemoryCategory::kState, counts_init);
   Status st = ops::record_generative_conv(g, p, x, coords, wt, bt, y, child_coords, counts);
   if (!st.is_ok()) return state.SkipWithError(st.message());
-  auto graph = g.build();
-  if (!graph) return state.SkipWithError(graph.status().message());
-  (void)(*graph)->run(0);
-  const double cpu0 = process_cpu_seconds();
-  for (auto _ : state) {
-    if (!(*graph)->run(0).is_ok()) return state.SkipWithError("run");
-  }
-  report_flops(state, 2.0 * 8 * double(l.rows) * l.cin * l.cout, process_cpu_seconds() - cpu0);
+  if (!time_built_graph(state, g, 2.0 * 8 * double(l.rows) * l.cin * l.cout)) return;
   const ops::GenerativeConvTile t = ops::generative_conv_tile(p);
   state.counters["rows_x"] = t.rows;
   state.counters["ocv"] = t.ocv;

@@ -81,4 +81,22 @@ void report_flops(benchmark::State& state, double flops, double cpu_seconds) {
   state.counters["peak_GFLOP/s"] = fma_peak_gflops();
 }
 
+bool time_built_graph(benchmark::State& state, vk::GraphBuilder& g, double flops_per_iteration) {
+  auto graph = g.build();
+  if (!graph) {
+    state.SkipWithError(graph.status().message());
+    return false;
+  }
+  (void)(*graph)->run(0);
+  const double cpu0 = process_cpu_seconds();
+  for (auto _ : state) {
+    if (!(*graph)->run(0).is_ok()) {
+      state.SkipWithError("run");
+      return false;
+    }
+  }
+  report_flops(state, flops_per_iteration, process_cpu_seconds() - cpu0);
+  return true;
+}
+
 }  // namespace ep::bench
